@@ -1,0 +1,238 @@
+//! The command line: arguments are parsed into a validated [`Plan`] before any work starts, and
+//! every failure becomes an exit code and a message (2: bad input, 1: could not finish).
+
+use crate::{
+    config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
+    plan::Plan,
+    plots::{Labelled, write_run_plots},
+    replay::{ReplayError, replay},
+    reproduce::{ReproduceError, reproduce, tables},
+    sim::{simulate, summary},
+    sinks::Trace,
+};
+use clap::{Args, Parser, Subcommand};
+use std::io::{BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Parser)]
+#[command(name = "executive", version, about = "Quadrotor control executive: NTSMC/SMC position, cascade-PID attitude, deterministic schedule")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Fly one scenario in-process, in lockstep virtual time, and report its metrics.
+    Sim(SimArgs),
+    /// Both experiments of the paper for both controllers and both boundary functions, with the
+    /// SMC's λ sweep; prints Tables 4 and 5 beside the paper's values.
+    Reproduce(ReproduceArgs),
+    /// Drive the plant open loop from a CSV of rotor speed commands and write its states.
+    PlantReplay(ReplayArgs),
+    /// Show the configuration.
+    Config(ConfigArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    #[arg(long, value_enum)]
+    pub scenario: Option<ScenarioKind>,
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerKind>,
+    /// Inject the seeded random disturbance.
+    #[arg(long)]
+    pub disturbance: bool,
+    /// Seed of the disturbance generator.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Duration of the run (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// TOML configuration file (see `executive config --print-default`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Write report.json, config.toml, trace.csv and plots to this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Write report.md, report.json and plots to this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the report as one JSON object instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// Input CSV with the header `t,om1,om2,om3,om4`.
+    #[arg(long)]
+    pub commands: PathBuf,
+    /// Output CSV of plant states.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// Print the full default configuration as commented TOML.
+    #[arg(long, required = true)]
+    pub print_default: bool,
+}
+
+/// A failure, with the exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: configuration, arguments, input files. Exit code 2.
+    #[error("{0}")]
+    Input(String),
+    /// The work could not be finished (output could not be written). Exit code 1.
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl CliError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Self::Input(_) => 2,
+            Self::Failed(_) => 1,
+        }
+    }
+}
+
+fn load_config(path: Option<&Path>) -> Result<Config, CliError> {
+    match path {
+        Some(p) => Config::from_file(p).map_err(|e| CliError::Input(e.to_string())),
+        None => Ok(Config::default()),
+    }
+}
+
+fn failed(path: &Path, e: impl std::fmt::Display) -> CliError {
+    CliError::Failed(format!("cannot write {}: {e}", path.display()))
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
+    std::fs::write(path, text).map_err(|e| failed(path, e))
+}
+
+fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
+    let file = std::fs::File::create(path).map_err(|e| failed(path, e))?;
+    let mut w = BufWriter::new(file);
+    let mut write = || -> std::io::Result<()> {
+        writeln!(w, "t,x,y,z,x_ref,y_ref,z_ref,s_x,s_y,s_z,thrust_cmd,roll_cmd,pitch_cmd")?;
+        for r in &trace.rows {
+            let (p, q, s) = (r.position, r.reference, r.sliding);
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                r.t, p.x, p.y, p.z, q.x, q.y, q.z, s.x, s.y, s.z, r.thrust, r.roll_cmd, r.pitch_cmd
+            )?;
+        }
+        w.flush()
+    };
+    write().map_err(|e| failed(path, e))
+}
+
+fn run_sim(args: SimArgs) -> Result<(), CliError> {
+    let mut config = load_config(args.config.as_deref())?;
+    if let Some(s) = args.scenario {
+        config.scenario.kind = s;
+    }
+    if let Some(c) = args.controller {
+        config.position.controller = c;
+    }
+    if args.disturbance {
+        config.disturbance.enabled = true;
+    }
+    if let Some(seed) = args.seed {
+        config.disturbance.seed = seed;
+    }
+    if let Some(d) = args.duration {
+        config.scenario.duration_s = d;
+    }
+    let plan = Plan::new(config).map_err(|e| CliError::Input(e.to_string()))?;
+    let outcome = simulate(&plan, args.out.is_some());
+    let json = serde_json::to_string(&outcome.report).expect("report serialises");
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", summary(&outcome.report));
+    }
+    if let (Some(dir), Some(trace)) = (&args.out, &outcome.trace) {
+        std::fs::create_dir_all(dir).map_err(|e| failed(dir, e))?;
+        write_file(&dir.join("report.json"), &(json + "\n"))?;
+        write_file(&dir.join("config.toml"), &plan.config.to_toml())?;
+        write_trace_csv(&dir.join("trace.csv"), trace)?;
+        let r = &outcome.report;
+        let title = format!("{} / {} ({})", r.scenario, r.controller, r.boundary);
+        write_run_plots(dir, r.scenario, &title, &[Labelled { label: r.controller, trace }])
+            .map_err(|e| CliError::Failed(format!("cannot draw a plot: {e}")))?;
+        if !args.json {
+            println!("  wrote report.json, config.toml, trace.csv and plots to {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn run_reproduce(args: ReproduceArgs) -> Result<(), CliError> {
+    let config = load_config(args.config.as_deref())?;
+    let started = std::time::Instant::now();
+    let report = reproduce(&config, args.out.as_deref(), |step| eprintln!("reproduce: {step} ...")).map_err(|e| match e {
+        ReproduceError::Config(c) => CliError::Input(c.to_string()),
+        other => CliError::Failed(other.to_string()),
+    })?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report).expect("report serialises"));
+    } else {
+        print!("{}", tables(&report));
+    }
+    eprintln!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len(), started.elapsed().as_secs_f64());
+    if let Some(dir) = &args.out {
+        eprintln!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn run_replay(args: ReplayArgs) -> Result<(), CliError> {
+    let plan = Plan::new(load_config(args.config.as_deref())?).map_err(|e| CliError::Input(e.to_string()))?;
+    let input = std::fs::File::open(&args.commands)
+        .map_err(|e| CliError::Input(format!("cannot read {}: {e}", args.commands.display())))?;
+    let output = std::fs::File::create(&args.out).map_err(|e| failed(&args.out, e))?;
+    let rows = replay(
+        &plan,
+        BufReader::new(input),
+        &args.commands.display().to_string(),
+        BufWriter::new(output),
+        &args.out.display().to_string(),
+    )
+    .map_err(|e| match e {
+        ReplayError::Input { .. } => CliError::Input(e.to_string()),
+        ReplayError::Io { .. } => CliError::Failed(e.to_string()),
+    })?;
+    eprintln!("plant-replay: wrote {rows} states to {}", args.out.display());
+    Ok(())
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Sim(a) => run_sim(a),
+        Command::Reproduce(a) => run_reproduce(a),
+        Command::PlantReplay(a) => run_replay(a),
+        Command::Config(_) => {
+            print!("{DEFAULT_TOML}");
+            Ok(())
+        }
+    }
+}

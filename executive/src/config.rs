@@ -1,0 +1,373 @@
+//! The configuration file: one TOML document covering Tables 1–3, limits, rates, scenario and
+//! disturbance.
+//!
+//! This module only parses: unknown keys are refused, missing keys take the defaults below, and
+//! nothing is checked beyond types. [`crate::plan`] turns a `Config` into a validated plan.
+//! The defaults are written twice, here and in `default.toml` (the commented file that
+//! `executive config --print-default` prints); a test keeps the two equal.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The commented default configuration, as `config --print-default` prints it.
+pub const DEFAULT_TOML: &str = include_str!("default.toml");
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub vehicle: VehicleConfig,
+    pub plant: PlantConfig,
+    pub schedule: ScheduleConfig,
+    pub position: PositionConfig,
+    pub ntsmc: NtsmcConfig,
+    pub smc: SmcConfig,
+    pub attitude: AttitudeConfig,
+    pub scenario: ScenarioConfig,
+    pub disturbance: DisturbanceConfig,
+}
+
+/// Table 1, plus the rotor limits the paper leaves out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehicleConfig {
+    pub mass: f64,
+    pub gravity: f64,
+    pub arm_length: f64,
+    pub thrust_coeff: f64,
+    pub drag_coeff: f64,
+    pub inertia: [f64; 3],
+    pub motor_time_constant: f64,
+    pub rotor_speed_min: f64,
+    pub rotor_speed_max: f64,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        let a = plant::Airframe::default();
+        Self {
+            mass: a.mass,
+            gravity: a.gravity,
+            arm_length: a.arm_length,
+            thrust_coeff: a.thrust_coeff,
+            drag_coeff: a.drag_coeff,
+            inertia: a.inertia.into(),
+            motor_time_constant: a.motor_time_constant,
+            rotor_speed_min: a.rotor_speed_min,
+            rotor_speed_max: a.rotor_speed_max,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantConfig {
+    /// Longest internal RK4 step (s); must divide the attitude period.
+    pub integration_step_s: f64,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self { integration_step_s: 0.001 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScheduleConfig {
+    /// Attitude task period (µs): the minor frame and the plant's tick.
+    pub attitude_period_us: u32,
+    /// Position task period (µs): a whole multiple of the attitude period.
+    pub position_period_us: u32,
+}
+
+impl Default for ScheduleConfig {
+    fn default() -> Self {
+        Self { attitude_period_us: 1000, position_period_us: 5000 }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    Ntsmc,
+    Smc,
+}
+
+impl ControllerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ntsmc => "ntsmc",
+            Self::Smc => "smc",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundaryKind {
+    /// The paper's, exactly as written (discontinuous at |s| = ε).
+    Sigmoid,
+    /// Continuous saturation `clamp(s/ε, −1, 1)`.
+    Saturation,
+}
+
+impl BoundaryKind {
+    pub fn function(self) -> controllers::BoundaryFunction {
+        match self {
+            Self::Sigmoid => controllers::BoundaryFunction::PaperSigmoid,
+            Self::Saturation => controllers::BoundaryFunction::Saturation,
+        }
+    }
+
+    pub fn other(self) -> Self {
+        match self {
+            Self::Sigmoid => Self::Saturation,
+            Self::Saturation => Self::Sigmoid,
+        }
+    }
+}
+
+/// The position task: which law, which boundary function, and the extraction's limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PositionConfig {
+    pub controller: ControllerKind,
+    pub boundary: BoundaryKind,
+    pub max_tilt_deg: f64,
+    pub thrust_min: f64,
+    pub thrust_max: f64,
+}
+
+impl Default for PositionConfig {
+    fn default() -> Self {
+        Self {
+            controller: ControllerKind::Ntsmc,
+            boundary: BoundaryKind::Saturation,
+            max_tilt_deg: 35.0,
+            thrust_min: 1.0,
+            thrust_max: 36.0,
+        }
+    }
+}
+
+/// One row of Table 2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NtsmcAxisConfig {
+    pub beta: f64,
+    pub p: i64,
+    pub q: i64,
+    pub epsilon: f64,
+    pub d: f64,
+    pub eta: f64,
+}
+
+/// Table 2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NtsmcConfig {
+    pub x: NtsmcAxisConfig,
+    pub y: NtsmcAxisConfig,
+    pub z: NtsmcAxisConfig,
+}
+
+impl Default for NtsmcConfig {
+    fn default() -> Self {
+        let xy = NtsmcAxisConfig { beta: 1.1, p: 15, q: 13, epsilon: 0.2, d: 1.0, eta: 0.01 };
+        Self { x: xy.clone(), y: xy, z: NtsmcAxisConfig { beta: 2.0, p: 13, q: 11, epsilon: 0.1, d: 5.0, eta: 0.01 } }
+    }
+}
+
+/// The SMC baseline shares D, η and ε with `[ntsmc]`; only λ is its own.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SmcConfig {
+    /// λ per axis (x, y, z). Absent: `λ = β^(q/p)` from `[ntsmc]`, the slope with the same
+    /// on-surface speed at |e| = 1 m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<[f64; 3]>,
+}
+
+/// One row of Table 3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidAxisConfig {
+    pub kp: f64,
+    pub kwp: f64,
+    pub kwi: f64,
+    pub kwd: f64,
+}
+
+/// Table 3 and the anti-windup bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AttitudeConfig {
+    pub integrator_limit: f64,
+    pub roll: PidAxisConfig,
+    pub pitch: PidAxisConfig,
+    pub yaw: PidAxisConfig,
+}
+
+impl Default for AttitudeConfig {
+    fn default() -> Self {
+        let rp = PidAxisConfig { kp: 4.5, kwp: 6.0, kwi: 0.01, kwd: 0.2 };
+        Self {
+            integrator_limit: 0.5,
+            roll: rp.clone(),
+            pitch: rp,
+            yaw: PidAxisConfig { kp: 1.0, kwp: 2.0, kwi: 0.0, kwd: 0.01 },
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ScenarioKind {
+    Setpoint,
+    Helix,
+}
+
+impl ScenarioKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Setpoint => "setpoint",
+            Self::Helix => "helix",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScenarioConfig {
+    pub kind: ScenarioKind,
+    pub duration_s: f64,
+    /// Start of the "steady" window for RMSE and maximum error (s).
+    pub steady_from_s: f64,
+    /// Settling band as a fraction of each axis's step.
+    pub settling_band: f64,
+    pub setpoint: SetpointConfig,
+    pub helix: HelixConfig,
+}
+
+impl Default for ScenarioConfig {
+    fn default() -> Self {
+        Self {
+            kind: ScenarioKind::Setpoint,
+            duration_s: 30.0,
+            steady_from_s: 5.0,
+            settling_band: 0.05,
+            setpoint: SetpointConfig::default(),
+            helix: HelixConfig::default(),
+        }
+    }
+}
+
+/// Start hovering at `start`, fly to `target` (NED), hold `yaw_deg`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SetpointConfig {
+    pub start: [f64; 3],
+    pub target: [f64; 3],
+    pub yaw_deg: f64,
+}
+
+impl Default for SetpointConfig {
+    fn default() -> Self {
+        Self { start: [0.0; 3], target: [5.0, 5.0, -5.0], yaw_deg: 0.0 }
+    }
+}
+
+/// `x = r sin(ωt)`, `y = r cos(ωt)`, `z = −c t`; the vehicle starts hovering at the reference's
+/// start point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HelixConfig {
+    pub radius: f64,
+    pub angular_rate: f64,
+    pub climb_rate: f64,
+}
+
+impl Default for HelixConfig {
+    fn default() -> Self {
+        Self { radius: 2.0, angular_rate: 0.5, climb_rate: 2.0 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DisturbanceConfig {
+    pub enabled: bool,
+    /// Uniform in ±amplitude (m/s²) on each axis.
+    pub amplitude: f64,
+    /// How long each draw is held (s); a whole multiple of the attitude period.
+    pub hold_s: f64,
+    pub seed: u64,
+}
+
+impl Default for DisturbanceConfig {
+    fn default() -> Self {
+        Self { enabled: false, amplitude: 0.5, hold_s: 0.1, seed: 1 }
+    }
+}
+
+/// A configuration file that could not be read or parsed.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigFileError {
+    #[error("cannot read config file {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("config file {path}: {message}")]
+    Parse { path: String, message: String },
+}
+
+impl Config {
+    /// Parses TOML text; `origin` names the source in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigFileError> {
+        toml::from_str(text).map_err(|e| ConfigFileError::Parse { path: origin.to_owned(), message: e.to_string() })
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self, ConfigFileError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Read { path: shown.clone(), source })?;
+        Self::from_toml(&text, &shown)
+    }
+
+    /// The configuration as TOML (the effective one a run used, for its output folder).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("every config value has a TOML form")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_commented_default_file_is_the_default() {
+        assert_eq!(Config::from_toml(DEFAULT_TOML, "default.toml").unwrap(), Config::default());
+    }
+
+    #[test]
+    fn serialised_config_parses_back_to_itself() {
+        let mut c = Config::default();
+        c.smc.lambda = Some([1.0, 2.0, 3.0]);
+        assert_eq!(Config::from_toml(&c.to_toml(), "x").unwrap(), c);
+    }
+
+    #[test]
+    fn a_partial_file_takes_defaults_for_the_rest() {
+        let c = Config::from_toml("[vehicle]\nmass = 2.0\n", "x").unwrap();
+        assert_eq!(c.vehicle.mass, 2.0);
+        assert_eq!(c.vehicle.gravity, 9.8);
+        assert_eq!(c.ntsmc, NtsmcConfig::default());
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_by_name() {
+        let e = Config::from_toml("[vehicle]\nmas = 2.0\n", "x").unwrap_err().to_string();
+        assert!(e.contains("mas"), "{e}");
+        let e = Config::from_toml("[ntsmc.x]\nbeta = 1.0\np = 15\nq = 13\nepsilon = 0.2\nd = 1.0\neta = 0.1\ngain = 3\n", "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("gain"), "{e}");
+    }
+}

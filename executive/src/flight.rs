@@ -1,0 +1,164 @@
+//! The in-process lockstep loop: the reference answer.
+//!
+//! One tick is one attitude period. Its order, written once here, is what every other way of
+//! running (the multi-process executive included) must reproduce bit for bit:
+//!
+//! 1. on a disturbance tick, draw the next disturbance (held until the next draw);
+//! 2. read the plant state at `t = n·dt` and sample the reference at `t`;
+//! 3. on a position tick, run the position task (it runs before attitude, so attitude uses the
+//!    fresh setpoint);
+//! 4. run the attitude task and the mixer;
+//! 5. report the tick to the sink;
+//! 6. integrate the plant over `dt` with the rotor command and the disturbance held.
+//!
+//! After the last tick the sink sees the final state. No wall clock enters; nothing allocates.
+
+use crate::plan::Plan;
+use controllers::{AttitudeController, AttitudeSetpoint, Mixer, PositionController, PositionOutput, RefSample, Reference};
+use plant::{DisturbanceModel, PlantState, Quadrotor, Vec3};
+
+/// What the controllers did on one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Control {
+    /// The position task's output, on the ticks where it ran.
+    pub position: Option<PositionOutput>,
+    /// The setpoint the attitude task flew (the latest position output).
+    pub setpoint: AttitudeSetpoint,
+    pub rotor_command: [f64; 4],
+    pub mixer_saturated: bool,
+    /// Disturbance acceleration held over this tick (m/s², NED).
+    pub disturbance: Vec3,
+}
+
+/// One observation of the run: the state at `t`, and (except after the last tick) what the
+/// controllers did with it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample<'a> {
+    pub tick: u64,
+    pub t: f64,
+    pub state: &'a PlantState,
+    pub reference: &'a RefSample,
+    pub control: Option<&'a Control>,
+}
+
+/// Receives every sample of a run, in order. Implementations must not allocate per sample.
+pub trait FlightSink {
+    fn record(&mut self, sample: &Sample<'_>);
+}
+
+impl<A: FlightSink, B: FlightSink> FlightSink for (A, B) {
+    fn record(&mut self, sample: &Sample<'_>) {
+        self.0.record(sample);
+        self.1.record(sample);
+    }
+}
+
+impl<S: FlightSink + ?Sized> FlightSink for &mut S {
+    fn record(&mut self, sample: &Sample<'_>) {
+        (**self).record(sample);
+    }
+}
+
+/// A run in progress.
+#[derive(Debug, Clone)]
+pub struct Flight {
+    position: PositionController,
+    attitude: AttitudeController,
+    mixer: Mixer,
+    reference: Reference,
+    plant: Quadrotor,
+    disturbance: Option<DisturbanceModel>,
+    held_disturbance: Vec3,
+    setpoint: AttitudeSetpoint,
+    saturated: bool,
+    tick: u64,
+    ticks: u64,
+    dt: f64,
+    position_every: u64,
+    disturbance_every: u64,
+}
+
+impl Flight {
+    pub fn new(plan: &Plan) -> Self {
+        let start = PlantState::hovering_at(plan.scenario.start, &plan.airframe);
+        let d = &plan.disturbance;
+        Self {
+            position: plan.position,
+            attitude: plan.attitude.clone(),
+            mixer: plan.mixer,
+            reference: plan.scenario.reference,
+            plant: Quadrotor::new(plan.airframe, start, plan.integration_step_s),
+            disturbance: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
+            held_disturbance: Vec3::zeros(),
+            // Hover until the first position step (which runs on tick 0).
+            setpoint: AttitudeSetpoint { thrust: plan.airframe.mass * plan.airframe.gravity, ..Default::default() },
+            saturated: false,
+            tick: 0,
+            ticks: plan.scenario.ticks,
+            dt: plan.tick_s,
+            position_every: u64::from(plan.position_every),
+            disturbance_every: u64::from(d.hold_ticks),
+        }
+    }
+
+    /// Ticks run so far.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.tick >= self.ticks
+    }
+
+    pub fn state(&self) -> &PlantState {
+        self.plant.state()
+    }
+
+    fn time(&self) -> f64 {
+        self.tick as f64 * self.dt
+    }
+
+    /// Runs one tick (steps 1–6 of the module header). Returns false once the run is over.
+    pub fn step(&mut self, sink: &mut impl FlightSink) -> bool {
+        if self.is_done() {
+            return false;
+        }
+        let n = self.tick;
+        if let Some(model) = &mut self.disturbance
+            && n % self.disturbance_every == 0
+        {
+            self.held_disturbance = model.draw();
+        }
+        let t = self.time();
+        let state = *self.plant.state();
+        let reference = self.reference.sample(t);
+        let position = (n % self.position_every == 0).then(|| self.position.step(&state.position, &state.velocity, &reference));
+        if let Some(out) = &position {
+            self.setpoint = out.setpoint;
+        }
+        let torque = self.attitude.step(&state.attitude, &state.body_rates, &self.setpoint, !self.saturated);
+        let mix = self.mixer.mix(self.setpoint.thrust, &torque);
+        self.saturated = mix.saturated;
+        let control = Control {
+            position,
+            setpoint: self.setpoint,
+            rotor_command: mix.rotor_speeds,
+            mixer_saturated: mix.saturated,
+            disturbance: self.held_disturbance,
+        };
+        sink.record(&Sample { tick: n, t, state: &state, reference: &reference, control: Some(&control) });
+        self.plant.step(&mix.rotor_speeds, &self.held_disturbance, self.dt);
+        self.tick += 1;
+        if self.is_done() {
+            let t = self.time();
+            let reference = self.reference.sample(t);
+            sink.record(&Sample { tick: self.tick, t, state: self.plant.state(), reference: &reference, control: None });
+        }
+        true
+    }
+
+    /// Runs to the end.
+    pub fn run(&mut self, sink: &mut impl FlightSink) {
+        while self.step(sink) {}
+    }
+}

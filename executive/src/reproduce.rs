@@ -1,0 +1,314 @@
+//! `executive reproduce`: the paper's two experiments for both controllers and both boundary
+//! functions, the SMC's λ sweep, and Tables 4 and 5 as measured beside the paper's claims.
+//!
+//! The paper's numbers appear only in the `paper` columns, labelled as claims; nothing here is
+//! tuned towards them.
+
+use crate::{
+    config::{BoundaryKind, Config, ControllerKind, ScenarioKind},
+    plan::{ConfigError, Plan},
+    plots::{Labelled, write_run_plots},
+    sim::{SimOutcome, SimReport, Xyz, simulate},
+};
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::Path;
+
+/// The paper's claimed results (PAPER-NOTES, "The paper's claimed results").
+pub mod paper {
+    /// Table 4, set-point settling time (s): x, y, z, total.
+    pub const SETTLING_NTSMC: [f64; 4] = [6.2, 6.1, 5.8, 6.2];
+    pub const SETTLING_SMC: [f64; 4] = [10.3, 10.5, 9.9, 10.5];
+    /// Table 5, NTSMC on the helix (m): x, y, z.
+    pub const RMSE_CLEAN: [f64; 3] = [0.032, 0.029, 0.041];
+    pub const RMSE_DISTURBED: [f64; 3] = [0.128, 0.121, 0.145];
+    pub const MAX_ERR_DISTURBED: [f64; 3] = [0.142, 0.138, 0.150];
+}
+
+/// Multiples of the rule's λ that the sweep flies.
+pub const LAMBDA_SCALES: [f64; 5] = [0.5, 0.75, 1.0, 1.5, 2.0];
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ByController<T> {
+    pub ntsmc: T,
+    pub smc: T,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CleanDisturbed<T> {
+    pub clean: T,
+    pub disturbed: T,
+}
+
+/// Both experiments for both controllers with one boundary function.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentSet {
+    pub boundary: &'static str,
+    pub setpoint: ByController<SimReport>,
+    pub helix: ByController<CleanDisturbed<SimReport>>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct LambdaPoint {
+    pub scale: f64,
+    pub lambda: Xyz,
+    pub setpoint: SimReport,
+    pub helix_disturbed: SimReport,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperValues {
+    pub settling_s: ByController<[f64; 4]>,
+    pub helix_ntsmc_rmse_clean_m: [f64; 3],
+    pub helix_ntsmc_rmse_disturbed_m: [f64; 3],
+    pub helix_ntsmc_max_err_disturbed_m: [f64; 3],
+}
+
+/// The `reproduce --json` object. The top-level `setpoint` and `helix` use the configured
+/// boundary function; `alternate_boundary` repeats them with the other one.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReproduceReport {
+    pub boundary: &'static str,
+    pub setpoint: ByController<SimReport>,
+    pub helix: ByController<CleanDisturbed<SimReport>>,
+    pub alternate_boundary: ExperimentSet,
+    pub smc_lambda_sweep: Vec<LambdaPoint>,
+    pub paper: PaperValues,
+}
+
+/// Traces of the configured boundary's runs, for plots.
+struct Traces {
+    setpoint: ByController<SimOutcome>,
+    helix: ByController<CleanDisturbed<SimOutcome>>,
+}
+
+fn variant(base: &Config, boundary: BoundaryKind, controller: ControllerKind, scenario: ScenarioKind, disturbed: bool) -> Config {
+    let mut c = base.clone();
+    c.position.boundary = boundary;
+    c.position.controller = controller;
+    c.scenario.kind = scenario;
+    c.disturbance.enabled = disturbed;
+    c
+}
+
+fn fly(config: Config, with_trace: bool) -> Result<SimOutcome, ConfigError> {
+    Ok(simulate(&Plan::new(config)?, with_trace))
+}
+
+fn experiment_set(base: &Config, boundary: BoundaryKind, with_trace: bool) -> Result<Traces, ConfigError> {
+    let run = |c, s, d| fly(variant(base, boundary, c, s, d), with_trace);
+    use ControllerKind::{Ntsmc, Smc};
+    use ScenarioKind::{Helix, Setpoint};
+    Ok(Traces {
+        setpoint: ByController { ntsmc: run(Ntsmc, Setpoint, false)?, smc: run(Smc, Setpoint, false)? },
+        helix: ByController {
+            ntsmc: CleanDisturbed { clean: run(Ntsmc, Helix, false)?, disturbed: run(Ntsmc, Helix, true)? },
+            smc: CleanDisturbed { clean: run(Smc, Helix, false)?, disturbed: run(Smc, Helix, true)? },
+        },
+    })
+}
+
+fn reports(t: &Traces) -> (ByController<SimReport>, ByController<CleanDisturbed<SimReport>>) {
+    let cd = |x: &CleanDisturbed<SimOutcome>| CleanDisturbed { clean: x.clean.report.clone(), disturbed: x.disturbed.report.clone() };
+    (
+        ByController { ntsmc: t.setpoint.ntsmc.report.clone(), smc: t.setpoint.smc.report.clone() },
+        ByController { ntsmc: cd(&t.helix.ntsmc), smc: cd(&t.helix.smc) },
+    )
+}
+
+/// Runs everything. `progress` hears one line per group of runs.
+fn run_all(base: &Config, mut progress: impl FnMut(&str)) -> Result<(ReproduceReport, Traces), ConfigError> {
+    let primary = base.position.boundary;
+    progress(&format!("experiments with the {} boundary", primary.function().name()));
+    let traces = experiment_set(base, primary, true)?;
+    let other = primary.other();
+    progress(&format!("experiments with the {} boundary", other.function().name()));
+    let alt = experiment_set(base, other, false)?;
+    let (alt_setpoint, alt_helix) = reports(&alt);
+
+    progress("SMC λ sweep");
+    let rule = Plan::new(variant(base, primary, ControllerKind::Smc, ScenarioKind::Setpoint, false))?.smc_lambda;
+    let mut sweep = Vec::with_capacity(LAMBDA_SCALES.len());
+    for scale in LAMBDA_SCALES {
+        let lambda = rule.map(|l| l * scale);
+        let with_lambda = |s, d| {
+            let mut c = variant(base, primary, ControllerKind::Smc, s, d);
+            c.smc.lambda = Some(lambda);
+            fly(c, false).map(|o| o.report)
+        };
+        sweep.push(LambdaPoint {
+            scale,
+            lambda: Xyz::from(lambda),
+            setpoint: with_lambda(ScenarioKind::Setpoint, false)?,
+            helix_disturbed: with_lambda(ScenarioKind::Helix, true)?,
+        });
+    }
+    let (setpoint, helix) = reports(&traces);
+    let report = ReproduceReport {
+        boundary: primary.function().name(),
+        setpoint,
+        helix,
+        alternate_boundary: ExperimentSet { boundary: other.function().name(), setpoint: alt_setpoint, helix: alt_helix },
+        smc_lambda_sweep: sweep,
+        paper: PaperValues {
+            settling_s: ByController { ntsmc: paper::SETTLING_NTSMC, smc: paper::SETTLING_SMC },
+            helix_ntsmc_rmse_clean_m: paper::RMSE_CLEAN,
+            helix_ntsmc_rmse_disturbed_m: paper::RMSE_DISTURBED,
+            helix_ntsmc_max_err_disturbed_m: paper::MAX_ERR_DISTURBED,
+        },
+    };
+    Ok((report, traces))
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_owned(), |v| format!("{v:.2}"))
+}
+
+fn settling_row(label: &str, r: &SimReport) -> String {
+    let s = r.metrics.settling_s.expect("set-point runs report settling");
+    format!("| {label} | {} | {} | {} | {} |\n", cell(s.x), cell(s.y), cell(s.z), cell(s.total))
+}
+
+fn paper_settling_row(label: &str, v: [f64; 4]) -> String {
+    format!("| {label} | {} | {} | {} | {} |\n", v[0], v[1], v[2], v[3])
+}
+
+fn xyz(v: Option<Xyz>) -> [f64; 3] {
+    v.map_or([f64::NAN; 3], |v| [v.x, v.y, v.z])
+}
+
+/// Table 4 and Table 5 as Markdown, measured beside the paper.
+pub fn tables(r: &ReproduceReport) -> String {
+    let (b, ob) = (r.boundary, r.alternate_boundary.boundary);
+    let mut t = String::new();
+    t.push_str("Table 4: set-point settling time (s), 5 % band, no disturbance\n\n");
+    t.push_str("| run | x | y | z | total |\n|---|---|---|---|---|\n");
+    t.push_str(&settling_row(&format!("NTSMC, measured ({b})"), &r.setpoint.ntsmc));
+    t.push_str(&settling_row(&format!("NTSMC, measured ({ob})"), &r.alternate_boundary.setpoint.ntsmc));
+    t.push_str(&paper_settling_row("NTSMC, paper", r.paper.settling_s.ntsmc));
+    t.push_str(&settling_row(&format!("SMC, measured ({b})"), &r.setpoint.smc));
+    t.push_str(&settling_row(&format!("SMC, measured ({ob})"), &r.alternate_boundary.setpoint.smc));
+    t.push_str(&paper_settling_row("SMC, paper", r.paper.settling_s.smc));
+
+    t.push_str("\nTable 5: helix tracking, NTSMC (m); measured over the whole 30 s run and over t ≥ 5 s\n\n");
+    t.push_str("| run | axis | RMSE clean | RMSE disturbed | max error disturbed |\n|---|---|---|---|---|\n");
+    let mut rows = |label: &str, h: &CleanDisturbed<SimReport>| {
+        let m = (&h.clean.metrics, &h.disturbed.metrics);
+        let whole = (xyz(m.0.rmse_m), xyz(m.1.rmse_m), xyz(m.1.max_err_m));
+        let steady = (xyz(m.0.rmse_steady_m), xyz(m.1.rmse_steady_m), xyz(m.1.max_err_steady_m));
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            let _ = writeln!(t, "| {label}, whole run | {axis} | {:.3} | {:.3} | {:.3} |", whole.0[i], whole.1[i], whole.2[i]);
+        }
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            let _ = writeln!(t, "| {label}, t ≥ 5 s | {axis} | {:.3} | {:.3} | {:.3} |", steady.0[i], steady.1[i], steady.2[i]);
+        }
+    };
+    rows(&format!("NTSMC ({b})"), &r.helix.ntsmc);
+    rows(&format!("NTSMC ({ob})"), &r.alternate_boundary.helix.ntsmc);
+    rows(&format!("SMC ({b})"), &r.helix.smc);
+    for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+        let p = &r.paper;
+        let _ = writeln!(
+            t,
+            "| NTSMC, paper | {axis} | {} | {} | {} |",
+            p.helix_ntsmc_rmse_clean_m[i], p.helix_ntsmc_rmse_disturbed_m[i], p.helix_ntsmc_max_err_disturbed_m[i]
+        );
+    }
+
+    t.push_str("\nSMC λ sweep (multiples of λ = β^(q/p)): set-point settling (s) and disturbed-helix RMSE over t ≥ 5 s (m)\n\n");
+    t.push_str("| scale | λ x, y, z | settling x | y | z | total | RMSE x | y | z |\n|---|---|---|---|---|---|---|---|---|\n");
+    for p in &r.smc_lambda_sweep {
+        let s = p.setpoint.metrics.settling_s.expect("set-point runs report settling");
+        let e = xyz(p.helix_disturbed.metrics.rmse_steady_m);
+        let _ = writeln!(
+            t,
+            "| {} | {:.3}, {:.3}, {:.3} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
+            p.scale, p.lambda.x, p.lambda.y, p.lambda.z, cell(s.x), cell(s.y), cell(s.z), cell(s.total), e[0], e[1], e[2]
+        );
+    }
+    t
+}
+
+/// Errors of a `reproduce` run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReproduceError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("cannot write {path}: {source}")]
+    Write { path: String, source: std::io::Error },
+    #[error("cannot draw a plot: {0}")]
+    Plot(String),
+}
+
+/// Runs everything; with `out`, writes `report.md`, `report.json` and the plots there.
+pub fn reproduce(base: &Config, out: Option<&Path>, progress: impl FnMut(&str)) -> Result<ReproduceReport, ReproduceError> {
+    let (report, traces) = run_all(base, progress)?;
+    if let Some(dir) = out {
+        let write = |name: &str, text: &str| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|source| ReproduceError::Write { path: path.display().to_string(), source })
+        };
+        std::fs::create_dir_all(dir).map_err(|source| ReproduceError::Write { path: dir.display().to_string(), source })?;
+        let pair = |a: &SimOutcome, b: &SimOutcome| -> [(String, crate::sinks::Trace); 2] {
+            [
+                ("NTSMC".to_owned(), a.trace.clone().unwrap_or_default()),
+                ("SMC".to_owned(), b.trace.clone().unwrap_or_default()),
+            ]
+        };
+        let b = report.boundary;
+        for (stem, title, runs) in [
+            ("setpoint", format!("Set-point [5, 5, -5] m ({b})"), pair(&traces.setpoint.ntsmc, &traces.setpoint.smc)),
+            ("helix_clean", format!("Helix, no disturbance ({b})"), pair(&traces.helix.ntsmc.clean, &traces.helix.smc.clean)),
+            (
+                "helix_disturbed",
+                format!("Helix, disturbance ±{} m/s² ({b})", base.disturbance.amplitude),
+                pair(&traces.helix.ntsmc.disturbed, &traces.helix.smc.disturbed),
+            ),
+        ] {
+            let labelled: Vec<Labelled<'_>> = runs.iter().map(|(l, t)| Labelled { label: l, trace: t }).collect();
+            write_run_plots(dir, stem, &title, &labelled).map_err(ReproduceError::Plot)?;
+        }
+        write("report.json", &(serde_json::to_string_pretty(&report).expect("report serialises") + "\n"))?;
+        write("report.md", &markdown(&report, base))?;
+        write("config.toml", &base.to_toml())?;
+    }
+    Ok(report)
+}
+
+fn markdown(r: &ReproduceReport, base: &Config) -> String {
+    let mut md = String::from("# Reproduction of the seed paper's Tables 4 and 5\n\n");
+    md.push_str("Produced by `executive reproduce`: in-process lockstep runs at 1 kHz attitude / 200 Hz position, ");
+    let _ = writeln!(
+        md,
+        "RK4 plant with a {} s step, disturbance seed {}. The paper's columns are its claims, not measurements.\n",
+        base.plant.integration_step_s, base.disturbance.seed
+    );
+    md.push_str(&tables(r));
+    md.push_str("\n## Readings taken (PAPER-NOTES)\n\n");
+    md.push_str("- `sig(x, a) = sgn(x)|x|^a` for every signed power; θ_c from `atan2`, clipped `asin` for φ_c.\n");
+    let _ = writeln!(
+        md,
+        "- Boundary function of the main tables: `{}`; the other one is in the rows marked `({})`.",
+        r.boundary, r.alternate_boundary.boundary
+    );
+    md.push_str("- SMC: `s = ė + λe`, `U = p̈_c − λė − (D+η)φ(s)` with NTSMC's D, η, ε; λ = β^(q/p) unless swept.\n");
+    let (d, v) = (&base.disturbance, &base.vehicle);
+    let _ = writeln!(md, "- Disturbance: uniform acceleration in ±{} m/s² per axis, held {} s, seed {}.", d.amplitude, d.hold_s, d.seed);
+    let _ = writeln!(
+        md,
+        "- Rate PID outputs angular acceleration; torque = J · output. Rotor speeds {}–{} rad/s; T_m = {} s.",
+        v.rotor_speed_min, v.rotor_speed_max, v.motor_time_constant
+    );
+    md.push_str("- Settling: last exit from the ±5 % band of each axis's step; total = the latest axis.\n");
+    md.push_str("\n## Plots\n\n");
+    for stem in ["setpoint", "helix_clean", "helix_disturbed"] {
+        let _ = writeln!(
+            md,
+            "- {stem}: [trajectory]({stem}_trajectory.svg), [error]({stem}_error.svg), [sliding]({stem}_sliding.svg), [commands]({stem}_commands.svg)"
+        );
+    }
+    md.push_str("\n## Configuration\n\n```toml\n");
+    md.push_str(&base.to_toml());
+    md.push_str("```\n");
+    md
+}

@@ -1,0 +1,171 @@
+//! One in-process run, start to finish, and its report: the `sim` subcommand's engine and the
+//! unit that `reproduce` repeats.
+
+use crate::{
+    flight::Flight,
+    plan::Plan,
+    sinks::{FlightMetrics, Trace, TrajectoryDigest, axes},
+};
+use serde::Serialize;
+
+/// Settling time per axis and total (s); `None` ("null") for an axis that never settles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Settling {
+    pub x: Option<f64>,
+    pub y: Option<f64>,
+    pub z: Option<f64>,
+    pub total: Option<f64>,
+}
+
+/// A value per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Xyz {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+impl From<[f64; 3]> for Xyz {
+    fn from([x, y, z]: [f64; 3]) -> Self {
+        Self { x, y, z }
+    }
+}
+
+/// Flight metrics as PAPER-NOTES item 11 defines them: settling for the set-point, error
+/// statistics for the helix.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Metrics {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settling_s: Option<Settling>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rmse_m: Option<Xyz>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rmse_steady_m: Option<Xyz>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_err_m: Option<Xyz>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_err_steady_m: Option<Xyz>,
+    /// The steady window's start (s), for labelling.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steady_from_s: Option<f64>,
+}
+
+/// The `sim --json` object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimReport {
+    pub scenario: &'static str,
+    pub controller: &'static str,
+    /// The boundary function that replaced sgn(s).
+    pub boundary: &'static str,
+    pub disturbance: bool,
+    pub seed: u64,
+    pub duration_s: f64,
+    /// λ per axis, for the SMC.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smc_lambda: Option<Xyz>,
+    pub metrics: Metrics,
+    pub trajectory_digest: String,
+}
+
+/// A finished run: the report, and the trace when one was asked for.
+#[derive(Debug, Clone)]
+pub struct SimOutcome {
+    pub report: SimReport,
+    pub trace: Option<Trace>,
+}
+
+/// Builds the metrics block from what the metrics sink gathered.
+pub fn metrics_of(plan: &Plan, m: &FlightMetrics) -> Metrics {
+    let settling_s = m.settling.as_ref().map(|s| {
+        let (a, total) = s.result();
+        Settling { x: a.x, y: a.y, z: a.z, total }
+    });
+    let helix = settling_s.is_none();
+    let pick = |v: Option<controllers::AxisError<f64>>| v.filter(|_| helix).map(|a| Xyz::from(axes(a)));
+    Metrics {
+        settling_s,
+        rmse_m: pick(m.whole.rmse()),
+        rmse_steady_m: pick(m.steady.rmse()),
+        max_err_m: pick(m.whole.max_abs()),
+        max_err_steady_m: pick(m.steady.max_abs()),
+        steady_from_s: helix.then_some(plan.scenario.steady_from_s),
+    }
+}
+
+/// The report fields that describe what was flown (everything but the results).
+pub fn report_of(plan: &Plan, metrics: Metrics, trajectory_digest: String) -> SimReport {
+    SimReport {
+        scenario: plan.scenario.kind.name(),
+        controller: plan.controller.name(),
+        boundary: plan.position.boundary.name(),
+        disturbance: plan.disturbance.enabled,
+        seed: plan.disturbance.seed,
+        duration_s: plan.duration_s(),
+        smc_lambda: (plan.controller == crate::config::ControllerKind::Smc).then(|| Xyz::from(plan.smc_lambda)),
+        metrics,
+        trajectory_digest,
+    }
+}
+
+/// Flies `plan` in-process, in lockstep, and reports.
+pub fn simulate(plan: &Plan, with_trace: bool) -> SimOutcome {
+    let mut flight = Flight::new(plan);
+    let mut digest = TrajectoryDigest::default();
+    let mut metrics = FlightMetrics::new(plan);
+    let mut trace = if with_trace { Trace::for_plan(plan) } else { Trace::default() };
+    if with_trace {
+        flight.run(&mut (&mut digest, (&mut metrics, &mut trace)));
+    } else {
+        flight.run(&mut (&mut digest, &mut metrics));
+    }
+    SimOutcome {
+        report: report_of(plan, metrics_of(plan, &metrics), digest.hex()),
+        trace: with_trace.then_some(trace),
+    }
+}
+
+fn secs(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_owned(), |s| format!("{s:.3} s"))
+}
+
+/// The readable summary of one run.
+pub fn summary(r: &SimReport) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} | {} ({} boundary) | disturbance {} | seed {} | {} s",
+        r.scenario,
+        r.controller,
+        r.boundary,
+        if r.disturbance { "on" } else { "off" },
+        r.seed,
+        r.duration_s
+    );
+    if let Some(l) = r.smc_lambda {
+        let _ = writeln!(out, "  smc λ           x {:.4}  y {:.4}  z {:.4}", l.x, l.y, l.z);
+    }
+    let m = &r.metrics;
+    if let Some(s) = m.settling_s {
+        let _ = writeln!(
+            out,
+            "  settling (5 %)  x {}  y {}  z {}  total {}",
+            secs(s.x),
+            secs(s.y),
+            secs(s.z),
+            secs(s.total)
+        );
+    }
+    let row = |out: &mut String, label: &str, v: Option<Xyz>| {
+        if let Some(v) = v {
+            let _ = writeln!(out, "  {label:<22} x {:.4}  y {:.4}  z {:.4}", v.x, v.y, v.z);
+        }
+    };
+    let steady = m.steady_from_s.unwrap_or_default();
+    row(&mut out, "RMSE (m), whole run", m.rmse_m);
+    row(&mut out, &format!("RMSE (m), t ≥ {steady} s"), m.rmse_steady_m);
+    row(&mut out, "max |e| (m), whole run", m.max_err_m);
+    row(&mut out, &format!("max |e| (m), t ≥ {steady} s"), m.max_err_steady_m);
+    let _ = writeln!(out, "  trajectory digest {}", r.trajectory_digest);
+    out
+}

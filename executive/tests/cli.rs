@@ -1,0 +1,178 @@
+//! End-to-end tests of the `executive` command line: the real binary, its output and exit codes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn executive(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_executive")).args(args).output().expect("executive runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8(o.stderr.clone()).unwrap()
+}
+
+/// A fresh folder per test under the target directory.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "stderr: {}", stderr(o));
+    serde_json::from_str(&stdout(o)).expect("one JSON object on stdout")
+}
+
+#[test]
+fn sim_json_has_the_contract_fields_and_is_byte_identical_across_runs() {
+    let args = ["sim", "--scenario", "helix", "--controller", "ntsmc", "--disturbance", "--seed", "7", "--duration", "10", "--json"];
+    let (a, b) = (executive(&args), executive(&args));
+    assert_eq!(a.stdout, b.stdout);
+    let v = json(&a);
+    assert_eq!(v["scenario"], "helix");
+    assert_eq!(v["controller"], "ntsmc");
+    assert_eq!(v["disturbance"], true);
+    assert_eq!(v["seed"], 7);
+    assert_eq!(v["duration_s"], 10.0);
+    for key in ["rmse_m", "rmse_steady_m", "max_err_m"] {
+        for axis in ["x", "y", "z"] {
+            assert!(v["metrics"][key][axis].as_f64().unwrap() >= 0.0, "{key}.{axis}");
+        }
+    }
+    let digest = v["trajectory_digest"].as_str().unwrap();
+    assert_eq!(digest.len(), 64);
+    assert!(digest.chars().all(|c| c.is_ascii_hexdigit()));
+}
+
+#[test]
+fn setpoint_json_reports_settling_per_axis_and_total() {
+    let v = json(&executive(&["sim", "--scenario", "setpoint", "--controller", "smc", "--json"]));
+    for axis in ["x", "y", "z", "total"] {
+        assert!(v["metrics"]["settling_s"][axis].is_f64() || v["metrics"]["settling_s"][axis].is_null(), "{axis}");
+    }
+    assert!(v["smc_lambda"]["z"].as_f64().unwrap() > 1.79);
+    // A run too short to settle reports null, not a number.
+    let v = json(&executive(&["sim", "--duration", "1", "--json"]));
+    assert!(v["metrics"]["settling_s"]["total"].is_null());
+}
+
+#[test]
+fn sim_summary_is_readable_and_out_writes_files() {
+    let dir = temp_dir("sim_out");
+    let o = executive(&["sim", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("settling (5 %)") && text.contains("trajectory digest"), "{text}");
+    for f in ["report.json", "config.toml", "trace.csv", "setpoint_trajectory.svg", "setpoint_error.svg", "setpoint_sliding.svg", "setpoint_commands.svg"] {
+        assert!(dir.join(f).metadata().unwrap().len() > 0, "{f}");
+    }
+    let svg = std::fs::read_to_string(dir.join("setpoint_trajectory.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+}
+
+fn config_error(dir: &Path, name: &str, toml: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, toml).unwrap();
+    let o = executive(&["sim", "--config", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+    assert!(o.stdout.is_empty());
+    stderr(&o)
+}
+
+#[test]
+fn malformed_configs_exit_2_naming_the_key() {
+    let dir = temp_dir("bad_configs");
+    let e = config_error(&dir, "unknown.toml", "[vehicle]\nmass = 1.5\nwingspan = 2\n");
+    assert!(e.contains("wingspan"), "{e}");
+    let e = config_error(&dir, "even_p.toml", "[ntsmc.x]\nbeta = 1.1\np = 14\nq = 13\nepsilon = 0.2\nd = 1.0\neta = 0.01\n");
+    assert!(e.contains("`ntsmc.x.p` = 14"), "{e}");
+    let e = config_error(&dir, "ratio.toml", "[ntsmc.z]\nbeta = 2.0\np = 23\nq = 11\nepsilon = 0.1\nd = 5.0\neta = 0.01\n");
+    assert!(e.contains("`ntsmc.z.p`") && e.contains("between 1 and 2"), "{e}");
+    let e = config_error(&dir, "mass.toml", "[vehicle]\nmass = -1.5\n");
+    assert!(e.contains("`vehicle.mass` = -1.5"), "{e}");
+    let e = config_error(&dir, "type.toml", "[vehicle]\nmass = \"heavy\"\n");
+    assert!(e.contains("mass"), "{e}");
+    let e = config_error(&dir, "syntax.toml", "[vehicle\n");
+    assert!(e.contains("syntax.toml"), "{e}");
+    let o = executive(&["sim", "--config", dir.join("missing.toml").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.toml"));
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    assert_eq!(executive(&["sim", "--scenario", "loop"]).status.code(), Some(2));
+    let o = executive(&["sim", "--duration=-3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("scenario.duration_s"));
+}
+
+#[test]
+fn print_default_is_a_config_that_reproduces_the_default_run() {
+    let dir = temp_dir("print_default");
+    let o = executive(&["config", "--print-default"]);
+    assert!(o.status.success());
+    let path = dir.join("default.toml");
+    std::fs::write(&path, &o.stdout).unwrap();
+    let with_file = executive(&["sim", "--duration", "2", "--json", "--config", path.to_str().unwrap()]);
+    let without = executive(&["sim", "--duration", "2", "--json"]);
+    assert_eq!(with_file.stdout, without.stdout);
+}
+
+#[test]
+fn reproduce_prints_both_tables_and_writes_its_report() {
+    let dir = temp_dir("reproduce");
+    let o = executive(&["reproduce", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("Table 4") && text.contains("Table 5") && text.contains("NTSMC, paper"), "{text}");
+    for f in ["report.md", "report.json", "setpoint_trajectory.svg", "helix_disturbed_commands.svg"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    for c in ["ntsmc", "smc"] {
+        assert_eq!(v["setpoint"][c]["controller"], c);
+        assert_eq!(v["helix"][c]["disturbed"]["disturbance"], true);
+        assert_eq!(v["helix"][c]["clean"]["disturbance"], false);
+    }
+    assert_ne!(v["alternate_boundary"]["boundary"], v["boundary"]);
+    assert_eq!(v["smc_lambda_sweep"].as_array().unwrap().len(), 5);
+    assert_eq!(v["paper"]["settling_s"]["ntsmc"][0], 6.2);
+    // The JSON on stdout is the same report.
+    let j = json(&executive(&["reproduce", "--json"]));
+    assert_eq!(j, v);
+}
+
+#[test]
+fn plant_replay_writes_one_state_per_row_after_the_first() {
+    let dir = temp_dir("replay");
+    let input = dir.join("cmd.csv");
+    let hover = (1.5f64 * 9.8 / (4.0 * 1.105e-5)).sqrt();
+    let mut csv = String::from("t,om1,om2,om3,om4\n");
+    for k in 0..=20 {
+        // A short burst on rotor 1 pitches the nose up (positive pitch torque).
+        let o1 = if k < 5 { hover + 50.0 } else { hover };
+        csv.push_str(&format!("{},{o1},{hover},{hover},{hover}\n", f64::from(k) * 0.01));
+    }
+    std::fs::write(&input, csv).unwrap();
+    let out = dir.join("states.csv");
+    let o = executive(&["plant-replay", "--commands", input.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "t,x,y,z,vx,vy,vz,qx,qy,qz,qw,p,q,r,Om1,Om2,Om3,Om4");
+    assert_eq!(lines.len(), 21);
+    let last: Vec<f64> = lines[20].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!((last[0] - 0.2).abs() < 1e-12);
+    assert!(last[12] > 0.0, "pitch rate q > 0 after rotor 1 pushed: {}", last[12]);
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "time,a,b,c,d\n").unwrap();
+    let o = executive(&["plant-replay", "--commands", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("header"));
+}
