@@ -190,7 +190,7 @@ pub fn tables(r: &ReproduceReport) -> String {
     t.push_str(&settling_row(&format!("SMC, measured ({ob})"), &r.alternate_boundary.setpoint.smc));
     t.push_str(&paper_settling_row("SMC, paper", r.paper.settling_s.smc));
 
-    t.push_str("\nTable 5: helix tracking, NTSMC (m); measured over the whole 30 s run and over t ≥ 5 s\n\n");
+    t.push_str("\nTable 5: helix tracking (m), the paper reports the NTSMC only; measured over the whole 30 s run and over t ≥ 5 s\n\n");
     t.push_str("| run | axis | RMSE clean | RMSE disturbed | max error disturbed |\n|---|---|---|---|---|\n");
     let mut rows = |label: &str, h: &CleanDisturbed<SimReport>| {
         let m = (&h.clean.metrics, &h.disturbed.metrics);
@@ -206,6 +206,7 @@ pub fn tables(r: &ReproduceReport) -> String {
     rows(&format!("NTSMC ({b})"), &r.helix.ntsmc);
     rows(&format!("NTSMC ({ob})"), &r.alternate_boundary.helix.ntsmc);
     rows(&format!("SMC ({b})"), &r.helix.smc);
+    rows(&format!("SMC ({ob})"), &r.alternate_boundary.helix.smc);
     for (i, axis) in ["x", "y", "z"].iter().enumerate() {
         let p = &r.paper;
         let _ = writeln!(
