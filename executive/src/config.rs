@@ -24,6 +24,8 @@ pub struct Config {
     pub attitude: AttitudeConfig,
     pub scenario: ScenarioConfig,
     pub disturbance: DisturbanceConfig,
+    pub realtime: RealtimeConfig,
+    pub lockstep: LockstepConfig,
 }
 
 /// Table 1, plus the rotor limits the paper leaves out.
@@ -78,11 +80,74 @@ pub struct ScheduleConfig {
     pub attitude_period_us: u32,
     /// Position task period (µs): a whole multiple of the attitude period.
     pub position_period_us: u32,
+    /// Relative deadlines (µs). In real time the rotor command must reach the plant before its
+    /// next tick, one period after the state it was computed from.
+    pub attitude_deadline_us: u32,
+    pub position_deadline_us: u32,
 }
 
 impl Default for ScheduleConfig {
     fn default() -> Self {
-        Self { attitude_period_us: 1000, position_period_us: 5000 }
+        Self { attitude_period_us: 1000, position_period_us: 5000, attitude_deadline_us: 500, position_deadline_us: 500 }
+    }
+}
+
+/// Real-time set-up of `executive run --mode realtime`. Each step is reported as granted or
+/// refused; a refusal degrades with a warning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RealtimeConfig {
+    /// SCHED_FIFO priority of the executive's dispatcher thread, 1–99 (0: stay SCHED_OTHER).
+    pub priority: i32,
+    /// CPU the dispatcher is pinned to (−1: not pinned).
+    pub cpu: i32,
+    /// The same for the plant and the disturbance generator.
+    pub participant_priority: i32,
+    pub participant_cpu: i32,
+    /// mlockall every process of the run.
+    pub lock_memory: bool,
+    /// Hold /dev/cpu_dma_latency at 0 during the run (keeps the CPUs out of deep idle).
+    pub cpu_dma_latency: bool,
+    /// Finish each sleep with a spin of this many µs (0: sleep only).
+    pub spin_us: u32,
+    /// The executive's frames start this long after the plant's ticks (µs), so each frame finds
+    /// the state of its own cycle.
+    pub release_offset_us: u32,
+    pub overrun_policy: crate::dispatch::OverrunPolicy,
+    /// Real time: a plant that publishes nothing new for this long is declared lost (ms).
+    pub plant_silence_ms: u32,
+}
+
+impl Default for RealtimeConfig {
+    fn default() -> Self {
+        Self {
+            priority: 80,
+            cpu: 1,
+            participant_priority: 80,
+            participant_cpu: 0,
+            lock_memory: true,
+            cpu_dma_latency: true,
+            spin_us: 0,
+            release_offset_us: 500,
+            overrun_policy: crate::dispatch::OverrunPolicy::Skip,
+            plant_silence_ms: 20,
+        }
+    }
+}
+
+/// Hand-off limits of multi-process runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LockstepConfig {
+    /// Lockstep: longest wait for a participant's sample in one tick (ms).
+    pub hand_off_timeout_ms: u32,
+    /// Both modes: longest wait for the participants to join (ms).
+    pub join_timeout_ms: u32,
+}
+
+impl Default for LockstepConfig {
+    fn default() -> Self {
+        Self { hand_off_timeout_ms: 2000, join_timeout_ms: 10_000 }
     }
 }
 

@@ -4,10 +4,13 @@
 
 pub mod cli;
 pub mod config;
+pub mod dispatch;
 pub mod flight;
 pub mod plan;
 pub mod plots;
 pub mod replay;
 pub mod reproduce;
+pub mod schedule;
 pub mod sim;
 pub mod sinks;
+pub mod timing;

@@ -7,6 +7,7 @@ use crate::config::{BoundaryKind, Config, ControllerKind, NtsmcAxisConfig, Scena
 use controllers::{
     AttitudeController, AxisGains, Extraction, Mixer, NtsmcAxis, PositionController, PositionLaw, Reference, SmcAxis,
 };
+use crate::schedule::{ScheduleTable, TaskSpec};
 use plant::{Airframe, Vec3};
 
 /// A configuration value that cannot be flown.
@@ -45,6 +46,10 @@ pub struct DisturbancePlan {
     pub seed: u64,
 }
 
+/// Task ids in the schedule table.
+pub const POSITION_TASK: usize = 0;
+pub const ATTITUDE_TASK: usize = 1;
+
 /// A validated run: typed parameters, tick counts, and the configuration it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -63,6 +68,8 @@ pub struct Plan {
     pub disturbance: DisturbancePlan,
     /// λ per axis when the controller is the SMC.
     pub smc_lambda: [f64; 3],
+    /// The static schedule of the position and attitude tasks.
+    pub schedule: ScheduleTable,
 }
 
 fn positive(key: &str, v: f64) -> Result<f64, ConfigError> {
@@ -259,6 +266,64 @@ impl Plan {
             }
         };
 
+        let deadline = |key: &str, v: u32, period: u32| {
+            if v == 0 || v > period {
+                Err(invalid(key, v, format!("must be positive and at most the task's period ({period} µs)")))
+            } else {
+                Ok(v)
+            }
+        };
+        let attitude_deadline = deadline("schedule.attitude_deadline_us", s.attitude_deadline_us, s.attitude_period_us)?;
+        let position_deadline = deadline("schedule.position_deadline_us", s.position_deadline_us, s.position_period_us)?;
+        let r = &config.realtime;
+        for (key, p) in [("realtime.priority", r.priority), ("realtime.participant_priority", r.participant_priority)] {
+            if !(0..=99).contains(&p) {
+                return Err(invalid(key, p, "must be 0 (SCHED_OTHER) or a SCHED_FIFO priority 1-99"));
+            }
+        }
+        for (key, c) in [("realtime.cpu", r.cpu), ("realtime.participant_cpu", r.participant_cpu)] {
+            if c < -1 {
+                return Err(invalid(key, c, "must be a CPU number, or -1 for no pinning"));
+            }
+        }
+        if r.release_offset_us >= s.attitude_period_us {
+            return Err(invalid("realtime.release_offset_us", r.release_offset_us, "must be less than the attitude period"));
+        }
+        if r.spin_us >= s.attitude_period_us {
+            return Err(invalid("realtime.spin_us", r.spin_us, "must be less than the attitude period"));
+        }
+        if r.plant_silence_ms == 0 {
+            return Err(invalid("realtime.plant_silence_ms", 0, "must be positive"));
+        }
+        let l = &config.lockstep;
+        if l.hand_off_timeout_ms == 0 {
+            return Err(invalid("lockstep.hand_off_timeout_ms", 0, "must be positive"));
+        }
+        if l.join_timeout_ms == 0 {
+            return Err(invalid("lockstep.join_timeout_ms", 0, "must be positive"));
+        }
+        // Budgets are the utilisation check's worst-case execution times: generous multiples of
+        // what the benchmarks measure (about 0.1 µs for each step).
+        let schedule = ScheduleTable::new(vec![
+            TaskSpec {
+                name: "position",
+                period_us: s.position_period_us,
+                offset_us: 0,
+                deadline_us: position_deadline,
+                order: 0,
+                budget_us: 50,
+            },
+            TaskSpec {
+                name: "attitude",
+                period_us: s.attitude_period_us,
+                offset_us: 0,
+                deadline_us: attitude_deadline,
+                order: 1,
+                budget_us: 50,
+            },
+        ])
+        .map_err(|e| invalid("schedule", format!("{:?}", (s.attitude_period_us, s.position_period_us)), e.to_string()))?;
+
         let d = &config.disturbance;
         let amplitude = non_negative("disturbance.amplitude", d.amplitude)?;
         let hold = positive("disturbance.hold_s", d.hold_s)?;
@@ -278,6 +343,7 @@ impl Plan {
             scenario: ScenarioPlan { kind: sc.kind, reference, start, ticks, steady_from_s, settling_band },
             disturbance: DisturbancePlan { enabled: d.enabled, amplitude, hold_ticks, seed: d.seed },
             smc_lambda,
+            schedule,
             config,
         })
     }
@@ -364,6 +430,23 @@ mod tests {
         assert_eq!(err(|c| c.position.thrust_max = 10.0).key, "position.thrust_max");
         assert_eq!(err(|c| c.position.max_tilt_deg = 95.0).key, "position.max_tilt_deg");
         assert_eq!(err(|c| c.scenario.duration_s = 0.0).key, "scenario.duration_s");
+    }
+
+    #[test]
+    fn real_time_settings_are_checked() {
+        assert_eq!(err(|c| c.realtime.priority = 120).key, "realtime.priority");
+        assert_eq!(err(|c| c.realtime.cpu = -3).key, "realtime.cpu");
+        assert_eq!(err(|c| c.realtime.release_offset_us = 1000).key, "realtime.release_offset_us");
+        assert_eq!(err(|c| c.schedule.attitude_deadline_us = 1500).key, "schedule.attitude_deadline_us");
+        assert_eq!(err(|c| c.lockstep.hand_off_timeout_ms = 0).key, "lockstep.hand_off_timeout_ms");
+    }
+
+    #[test]
+    fn the_schedule_is_built_with_position_first() {
+        let p = Plan::new(Config::default()).unwrap();
+        assert_eq!(p.schedule.frame(0), &[POSITION_TASK, ATTITUDE_TASK]);
+        assert_eq!(p.schedule.frame(1), &[ATTITUDE_TASK]);
+        assert_eq!(p.schedule.major_us(), 5000);
     }
 
     #[test]

@@ -1,0 +1,240 @@
+//! Payload types. All are plain `#[repr(C)]` data, `Copy`, with explicit padding, so a sample is
+//! the same bytes in every process. Times are nanoseconds: `*_ns` stamps are CLOCK_MONOTONIC
+//! (system-wide, comparable across processes); `time_ns` is the run's own time (cycle × period).
+
+use iceoryx2::prelude::*;
+
+/// Marks "no cycle" in cycle-id fields.
+pub const NO_CYCLE: u64 = u64::MAX;
+
+/// The plant's state at one cycle (NED, FRD body rates, quaternion body→world scalar last).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::PlantState")]
+pub struct PlantStateMsg {
+    pub cycle: u64,
+    pub time_ns: u64,
+    /// When the plant published this sample.
+    pub published_ns: u64,
+    /// Cycle id of the rotor command applied over the step that led here ([`NO_CYCLE`] if none).
+    pub applied_command_cycle: u64,
+    /// Sensor-to-actuator latency of that command: from the plant publishing the state the
+    /// command was computed from to the plant taking the command (0 if none).
+    pub applied_command_latency_ns: u64,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    pub attitude: [f64; 4],
+    pub body_rates: [f64; 3],
+    pub rotor_speeds: [f64; 4],
+}
+
+/// The disturbance acceleration (m/s², NED), held from `cycle` until the next sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Disturbance")]
+pub struct DisturbanceMsg {
+    pub cycle: u64,
+    pub published_ns: u64,
+    pub acceleration: [f64; 3],
+}
+
+/// The position task's output: the attitude task's setpoint.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::AttitudeSetpoint")]
+pub struct AttitudeSetpointMsg {
+    /// Cycle id of the state it was computed from.
+    pub cycle: u64,
+    pub published_ns: u64,
+    /// Collective thrust (N) and Euler angle commands (rad).
+    pub thrust: f64,
+    pub roll: f64,
+    pub pitch: f64,
+    pub yaw: f64,
+    /// Sliding variables and commanded acceleration, for telemetry and plots.
+    pub sliding: [f64; 3],
+    pub accel_cmd: [f64; 3],
+}
+
+/// Rotor speed commands (rad/s), computed from the state of `cycle`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::RotorCommand")]
+pub struct RotorCommandMsg {
+    pub cycle: u64,
+    /// `published_ns` of the state it was computed from, so the plant can time the loop.
+    pub state_published_ns: u64,
+    pub published_ns: u64,
+    pub rotor_speeds: [f64; 4],
+    pub saturated: u32,
+    pub _pad: u32,
+}
+
+/// What the executive tells its participants.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Control")]
+pub struct ControlMsg {
+    pub kind: u32,
+    pub _pad: u32,
+    /// Lockstep: the cycle released. Real time: unused.
+    pub cycle: u64,
+    /// Real time: CLOCK_MONOTONIC instant of cycle 0, the run's shared epoch.
+    pub epoch_ns: u64,
+}
+
+impl ControlMsg {
+    /// Lockstep release of `cycle`: the plant advances to it, the disturbance generator draws if due.
+    pub const TICK: u32 = 1;
+    /// Real time: start, with cycle 0 at `epoch_ns`.
+    pub const START: u32 = 2;
+    /// End of run: participants stop and exit.
+    pub const STOP: u32 = 3;
+
+    pub fn tick(cycle: u64) -> Self {
+        Self { kind: Self::TICK, cycle, ..Default::default() }
+    }
+    pub fn start(epoch_ns: u64) -> Self {
+        Self { kind: Self::START, epoch_ns, ..Default::default() }
+    }
+    pub fn stop() -> Self {
+        Self { kind: Self::STOP, ..Default::default() }
+    }
+}
+
+/// Which participant a message is from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Role {
+    Plant = 1,
+    Disturbance = 2,
+}
+
+impl Role {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Plant => "plant",
+            Self::Disturbance => "disturbance",
+        }
+    }
+
+    pub fn from_u32(v: u32) -> Option<Self> {
+        match v {
+            1 => Some(Self::Plant),
+            2 => Some(Self::Disturbance),
+            _ => None,
+        }
+    }
+}
+
+/// A participant announcing itself, with the real-time settings it was granted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Join")]
+pub struct JoinMsg {
+    pub role: u32,
+    pub pid: u32,
+    /// Bit set of [`JoinMsg::FIFO`], [`JoinMsg::PINNED`], [`JoinMsg::MLOCKED`].
+    pub granted: u32,
+    /// SCHED_FIFO priority granted (0: none) and CPU pinned to (−1: none).
+    pub priority: i32,
+    pub cpu: i32,
+    pub _pad: u32,
+}
+
+impl JoinMsg {
+    pub const FIFO: u32 = 1;
+    pub const PINNED: u32 = 2;
+    pub const MLOCKED: u32 = 4;
+}
+
+/// Run modes.
+pub mod mode {
+    pub const LOCKSTEP: u32 = 1;
+    pub const REALTIME: u32 = 2;
+}
+
+/// Everything a participant needs to play its part, published once (with history) by the
+/// executive so a participant started by hand gets it when it joins.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::RunSpec")]
+pub struct RunSpecMsg {
+    /// [`mode::LOCKSTEP`] or [`mode::REALTIME`].
+    pub mode: u32,
+    pub disturbance_enabled: u32,
+    /// The plant's tick (= the attitude period) and the number of ticks in the run.
+    pub tick_ns: u64,
+    pub ticks: u64,
+    pub integration_step_s: f64,
+    /// Airframe: m, g, d, k_T, k_Q, J (x, y, z), T_m, Ω_min, Ω_max.
+    pub mass: f64,
+    pub gravity: f64,
+    pub arm_length: f64,
+    pub thrust_coeff: f64,
+    pub drag_coeff: f64,
+    pub inertia: [f64; 3],
+    pub motor_time_constant: f64,
+    pub rotor_speed_min: f64,
+    pub rotor_speed_max: f64,
+    /// Where the vehicle starts, hovering at rest (NED).
+    pub start_position: [f64; 3],
+    pub disturbance_amplitude: f64,
+    pub disturbance_seed: u64,
+    pub disturbance_hold_ticks: u32,
+    /// Real-time settings for the participants: SCHED_FIFO priority (0: none), CPU (−1: none),
+    /// mlockall (0/1).
+    pub participant_priority: i32,
+    pub participant_cpu: i32,
+    pub lock_memory: u32,
+}
+
+/// One release of one task, as timed by the executive.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::TaskTiming")]
+pub struct TaskTimingMsg {
+    /// Index of the task in the schedule's task set.
+    pub task: u32,
+    /// Bit set of [`TaskTimingMsg::DEADLINE_MISS`], [`TaskTimingMsg::OVERRUN`],
+    /// [`TaskTimingMsg::SKIPPED`].
+    pub flags: u32,
+    /// Release count of this task (0, 1, …) and the minor frame it belongs to.
+    pub release: u64,
+    pub frame: u64,
+    pub release_ns: u64,
+    pub start_ns: u64,
+    pub end_ns: u64,
+    pub deadline_ns: u64,
+}
+
+impl TaskTimingMsg {
+    pub const DEADLINE_MISS: u32 = 1;
+    pub const OVERRUN: u32 = 2;
+    pub const SKIPPED: u32 = 4;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn payload_sizes_are_what_the_layout_says() {
+        // No implicit padding: the size is the sum of the fields.
+        assert_eq!(size_of::<PlantStateMsg>(), 5 * 8 + 17 * 8);
+        assert_eq!(size_of::<DisturbanceMsg>(), 2 * 8 + 3 * 8);
+        assert_eq!(size_of::<AttitudeSetpointMsg>(), 2 * 8 + 4 * 8 + 6 * 8);
+        assert_eq!(size_of::<RotorCommandMsg>(), 3 * 8 + 4 * 8 + 8);
+        assert_eq!(size_of::<ControlMsg>(), 24);
+        assert_eq!(size_of::<JoinMsg>(), 24);
+        assert_eq!(size_of::<TaskTimingMsg>(), 56);
+    }
+
+    #[test]
+    fn roles_round_trip() {
+        for r in [Role::Plant, Role::Disturbance] {
+            assert_eq!(Role::from_u32(r as u32), Some(r));
+        }
+        assert_eq!(Role::from_u32(9), None);
+    }
+}

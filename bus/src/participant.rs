@@ -1,0 +1,118 @@
+//! What every participant does to join a run: open its node, wait for the run's spec, apply the
+//! real-time settings the spec asks for, and announce itself until the executive releases it.
+
+use crate::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
+use crate::port::{Bus, BusError, Pub, RunId, Sub, latest, send};
+use crate::rt;
+use crate::topic::Topic;
+use crate::wait::Backoff;
+use std::time::Duration;
+
+/// Failures of a participant.
+#[derive(Debug, thiserror::Error)]
+pub enum ParticipantError {
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    #[error("no run spec for run `{run}` within {waited:?}: is `executive run --run {run}` running?")]
+    NoSpec { run: String, waited: Duration },
+    #[error("the executive did not release us within {0:?}")]
+    NotReleased(Duration),
+    #[error("the executive went quiet: no control message for {0:?}")]
+    ExecutiveQuiet(Duration),
+    #[error("protocol: {0}")]
+    Protocol(String),
+}
+
+/// A participant that found its run.
+#[derive(Debug)]
+pub struct Joined {
+    pub bus: Bus,
+    pub spec: RunSpecMsg,
+    pub control: Sub<ControlMsg>,
+    pub grants: Vec<rt::Grant>,
+    role: Role,
+    announce: Pub<JoinMsg>,
+    join: JoinMsg,
+}
+
+/// Opens `role`'s node in `run` and waits up to `timeout` for the run spec; applies the spec's
+/// real-time settings (real-time runs only).
+pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, ParticipantError> {
+    let bus = Bus::new(run, role.name())?;
+    let spec_sub = bus.subscriber::<RunSpecMsg>(Topic::RunSpec)?;
+    let control = bus.subscriber::<ControlMsg>(Topic::Control)?;
+    let announce = bus.publisher::<JoinMsg>(Topic::Join)?;
+    let mut backoff = Backoff::new(timeout);
+    let spec = loop {
+        if let Some(spec) = latest(&spec_sub) {
+            break spec;
+        }
+        if !backoff.pause() {
+            return Err(ParticipantError::NoSpec { run: run.to_string(), waited: backoff.waited() });
+        }
+    };
+    let mut join = JoinMsg { role: role as u32, pid: std::process::id(), cpu: -1, ..Default::default() };
+    let mut grants = Vec::new();
+    if spec.mode == mode::REALTIME {
+        if spec.participant_cpu >= 0 {
+            let g = rt::pin_to_cpu(spec.participant_cpu as usize);
+            if g.granted {
+                join.granted |= JoinMsg::PINNED;
+                join.cpu = spec.participant_cpu;
+            }
+            grants.push(g);
+        }
+        if spec.participant_priority > 0 {
+            let g = rt::set_fifo(spec.participant_priority);
+            if g.granted {
+                join.granted |= JoinMsg::FIFO;
+                join.priority = spec.participant_priority;
+            }
+            grants.push(g);
+        }
+        if spec.lock_memory != 0 {
+            let g = rt::lock_memory(256 * 1024);
+            if g.granted {
+                join.granted |= JoinMsg::MLOCKED;
+            }
+            grants.push(g);
+        }
+        grants.push(rt::set_timer_slack(1));
+    }
+    Ok(Joined { bus, spec, control, grants, role, announce, join })
+}
+
+impl Joined {
+    /// Announces this participant (its ports must exist by now) until the executive's first
+    /// control message, which it returns.
+    pub fn announce_until_released(&self, timeout: Duration) -> Result<ControlMsg, ParticipantError> {
+        let mut backoff = Backoff::new(timeout);
+        let mut next_announce = 0;
+        loop {
+            if let Some(first) = self.control.receive().ok().flatten() {
+                return Ok(*first);
+            }
+            let now = crate::time::now_ns();
+            if now >= next_announce {
+                send(&self.announce, self.join);
+                next_announce = now + 5_000_000;
+            }
+            if !backoff.pause() {
+                return Err(ParticipantError::NotReleased(backoff.waited()));
+            }
+        }
+    }
+
+    pub fn role(&self) -> Role {
+        self.role
+    }
+
+    /// Warnings for the settings that were refused, one line each.
+    pub fn refusals(&self) -> Vec<String> {
+        self.grants
+            .iter()
+            .filter(|g| !g.granted)
+            .map(|g| format!("{}: {} {} refused: {}", self.role.name(), g.setting, g.requested, g.detail))
+            .collect()
+    }
+}

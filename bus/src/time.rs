@@ -1,0 +1,69 @@
+//! CLOCK_MONOTONIC: stamps and absolute-deadline sleeps.
+//!
+//! Stamps read the clock through the vDSO (no system call). Sleeps are `clock_nanosleep` with
+//! `TIMER_ABSTIME`, as cyclictest does: a late wake-up does not shift later releases, so jitter
+//! never accumulates into drift.
+
+/// Now, in nanoseconds of CLOCK_MONOTONIC.
+#[inline]
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+    }
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (returns at once if it has passed).
+/// Restarts after signals, so only the deadline ends it.
+#[inline]
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec { tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t, tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long };
+    loop {
+        // SAFETY: `ts` is a valid timespec; the remainder pointer may be null with TIMER_ABSTIME.
+        #[allow(unsafe_code)]
+        let rc = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Sleeps until `spin_ns` before the deadline, then spins to it: the sleep absorbs most of the
+/// wait, the spin hides the kernel's wake-up latency (when it is smaller than `spin_ns`).
+#[inline]
+pub fn wait_until_ns(deadline_ns: u64, spin_ns: u64) {
+    if spin_ns == 0 {
+        return sleep_until_ns(deadline_ns);
+    }
+    sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
+    while now_ns() < deadline_ns {
+        std::hint::spin_loop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn absolute_sleep_never_returns_early() {
+        for _ in 0..20 {
+            let deadline = now_ns() + 200_000;
+            sleep_until_ns(deadline);
+            assert!(now_ns() >= deadline);
+        }
+        let deadline = now_ns() + 300_000;
+        wait_until_ns(deadline, 100_000);
+        assert!(now_ns() >= deadline);
+    }
+
+    #[test]
+    fn a_past_deadline_returns_at_once() {
+        let t = now_ns();
+        sleep_until_ns(t.saturating_sub(1_000_000));
+        assert!(now_ns() - t < 50_000_000, "returned within 50 ms even on a loaded machine");
+    }
+}

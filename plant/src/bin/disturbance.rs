@@ -1,0 +1,108 @@
+//! `disturbance`: the seeded wind generator as a participant of a run.
+//!
+//! It draws from the same [`DisturbanceModel`] as the in-process loop, at the same cycles (every
+//! hold period), so a lockstep run reproduces the in-process one exactly. Lockstep: it sleeps on
+//! an event until the executive wakes it on a tick where a draw is due. Real time: it publishes on
+//! its own absolute clock, every hold period from the run's epoch. With the disturbance disabled
+//! it publishes zeros on the same cycles, so the protocol is the same either way.
+
+use bus::msg::{ControlMsg, DisturbanceMsg, Role, mode};
+use bus::participant::{Joined, ParticipantError, join};
+use bus::port::{Pub, send};
+use bus::time::{now_ns, sleep_until_ns};
+use bus::{RunId, Topic};
+use clap::Parser;
+use plant::DisturbanceModel;
+use std::time::Duration;
+
+#[derive(Debug, Parser)]
+#[command(name = "disturbance", about = "The seeded disturbance generator, a participant of an executive run")]
+struct Args {
+    /// Name of the run to join.
+    #[arg(long)]
+    run: String,
+    /// How long to wait for the run's executive (s).
+    #[arg(long, default_value_t = 60.0)]
+    wait: f64,
+}
+
+struct Generator {
+    model: Option<DisturbanceModel>,
+    hold_ticks: u64,
+    publisher: Pub<DisturbanceMsg>,
+}
+
+impl Generator {
+    fn publish(&mut self, cycle: u64) {
+        let acceleration = self.model.as_mut().map_or([0.0; 3], |m| m.draw().into());
+        send(&self.publisher, DisturbanceMsg { cycle, published_ns: now_ns(), acceleration });
+    }
+}
+
+/// How long the generator waits for the executive in lockstep before giving up.
+const QUIET: Duration = Duration::from_secs(10);
+
+fn lockstep(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
+    let wake = joined.bus.listener(Topic::DisturbanceWake)?;
+    let mut pending = Some(first);
+    let mut quiet_since = now_ns();
+    loop {
+        while let Some(c) = pending.take().or_else(|| joined.control.receive().ok().flatten().map(|s| *s)) {
+            quiet_since = now_ns();
+            match c.kind {
+                ControlMsg::STOP => return Ok(()),
+                ControlMsg::TICK if c.cycle % generator.hold_ticks == 0 => generator.publish(c.cycle),
+                _ => {}
+            }
+        }
+        if now_ns() - quiet_since > QUIET.as_nanos() as u64 {
+            return Err(ParticipantError::ExecutiveQuiet(QUIET));
+        }
+        let _ = wake.timed_wait(|_| {}, Duration::from_millis(50));
+    }
+}
+
+fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
+    if first.kind != ControlMsg::START {
+        return if first.kind == ControlMsg::STOP { Ok(()) } else { Err(ParticipantError::Protocol("real time must begin with START".into())) };
+    }
+    let period = generator.hold_ticks * joined.spec.tick_ns;
+    let ticks = joined.spec.ticks + 10_000;
+    let mut k = 0;
+    while k * generator.hold_ticks <= ticks {
+        sleep_until_ns(first.epoch_ns + k * period);
+        if bus::port::latest(&joined.control).is_some_and(|c| c.kind == ControlMsg::STOP) {
+            return Ok(());
+        }
+        generator.publish(k * generator.hold_ticks);
+        k += 1;
+    }
+    Err(ParticipantError::ExecutiveQuiet(QUIET))
+}
+
+fn run(args: &Args) -> Result<(), ParticipantError> {
+    let run = RunId::new(&args.run)?;
+    let joined = join(&run, Role::Disturbance, Duration::from_secs_f64(args.wait.max(0.0)))?;
+    for warning in joined.refusals() {
+        eprintln!("disturbance: warning: {warning}");
+    }
+    let spec = joined.spec;
+    let mut generator = Generator {
+        model: (spec.disturbance_enabled != 0).then(|| DisturbanceModel::new(spec.disturbance_seed, spec.disturbance_amplitude)),
+        hold_ticks: u64::from(spec.disturbance_hold_ticks.max(1)),
+        publisher: joined.bus.publisher(Topic::Disturbance)?,
+    };
+    let first = joined.announce_until_released(Duration::from_secs_f64(args.wait.max(0.0)))?;
+    match spec.mode {
+        mode::LOCKSTEP => lockstep(&joined, &mut generator, first),
+        _ => realtime(&joined, &mut generator, first),
+    }
+}
+
+fn main() {
+    let args = Args::parse();
+    if let Err(e) = run(&args) {
+        eprintln!("disturbance: error: {e}");
+        std::process::exit(1);
+    }
+}
