@@ -3,6 +3,9 @@
 
 use crate::{
     config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
+    jitter,
+    run::{Mode, RunOptions, report::{RunReport, summary as run_summary}},
+    sim::SimReport,
     plan::Plan,
     plots::{Labelled, write_run_plots},
     replay::{ReplayError, replay},
@@ -25,6 +28,9 @@ pub struct Cli {
 pub enum Command {
     /// Fly one scenario in-process, in lockstep virtual time, and report its metrics.
     Sim(SimArgs),
+    /// Fly one scenario across processes (plant, disturbance generator, executive) over
+    /// iceoryx2, in lockstep or in real time, timing every release.
+    Run(RunArgs),
     /// Both experiments of the paper for both controllers and both boundary functions, with the
     /// SMC's λ sweep; prints Tables 4 and 5 beside the paper's values.
     Reproduce(ReproduceArgs),
@@ -34,8 +40,9 @@ pub enum Command {
     Config(ConfigArgs),
 }
 
+/// What to fly: shared by `sim` and `run`.
 #[derive(Debug, Args)]
-pub struct SimArgs {
+pub struct FlightArgs {
     #[arg(long, value_enum)]
     pub scenario: Option<ScenarioKind>,
     #[arg(long, value_enum)]
@@ -52,12 +59,41 @@ pub struct SimArgs {
     /// TOML configuration file (see `executive config --print-default`).
     #[arg(long)]
     pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    #[command(flatten)]
+    pub flight: FlightArgs,
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
     /// Write report.json, config.toml, trace.csv and plots to this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Lockstep virtual time, or real time on CLOCK_MONOTONIC.
+    #[arg(long, value_enum, default_value_t = Mode::Realtime)]
+    pub mode: Mode,
+    #[command(flatten)]
+    pub flight: FlightArgs,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Write report.json, config.toml, trace.csv, plots, a cyclictest-style histogram.txt and
+    /// jitter.svg to this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Name of the run (its service prefix); participants started by hand join it with
+    /// `plant --run NAME` and `disturbance --run NAME`.
+    #[arg(long)]
+    pub run: Option<String>,
+    /// Do not start the participants; wait for ones started by hand.
+    #[arg(long)]
+    pub attach: bool,
 }
 
 #[derive(Debug, Args)]
@@ -144,7 +180,8 @@ fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
     write().map_err(|e| failed(path, e))
 }
 
-fn run_sim(args: SimArgs) -> Result<(), CliError> {
+/// The configuration with the command line's overrides, validated.
+fn plan_of(args: &FlightArgs) -> Result<Plan, CliError> {
     let mut config = load_config(args.config.as_deref())?;
     if let Some(s) = args.scenario {
         config.scenario.kind = s;
@@ -161,7 +198,23 @@ fn run_sim(args: SimArgs) -> Result<(), CliError> {
     if let Some(d) = args.duration {
         config.scenario.duration_s = d;
     }
-    let plan = Plan::new(config).map_err(|e| CliError::Input(e.to_string()))?;
+    Plan::new(config).map_err(|e| CliError::Input(e.to_string()))
+}
+
+/// Writes what every run folder holds: report.json, config.toml, trace.csv and the flight plots.
+fn write_flight_outputs(dir: &Path, plan: &Plan, json: &str, r: &SimReport, trace: &Trace) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| failed(dir, e))?;
+    write_file(&dir.join("report.json"), &format!("{json}\n"))?;
+    write_file(&dir.join("config.toml"), &plan.config.to_toml())?;
+    write_trace_csv(&dir.join("trace.csv"), trace)?;
+    let title = format!("{} / {} ({})", r.scenario, r.controller, r.boundary);
+    write_run_plots(dir, r.scenario, &title, &[Labelled { label: r.controller, trace }])
+        .map_err(|e| CliError::Failed(format!("cannot draw a plot: {e}")))?;
+    Ok(())
+}
+
+fn run_sim(args: SimArgs) -> Result<i32, CliError> {
+    let plan = plan_of(&args.flight)?;
     let outcome = simulate(&plan, args.out.is_some());
     let json = serde_json::to_string(&outcome.report).expect("report serialises");
     if args.json {
@@ -170,22 +223,48 @@ fn run_sim(args: SimArgs) -> Result<(), CliError> {
         print!("{}", summary(&outcome.report));
     }
     if let (Some(dir), Some(trace)) = (&args.out, &outcome.trace) {
-        std::fs::create_dir_all(dir).map_err(|e| failed(dir, e))?;
-        write_file(&dir.join("report.json"), &(json + "\n"))?;
-        write_file(&dir.join("config.toml"), &plan.config.to_toml())?;
-        write_trace_csv(&dir.join("trace.csv"), trace)?;
-        let r = &outcome.report;
-        let title = format!("{} / {} ({})", r.scenario, r.controller, r.boundary);
-        write_run_plots(dir, r.scenario, &title, &[Labelled { label: r.controller, trace }])
-            .map_err(|e| CliError::Failed(format!("cannot draw a plot: {e}")))?;
+        write_flight_outputs(dir, &plan, &json, &outcome.report, trace)?;
         if !args.json {
             println!("  wrote report.json, config.toml, trace.csv and plots to {}", dir.display());
         }
     }
-    Ok(())
+    Ok(0)
 }
 
-fn run_reproduce(args: ReproduceArgs) -> Result<(), CliError> {
+fn run_run(args: RunArgs) -> Result<i32, CliError> {
+    let plan = plan_of(&args.flight)?;
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach };
+    if !args.json {
+        eprintln!(
+            "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
+            args.mode.name(),
+            plan.duration_s(),
+            plan.scenario.kind.name(),
+            plan.controller.name()
+        );
+    }
+    let outcome = crate::run::run(&plan, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
+    let report = RunReport::new(&plan, &outcome);
+    let json = serde_json::to_string(&report).expect("report serialises");
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", run_summary(&report));
+    }
+    if let Some(dir) = &args.out {
+        write_flight_outputs(dir, &plan, &json, &report.flight, &outcome.dispatch.trace)?;
+        jitter::write_histogram(&dir.join("histogram.txt"), &outcome.dispatch.timing, &plan)
+            .map_err(|e| failed(&dir.join("histogram.txt"), e))?;
+        jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &plan)
+            .map_err(|e| CliError::Failed(format!("cannot draw jitter.svg: {e}")))?;
+        if !args.json {
+            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt and jitter.svg to {}", dir.display());
+        }
+    }
+    Ok(report.exit_code())
+}
+
+fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     let config = load_config(args.config.as_deref())?;
     let started = std::time::Instant::now();
     let report = reproduce(&config, args.out.as_deref(), |step| eprintln!("reproduce: {step} ...")).map_err(|e| match e {
@@ -201,10 +280,10 @@ fn run_reproduce(args: ReproduceArgs) -> Result<(), CliError> {
     if let Some(dir) = &args.out {
         eprintln!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
     }
-    Ok(())
+    Ok(0)
 }
 
-fn run_replay(args: ReplayArgs) -> Result<(), CliError> {
+fn run_replay(args: ReplayArgs) -> Result<i32, CliError> {
     let plan = Plan::new(load_config(args.config.as_deref())?).map_err(|e| CliError::Input(e.to_string()))?;
     let input = std::fs::File::open(&args.commands)
         .map_err(|e| CliError::Input(format!("cannot read {}: {e}", args.commands.display())))?;
@@ -221,18 +300,19 @@ fn run_replay(args: ReplayArgs) -> Result<(), CliError> {
         ReplayError::Io { .. } => CliError::Failed(e.to_string()),
     })?;
     eprintln!("plant-replay: wrote {rows} states to {}", args.out.display());
-    Ok(())
+    Ok(0)
 }
 
-/// Runs the parsed command line.
-pub fn run(cli: Cli) -> Result<(), CliError> {
+/// Runs the parsed command line; returns the exit code.
+pub fn run(cli: Cli) -> Result<i32, CliError> {
     match cli.command {
         Command::Sim(a) => run_sim(a),
+        Command::Run(a) => run_run(a),
         Command::Reproduce(a) => run_reproduce(a),
         Command::PlantReplay(a) => run_replay(a),
         Command::Config(_) => {
             print!("{DEFAULT_TOML}");
-            Ok(())
+            Ok(0)
         }
     }
 }

@@ -14,7 +14,9 @@
 //! After the last tick the sink sees the final state. No wall clock enters; nothing allocates.
 
 use crate::plan::Plan;
-use controllers::{AttitudeController, AttitudeSetpoint, Mixer, PositionController, PositionOutput, RefSample, Reference};
+use controllers::{
+    AttitudeController, AttitudeSetpoint, Mixer, MixerOutput, PositionController, PositionOutput, RefSample, Reference,
+};
 use plant::{DisturbanceModel, PlantState, Quadrotor, Vec3};
 
 /// What the controllers did on one tick.
@@ -59,18 +61,83 @@ impl<S: FlightSink + ?Sized> FlightSink for &mut S {
     }
 }
 
+/// The position task's computation: the reference at the state's time, then the law.
+#[derive(Debug, Clone)]
+pub struct PositionCore {
+    controller: PositionController,
+    reference: Reference,
+    dt: f64,
+}
+
+impl PositionCore {
+    pub fn new(plan: &Plan) -> Self {
+        Self { controller: plan.position, reference: plan.scenario.reference, dt: plan.tick_s }
+    }
+
+    /// Run time of cycle `cycle`, the one formula every way of running uses.
+    #[inline]
+    pub fn time_of(&self, cycle: u64) -> f64 {
+        cycle as f64 * self.dt
+    }
+
+    #[inline]
+    pub fn reference_at(&self, cycle: u64) -> RefSample {
+        self.reference.sample(self.time_of(cycle))
+    }
+
+    #[inline]
+    pub fn step(&self, state: &PlantState, reference: &RefSample) -> PositionOutput {
+        self.controller.step(&state.position, &state.velocity, reference)
+    }
+}
+
+/// The attitude task's computation: cascade PID on the latest setpoint, then the mixer. Holds
+/// the integrators and whether the last mix saturated (which freezes them).
+#[derive(Debug, Clone)]
+pub struct AttitudeCore {
+    attitude: AttitudeController,
+    mixer: Mixer,
+    setpoint: AttitudeSetpoint,
+    saturated: bool,
+}
+
+impl AttitudeCore {
+    pub fn new(plan: &Plan) -> Self {
+        Self {
+            attitude: plan.attitude.clone(),
+            mixer: plan.mixer,
+            // Hover until the first position step (which runs on tick 0).
+            setpoint: AttitudeSetpoint { thrust: plan.airframe.mass * plan.airframe.gravity, ..Default::default() },
+            saturated: false,
+        }
+    }
+
+    #[inline]
+    pub fn set_setpoint(&mut self, setpoint: AttitudeSetpoint) {
+        self.setpoint = setpoint;
+    }
+
+    pub fn setpoint(&self) -> &AttitudeSetpoint {
+        &self.setpoint
+    }
+
+    #[inline]
+    pub fn step(&mut self, state: &PlantState) -> MixerOutput {
+        let torque = self.attitude.step(&state.attitude, &state.body_rates, &self.setpoint, !self.saturated);
+        let mix = self.mixer.mix(self.setpoint.thrust, &torque);
+        self.saturated = mix.saturated;
+        mix
+    }
+}
+
 /// A run in progress.
 #[derive(Debug, Clone)]
 pub struct Flight {
-    position: PositionController,
-    attitude: AttitudeController,
-    mixer: Mixer,
-    reference: Reference,
+    position: PositionCore,
+    attitude: AttitudeCore,
     plant: Quadrotor,
     disturbance: Option<DisturbanceModel>,
     held_disturbance: Vec3,
-    setpoint: AttitudeSetpoint,
-    saturated: bool,
     tick: u64,
     ticks: u64,
     dt: f64,
@@ -83,16 +150,11 @@ impl Flight {
         let start = PlantState::hovering_at(plan.scenario.start, &plan.airframe);
         let d = &plan.disturbance;
         Self {
-            position: plan.position,
-            attitude: plan.attitude.clone(),
-            mixer: plan.mixer,
-            reference: plan.scenario.reference,
+            position: PositionCore::new(plan),
+            attitude: AttitudeCore::new(plan),
             plant: Quadrotor::new(plan.airframe, start, plan.integration_step_s),
             disturbance: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
             held_disturbance: Vec3::zeros(),
-            // Hover until the first position step (which runs on tick 0).
-            setpoint: AttitudeSetpoint { thrust: plan.airframe.mass * plan.airframe.gravity, ..Default::default() },
-            saturated: false,
             tick: 0,
             ticks: plan.scenario.ticks,
             dt: plan.tick_s,
@@ -114,10 +176,6 @@ impl Flight {
         self.plant.state()
     }
 
-    fn time(&self) -> f64 {
-        self.tick as f64 * self.dt
-    }
-
     /// Runs one tick (steps 1–6 of the module header). Returns false once the run is over.
     pub fn step(&mut self, sink: &mut impl FlightSink) -> bool {
         if self.is_done() {
@@ -129,19 +187,17 @@ impl Flight {
         {
             self.held_disturbance = model.draw();
         }
-        let t = self.time();
+        let t = self.position.time_of(n);
         let state = *self.plant.state();
-        let reference = self.reference.sample(t);
-        let position = (n % self.position_every == 0).then(|| self.position.step(&state.position, &state.velocity, &reference));
+        let reference = self.position.reference_at(n);
+        let position = (n % self.position_every == 0).then(|| self.position.step(&state, &reference));
         if let Some(out) = &position {
-            self.setpoint = out.setpoint;
+            self.attitude.set_setpoint(out.setpoint);
         }
-        let torque = self.attitude.step(&state.attitude, &state.body_rates, &self.setpoint, !self.saturated);
-        let mix = self.mixer.mix(self.setpoint.thrust, &torque);
-        self.saturated = mix.saturated;
+        let mix = self.attitude.step(&state);
         let control = Control {
             position,
-            setpoint: self.setpoint,
+            setpoint: *self.attitude.setpoint(),
             rotor_command: mix.rotor_speeds,
             mixer_saturated: mix.saturated,
             disturbance: self.held_disturbance,
@@ -150,8 +206,8 @@ impl Flight {
         self.plant.step(&mix.rotor_speeds, &self.held_disturbance, self.dt);
         self.tick += 1;
         if self.is_done() {
-            let t = self.time();
-            let reference = self.reference.sample(t);
+            let reference = self.position.reference_at(self.tick);
+            let t = self.position.time_of(self.tick);
             sink.record(&Sample { tick: self.tick, t, state: self.plant.state(), reference: &reference, control: None });
         }
         true

@@ -4,12 +4,15 @@
 
 pub mod cli;
 pub mod config;
+pub mod cycle_alloc;
 pub mod dispatch;
 pub mod flight;
+pub mod jitter;
 pub mod plan;
 pub mod plots;
 pub mod replay;
 pub mod reproduce;
+pub mod run;
 pub mod schedule;
 pub mod sim;
 pub mod sinks;

@@ -42,7 +42,7 @@ impl LatencyHistogram {
     pub fn distribution(&self) -> Option<Distribution> {
         let h = &self.0;
         let us = |ns: u64| ns as f64 / 1000.0;
-        (h.len() > 0).then(|| Distribution {
+        (!h.is_empty()).then(|| Distribution {
             min: us(h.min()),
             avg: h.mean().round() / 1000.0,
             p50: us(h.value_at_quantile(0.5)),

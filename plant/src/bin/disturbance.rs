@@ -12,6 +12,8 @@ use bus::port::{Pub, send};
 use bus::time::{now_ns, sleep_until_ns};
 use bus::{RunId, Topic};
 use clap::Parser;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
 use plant::DisturbanceModel;
 use std::time::Duration;
 
@@ -42,8 +44,7 @@ impl Generator {
 /// How long the generator waits for the executive in lockstep before giving up.
 const QUIET: Duration = Duration::from_secs(10);
 
-fn lockstep(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
-    let wake = joined.bus.listener(Topic::DisturbanceWake)?;
+fn lockstep(joined: &Joined, wake: &Listener<ipc::Service>, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
     let mut pending = Some(first);
     let mut quiet_since = now_ns();
     loop {
@@ -92,9 +93,11 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
         hold_ticks: u64::from(spec.disturbance_hold_ticks.max(1)),
         publisher: joined.bus.publisher(Topic::Disturbance)?,
     };
+    // Listening before announcing, so the executive's notifier is connected before the cycle.
+    let wake = joined.bus.listener(Topic::DisturbanceWake)?;
     let first = joined.announce_until_released(Duration::from_secs_f64(args.wait.max(0.0)))?;
     match spec.mode {
-        mode::LOCKSTEP => lockstep(&joined, &mut generator, first),
+        mode::LOCKSTEP => lockstep(&joined, &wake, &mut generator, first),
         _ => realtime(&joined, &mut generator, first),
     }
 }

@@ -1,0 +1,108 @@
+//! The two clocks of a multi-process run.
+//!
+//! * [`RealtimeClock`]: frame n is released at `epoch + n·minor + offset` on CLOCK_MONOTONIC,
+//!   reached with an absolute `clock_nanosleep` (optionally finished by a short spin). The
+//!   iceoryx2 WaitSet is not used as the clock: it rounds timeouts to milliseconds.
+//! * [`LockstepClock`]: virtual time. The executive releases the plant and the disturbance
+//!   generator for cycle n and waits, bounded, for their samples; no wall-clock time enters the
+//!   flight.
+
+use super::flags::RunFlags;
+use crate::dispatch::{Clock, LostReason, Stop};
+use bus::msg::{ControlMsg, DisturbanceMsg, PlantStateMsg};
+use bus::port::{Pub, Sub, send};
+use bus::time::{now_ns, wait_until_ns};
+use bus::wait::Backoff;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::ipc;
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Debug)]
+pub struct RealtimeClock {
+    pub epoch_ns: u64,
+    pub minor_ns: u64,
+    pub offset_ns: u64,
+    pub spin_ns: u64,
+    pub flags: Arc<RunFlags>,
+}
+
+impl Clock for RealtimeClock {
+    #[inline]
+    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+        let t = self.epoch_ns + frame * self.minor_ns + self.offset_ns;
+        wait_until_ns(t, self.spin_ns);
+        self.flags.check(frame)?;
+        Ok(t)
+    }
+
+    #[inline]
+    fn nominal(&self, frame: u64) -> Option<u64> {
+        Some(self.epoch_ns + frame * self.minor_ns + self.offset_ns)
+    }
+
+    #[inline]
+    fn now(&self) -> u64 {
+        now_ns()
+    }
+}
+
+#[derive(Debug)]
+pub struct LockstepClock {
+    pub control: Pub<ControlMsg>,
+    pub wake_disturbance: Notifier<ipc::Service>,
+    pub states: Sub<PlantStateMsg>,
+    pub disturbances: Sub<DisturbanceMsg>,
+    pub hold_ticks: u64,
+    pub timeout: Duration,
+    pub flags: Arc<RunFlags>,
+}
+
+impl LockstepClock {
+    /// Waits until `sub` delivers the sample of `cycle`, checking the run's flags meanwhile.
+    fn await_cycle<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+        &self,
+        sub: &Sub<T>,
+        cycle: u64,
+        cycle_of: fn(&T) -> u64,
+        participant: &'static str,
+    ) -> Result<(), Stop> {
+        let mut backoff = Backoff::new(self.timeout);
+        loop {
+            while let Ok(Some(sample)) = sub.receive() {
+                if cycle_of(&sample) == cycle {
+                    return Ok(());
+                }
+            }
+            self.flags.check(cycle)?;
+            if !backoff.pause() {
+                let waited_ms = backoff.waited().as_millis() as u32;
+                return Err(Stop::ParticipantLost { participant, reason: LostReason::NoHandOff { waited_ms }, cycle });
+            }
+        }
+    }
+}
+
+impl Clock for LockstepClock {
+    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+        send(&self.control, ControlMsg::tick(frame));
+        let draws = frame % self.hold_ticks == 0;
+        if draws {
+            let _ = self.wake_disturbance.notify();
+        }
+        self.await_cycle(&self.states, frame, |s| s.cycle, "plant")?;
+        if draws {
+            self.await_cycle(&self.disturbances, frame, |d| d.cycle, "disturbance")?;
+        }
+        Ok(now_ns())
+    }
+
+    fn nominal(&self, _frame: u64) -> Option<u64> {
+        None
+    }
+
+    #[inline]
+    fn now(&self) -> u64 {
+        now_ns()
+    }
+}

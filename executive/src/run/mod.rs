@@ -1,0 +1,361 @@
+//! `executive run`: the multi-process run. The plant and the disturbance generator are separate
+//! processes; the executive's dispatcher thread runs the static schedule against them over
+//! iceoryx2, in lockstep virtual time or in real time, and times every release.
+//!
+//! Threads of the executive: main (orchestration: start, supervise, stop, report), the
+//! supervisor (child processes and dead nodes, outside the real-time path) and the dispatcher
+//! (the cycle; pinned and SCHED_FIFO in real time).
+
+pub mod clocks;
+pub mod flags;
+pub mod participants;
+pub mod report;
+pub mod tasks;
+
+use crate::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
+use crate::dispatch::{Clock, DispatchSummary, Stop, dispatch};
+use crate::flight::FlightSink;
+use crate::plan::Plan;
+use crate::sinks::{FlightMetrics, Trace, TrajectoryDigest};
+use crate::timing::TimingStats;
+use bus::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
+use bus::port::send;
+use bus::rt::{self, Grant};
+use bus::time::now_ns;
+use bus::wait::Backoff;
+use bus::{Bus, RunId, Topic};
+use clocks::{LockstepClock, RealtimeClock};
+use flags::RunFlags;
+use participants::Losses;
+use std::sync::Arc;
+use std::time::Duration;
+use tasks::{ExecutiveTasks, MonitorStats, TaskPorts};
+
+/// How time is kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Virtual time: the executive releases the participants tick by tick.
+    Lockstep,
+    /// CLOCK_MONOTONIC: every process keeps the same absolute 1 kHz clock.
+    Realtime,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lockstep => "lockstep",
+            Self::Realtime => "realtime",
+        }
+    }
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub mode: Mode,
+    /// Run name (service prefix); a fresh one when absent.
+    pub run: Option<String>,
+    /// Do not start the participants: wait for ones started by hand (`plant --run NAME`).
+    pub attach: bool,
+}
+
+/// A run that could not start or finish cleanly for reasons other than a lost participant.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct RunError(pub String);
+
+type Sinks = (TrajectoryDigest, (FlightMetrics, Trace));
+
+/// Everything the dispatcher thread hands back.
+#[derive(Debug)]
+pub struct DispatchOutcome {
+    pub digest: TrajectoryDigest,
+    pub metrics: FlightMetrics,
+    pub trace: Trace,
+    pub monitor: MonitorStats,
+    pub timing: TimingStats,
+    pub summary: DispatchSummary,
+    pub stop: Option<Stop>,
+    pub joined: Vec<JoinMsg>,
+    pub grants: Vec<Grant>,
+    /// The dispatcher's scheduling policy and priority after set-up, and its CPU.
+    pub policy: (&'static str, i32),
+    pub cpu: Option<usize>,
+    pub mlocked: bool,
+    pub wall_ns: u64,
+    pub cycle_allocations: Option<CycleAllocations>,
+}
+
+/// The result of a run, for the report.
+#[derive(Debug)]
+pub struct RunOutcome {
+    pub run: RunId,
+    pub mode: Mode,
+    pub dispatch: DispatchOutcome,
+    pub losses: Losses,
+    /// How each started participant ended.
+    pub exits: Vec<(Role, String)>,
+}
+
+fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
+    let a = &plan.airframe;
+    let r = &plan.config.realtime;
+    RunSpecMsg {
+        mode: match mode {
+            Mode::Lockstep => mode::LOCKSTEP,
+            Mode::Realtime => mode::REALTIME,
+        },
+        disturbance_enabled: u32::from(plan.disturbance.enabled),
+        tick_ns: u64::from(plan.config.schedule.attitude_period_us) * 1000,
+        ticks: plan.scenario.ticks,
+        integration_step_s: plan.integration_step_s,
+        mass: a.mass,
+        gravity: a.gravity,
+        arm_length: a.arm_length,
+        thrust_coeff: a.thrust_coeff,
+        drag_coeff: a.drag_coeff,
+        inertia: a.inertia.into(),
+        motor_time_constant: a.motor_time_constant,
+        rotor_speed_min: a.rotor_speed_min,
+        rotor_speed_max: a.rotor_speed_max,
+        start_position: plan.scenario.start.into(),
+        disturbance_amplitude: plan.disturbance.amplitude,
+        disturbance_seed: plan.disturbance.seed,
+        disturbance_hold_ticks: plan.disturbance.hold_ticks,
+        participant_priority: r.participant_priority,
+        participant_cpu: r.participant_cpu,
+        lock_memory: u32::from(r.lock_memory),
+    }
+}
+
+/// Publishes the spec until both participants have announced themselves.
+fn await_participants(
+    bus: &Bus,
+    spec: RunSpecMsg,
+    flags: &RunFlags,
+    timeout: Duration,
+) -> Result<Vec<JoinMsg>, String> {
+    let spec_out = bus.publisher::<RunSpecMsg>(Topic::RunSpec).map_err(|e| e.to_string())?;
+    let joins = bus.subscriber::<JoinMsg>(Topic::Join).map_err(|e| e.to_string())?;
+    let mut joined: Vec<JoinMsg> = Vec::new();
+    let mut backoff = Backoff::new(timeout);
+    let mut next_spec = 0;
+    loop {
+        if now_ns() >= next_spec {
+            send(&spec_out, spec);
+            next_spec = now_ns() + 10_000_000;
+        }
+        while let Ok(Some(j)) = joins.receive() {
+            if !joined.iter().any(|k| k.role == j.role) {
+                joined.push(*j);
+            }
+        }
+        if joined.len() == 2 {
+            return Ok(joined);
+        }
+        if let Err(Stop::ParticipantLost { participant, .. }) = flags.check(0) {
+            return Err(format!("the {participant} ended before joining the run"));
+        }
+        if flags.signal.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err("interrupted while waiting for the participants".into());
+        }
+        if !backoff.pause() {
+            let missing: Vec<&str> = [Role::Plant, Role::Disturbance]
+                .iter()
+                .filter(|r| !joined.iter().any(|j| j.role == **r as u32))
+                .map(|r| r.name())
+                .collect();
+            return Err(format!("{} did not join run `{}` within {timeout:?}", missing.join(" and "), bus.run()));
+        }
+    }
+}
+
+/// Applies the dispatcher thread's real-time settings; returns the grants and the
+/// cpu_dma_latency file to hold open.
+fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
+    let r = &plan.config.realtime;
+    let mut grants = Vec::new();
+    if r.cpu >= 0 {
+        grants.push(rt::pin_to_cpu(r.cpu as usize));
+    }
+    if r.lock_memory {
+        grants.push(rt::lock_memory(512 * 1024));
+    }
+    grants.push(rt::set_timer_slack(1));
+    let mut dma = None;
+    if r.cpu_dma_latency {
+        let (g, f) = rt::cpu_dma_latency(0);
+        grants.push(g);
+        dma = f;
+    }
+    if r.priority > 0 {
+        grants.push(rt::set_fifo(r.priority));
+    }
+    (grants, dma)
+}
+
+fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> Result<DispatchOutcome, String> {
+    let bus = Bus::new(&run, "executive").map_err(|e| e.to_string())?;
+    let err = |e: bus::BusError| e.to_string();
+    let control = bus.publisher::<ControlMsg>(Topic::Control).map_err(err)?;
+    let ports = TaskPorts {
+        position_state: bus.subscriber(Topic::PlantState).map_err(err)?,
+        setpoint_out: bus.publisher(Topic::AttitudeSetpoint).map_err(err)?,
+        attitude_state: bus.subscriber(Topic::PlantState).map_err(err)?,
+        setpoint_in: bus.subscriber(Topic::AttitudeSetpoint).map_err(err)?,
+        command_out: bus.publisher(Topic::RotorCommand).map_err(err)?,
+        monitor_state: bus.subscriber(Topic::PlantState).map_err(err)?,
+        monitor_disturbance: bus.subscriber(Topic::Disturbance).map_err(err)?,
+    };
+    let clock_states = bus.subscriber(Topic::PlantState).map_err(err)?;
+    let clock_disturbances = bus.subscriber(Topic::Disturbance).map_err(err)?;
+    let wake = bus.notifier(Topic::DisturbanceWake).map_err(err)?;
+    let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
+    let joined = await_participants(&bus, run_spec(&plan, mode), &flags, join_timeout).inspect_err(|_| stop_participants(&control))?;
+    // The first notify connects the notifier to the generator's listener (which allocates):
+    // do it now, outside the cycle.
+    let _ = wake.notify();
+
+    let (grants, _dma) = if mode == Mode::Realtime { realtime_setup(&plan) } else { (Vec::new(), None) };
+    let cpu = grants.iter().find(|g| g.setting == "affinity" && g.granted).map(|_| plan.config.realtime.cpu as usize);
+    let mlocked = grants.iter().any(|g| g.setting == "mlockall" && g.granted);
+    let policy = rt::current_policy();
+
+    let ticks = plan.scenario.ticks;
+    let sinks: Sinks = (TrajectoryDigest::default(), (FlightMetrics::new(&plan), Trace::for_plan(&plan)));
+    let r = &plan.config.realtime;
+    let silence_ns = if mode == Mode::Realtime { u64::from(r.plant_silence_ms) * 1_000_000 } else { 0 };
+    let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), silence_ns);
+    let mut timing = TimingStats::new(plan.schedule.tasks().len());
+    let mut releases = vec![0u64; plan.schedule.tasks().len()];
+    let started = now_ns();
+    let allocations_before = cycle_allocations();
+
+    let (summary, stop) = match mode {
+        Mode::Lockstep => {
+            let mut clock = LockstepClock {
+                control,
+                wake_disturbance: wake,
+                states: clock_states,
+                disturbances: clock_disturbances,
+                hold_ticks: u64::from(plan.disturbance.hold_ticks),
+                timeout: Duration::from_millis(u64::from(plan.config.lockstep.hand_off_timeout_ms)),
+                flags: flags.clone(),
+            };
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut timing, &mut releases, ticks);
+            stop_participants(&clock.control);
+            outcome
+        }
+        Mode::Realtime => {
+            // Cycle 0 a little ahead, so every participant is asleep on it before it comes.
+            let epoch_ns = now_ns() + 50_000_000;
+            send(&control, ControlMsg::start(epoch_ns));
+            let mut clock = RealtimeClock {
+                epoch_ns,
+                minor_ns: u64::from(plan.schedule.minor_us()) * 1000,
+                offset_ns: u64::from(r.release_offset_us) * 1000,
+                spin_ns: u64::from(r.spin_us) * 1000,
+                flags: flags.clone(),
+            };
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut timing, &mut releases, ticks);
+            stop_participants(&control);
+            outcome
+        }
+    };
+    let wall_ns = now_ns() - started;
+    let cycle_allocations = match (allocations_before, cycle_allocations()) {
+        (Some(before), Some(after)) => Some(after.since(before)),
+        _ => None,
+    };
+    let ((digest, (metrics, trace)), monitor) = tasks.into_sink();
+    Ok(DispatchOutcome {
+        digest,
+        metrics,
+        trace,
+        monitor,
+        timing,
+        summary,
+        stop,
+        joined,
+        grants,
+        policy,
+        cpu,
+        mlocked,
+        wall_ns,
+        cycle_allocations,
+    })
+}
+
+/// The cycle proper: every frame, then the final release that delivers the last state. Counted
+/// by the allocation guard from the first release to the last.
+fn run_cycle<S: FlightSink>(
+    plan: &Plan,
+    clock: &mut impl Clock,
+    tasks: &mut ExecutiveTasks<S>,
+    timing: &mut TimingStats,
+    releases: &mut [u64],
+    ticks: u64,
+) -> (DispatchSummary, Option<Stop>) {
+    let _counting = CycleGuard::enter();
+    let policy = plan.config.realtime.overrun_policy;
+    let (summary, stop) = dispatch(&plan.schedule, ticks, policy, clock, tasks, timing, releases);
+    if stop.is_some() {
+        return (summary, stop);
+    }
+    let last = clock.release(ticks).and_then(|_| tasks.monitor(ticks));
+    (summary, last.err())
+}
+
+fn stop_participants(control: &bus::port::Pub<ControlMsg>) {
+    for _ in 0..3 {
+        send(control, ControlMsg::stop());
+    }
+}
+
+/// Runs `plan` across processes.
+pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
+    let run = match &opts.run {
+        Some(name) => RunId::new(name).map_err(|e| RunError(e.to_string()))?,
+        None => RunId::unique(),
+    };
+    let flags = RunFlags::new();
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, flags.signal.clone()).map_err(|e| RunError(format!("cannot handle signals: {e}")))?;
+    }
+    let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
+    let children = if opts.attach {
+        Vec::new()
+    } else {
+        let dir = participants::binary_dir().map_err(RunError)?;
+        participants::spawn(&run, &dir, join_timeout).map_err(RunError)?
+    };
+    let supervisor = {
+        let (run, flags) = (run.clone(), flags.clone());
+        std::thread::Builder::new()
+            .name("supervisor".into())
+            .spawn(move || participants::supervise(run, children, flags))
+            .map_err(|e| RunError(format!("cannot start the supervisor: {e}")))?
+    };
+    let dispatcher = {
+        let (plan, run, flags, mode) = (plan.clone(), run.clone(), flags.clone(), opts.mode);
+        std::thread::Builder::new()
+            .name("dispatcher".into())
+            .stack_size(8 << 20)
+            .spawn(move || dispatcher_main(plan, run, mode, flags))
+            .map_err(|e| RunError(format!("cannot start the dispatcher: {e}")))?
+    };
+    let dispatched = dispatcher.join().unwrap_or_else(|_| Err("the dispatcher panicked".into()));
+    flags.over.store(true, std::sync::atomic::Ordering::SeqCst);
+    let (mut children, mut losses) = supervisor.join().unwrap_or_default();
+    participants::stop(&mut children, Duration::from_secs(2));
+    if let Ok(bus) = Bus::new(&run, "cleanup") {
+        losses.cleaned.extend(bus.clean_up_dead_nodes());
+    }
+    let exits = children
+        .iter()
+        .map(|c| (c.role, c.status.as_ref().map_or_else(|| "unknown".to_owned(), participants::describe)))
+        .collect();
+    let dispatch = dispatched.map_err(RunError)?;
+    Ok(RunOutcome { run, mode: opts.mode, dispatch, losses, exits })
+}

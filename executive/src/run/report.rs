@@ -1,0 +1,289 @@
+//! The report of a multi-process run: the `sim` fields (metrics, digest) plus the mode, the
+//! timing of every task in the shape cyclictest users know, the sensor-to-actuator latency, and
+//! the system facts that explain the timing (kernel, policy and priority granted, CPUs, mlockall).
+
+use super::{Mode, RunOutcome};
+use crate::dispatch::Stop;
+use crate::plan::Plan;
+use crate::sim::{SimReport, metrics_of, report_of};
+use crate::timing::{Distribution, TaskStats};
+use bus::msg::{JoinMsg, Role};
+use serde::Serialize;
+use std::fmt::Write;
+
+/// Timing of one task.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TaskTiming {
+    pub release_latency_us: Option<Distribution>,
+    pub exec_us: Option<Distribution>,
+    pub response_us: Option<Distribution>,
+    pub releases: u64,
+    pub deadline_misses: u64,
+    pub overruns: u64,
+    /// Releases the overrun policy skipped.
+    pub skipped: u64,
+}
+
+impl TaskTiming {
+    fn of(s: &TaskStats) -> Self {
+        Self {
+            release_latency_us: s.release_latency.distribution(),
+            exec_us: s.exec.distribution(),
+            response_us: s.response.distribution(),
+            releases: s.releases,
+            deadline_misses: s.deadline_misses,
+            overruns: s.overruns,
+            skipped: s.skipped,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Timing {
+    pub attitude: TaskTiming,
+    pub position: TaskTiming,
+    /// From the plant publishing state k to the plant taking the rotor command computed from it.
+    pub sensor_to_actuator_us: Option<Distribution>,
+    /// From the plant publishing state k to the attitude task sending the command for it
+    /// (transport, the release offset, and the tasks' work).
+    pub state_to_command_us: Option<Distribution>,
+    /// Attitude releases that found no state newer than at the previous release.
+    pub stale_inputs: u64,
+    /// Samples the executive could not send.
+    pub send_failures: u64,
+    /// Frames skipped by the overrun policy.
+    pub frames_skipped: u64,
+}
+
+/// A real-time setting and whether it was granted.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Setting {
+    pub process: &'static str,
+    pub setting: &'static str,
+    pub requested: String,
+    pub granted: bool,
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub detail: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProcessFacts {
+    pub process: &'static str,
+    pub pid: u32,
+    pub policy: &'static str,
+    pub priority: i32,
+    pub cpu: Option<usize>,
+    pub mlockall: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct System {
+    pub kernel: String,
+    pub preempt_rt: bool,
+    pub cpus: usize,
+    pub processes: Vec<ProcessFacts>,
+    pub settings: Vec<Setting>,
+}
+
+/// Why the run ended early.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Aborted {
+    /// "signal" or "participant_lost".
+    pub reason: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub participant: Option<&'static str>,
+    pub detail: String,
+    /// Run time (s) of the frame that noticed.
+    pub at_s: f64,
+}
+
+/// The `run --json` object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    #[serde(flatten)]
+    pub flight: SimReport,
+    pub mode: Mode,
+    pub run: String,
+    /// Run time actually flown (s): `duration_s` unless aborted.
+    pub flown_s: f64,
+    pub aborted: Option<Aborted>,
+    pub timing: Timing,
+    pub system: System,
+    /// Wall-clock time of the cycle (s) and its speed relative to real time.
+    pub wall_s: f64,
+    pub speed_x_realtime: f64,
+    /// Allocation requests inside the cycle: `heap` must be 0 (`null` if not counted).
+    pub cycle_allocations: Option<crate::cycle_alloc::CycleAllocations>,
+    /// Dead participant nodes whose shared-memory resources were removed.
+    pub cleaned_up_nodes: Vec<String>,
+}
+
+fn process_facts(j: &JoinMsg) -> ProcessFacts {
+    ProcessFacts {
+        process: Role::from_u32(j.role).map_or("unknown", Role::name),
+        pid: j.pid,
+        policy: if j.granted & JoinMsg::FIFO != 0 { "SCHED_FIFO" } else { "SCHED_OTHER" },
+        priority: j.priority,
+        cpu: (j.granted & JoinMsg::PINNED != 0).then_some(j.cpu as usize),
+        mlockall: j.granted & JoinMsg::MLOCKED != 0,
+    }
+}
+
+impl RunReport {
+    pub fn new(plan: &Plan, o: &RunOutcome) -> Self {
+        let d = &o.dispatch;
+        let flight = report_of(plan, metrics_of(plan, &d.metrics), d.digest.hex());
+        let flown_cycles = d.monitor.newest_cycle.unwrap_or(0);
+        let flown_s = flown_cycles as f64 * plan.tick_s;
+        let aborted = d.stop.map(|stop| match stop {
+            Stop::Signal => Aborted { reason: "signal", participant: None, detail: "interrupted (SIGINT or SIGTERM)".into(), at_s: flown_s },
+            Stop::ParticipantLost { participant, reason, cycle } => {
+                let status = o.exits.iter().find(|(r, _)| r.name() == participant).map(|(_, s)| s.clone());
+                let how = o
+                    .losses
+                    .lost
+                    .iter()
+                    .find(|l| l.0.name() == participant)
+                    .and_then(|l| l.3.clone())
+                    .or(status)
+                    .map_or_else(String::new, |s| format!(" ({s})"));
+                Aborted {
+                    reason: "participant_lost",
+                    participant: Some(participant),
+                    detail: format!("the {participant} was lost: {reason}{how}"),
+                    at_s: cycle as f64 * plan.tick_s,
+                }
+            }
+        });
+        let t = &d.timing.tasks;
+        let (kernel, preempt_rt) = bus::rt::kernel();
+        let mut processes = vec![ProcessFacts {
+            process: "executive",
+            pid: std::process::id(),
+            policy: d.policy.0,
+            priority: d.policy.1,
+            cpu: d.cpu,
+            mlockall: d.mlocked,
+        }];
+        processes.extend(d.joined.iter().map(process_facts));
+        let settings = d
+            .grants
+            .iter()
+            .map(|g| Setting { process: "executive", setting: g.setting, requested: g.requested.clone(), granted: g.granted, detail: g.detail.clone() })
+            .collect();
+        let wall_s = d.wall_ns as f64 * 1e-9;
+        Self {
+            flight,
+            mode: o.mode,
+            run: o.run.to_string(),
+            flown_s,
+            aborted,
+            timing: Timing {
+                attitude: TaskTiming::of(&t[crate::plan::ATTITUDE_TASK]),
+                position: TaskTiming::of(&t[crate::plan::POSITION_TASK]),
+                sensor_to_actuator_us: d.monitor.sensor_to_actuator.distribution(),
+                state_to_command_us: d.monitor.state_to_command.distribution(),
+                stale_inputs: d.monitor.stale_inputs,
+                send_failures: d.monitor.send_failures,
+                frames_skipped: d.summary.frames_skipped,
+            },
+            system: System { kernel, preempt_rt, cpus: bus::rt::available_cpus(), processes, settings },
+            wall_s,
+            speed_x_realtime: if wall_s > 0.0 { flown_s / wall_s } else { 0.0 },
+            cycle_allocations: d.cycle_allocations,
+            cleaned_up_nodes: o.losses.cleaned.clone(),
+        }
+    }
+
+    /// The exit code this run maps to: 0 done, 3 participant lost, 130 interrupted.
+    pub fn exit_code(&self) -> i32 {
+        match &self.aborted {
+            None => 0,
+            Some(a) if a.reason == "signal" => 130,
+            Some(_) => 3,
+        }
+    }
+}
+
+fn dist_row(out: &mut String, label: &str, d: &Option<Distribution>) {
+    match d {
+        Some(d) => {
+            let _ = writeln!(
+                out,
+                "    {label:<16} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
+                d.min, d.avg, d.p50, d.p99, d.p999, d.max
+            );
+        }
+        None => {
+            let _ = writeln!(out, "    {label:<16} (no samples)");
+        }
+    }
+}
+
+/// The terminal summary: flight metrics, then timing per task as cyclictest users read it.
+pub fn summary(r: &RunReport) -> String {
+    let mut out = crate::sim::summary(&r.flight);
+    let _ = writeln!(
+        out,
+        "  mode {} | run {} | flew {:.3} s in {:.3} s wall ({:.1}× real time)",
+        r.mode.name(),
+        r.run,
+        r.flown_s,
+        r.wall_s,
+        r.speed_x_realtime
+    );
+    if let Some(a) = &r.aborted {
+        let _ = writeln!(out, "  ABORTED at t = {:.3} s: {}", a.at_s, a.detail);
+    }
+    let _ = writeln!(out, "  timing (µs)             min       avg       p50       p99     p99.9       max");
+    for (name, t) in [("position", &r.timing.position), ("attitude", &r.timing.attitude)] {
+        let _ = writeln!(
+            out,
+            "  T: {name:<9} C: {:<7} deadline misses {} | overruns {} | skipped {}",
+            t.releases, t.deadline_misses, t.overruns, t.skipped
+        );
+        dist_row(&mut out, "release latency", &t.release_latency_us);
+        dist_row(&mut out, "execution", &t.exec_us);
+        dist_row(&mut out, "response", &t.response_us);
+    }
+    let _ = writeln!(out, "  latency across processes (from the plant publishing state k):");
+    dist_row(&mut out, "→ command k sent", &r.timing.state_to_command_us);
+    dist_row(&mut out, "→ plant takes it", &r.timing.sensor_to_actuator_us);
+    if r.timing.stale_inputs > 0 || r.timing.send_failures > 0 {
+        let _ = writeln!(out, "  stale inputs {} | send failures {}", r.timing.stale_inputs, r.timing.send_failures);
+    }
+    let s = &r.system;
+    let _ = writeln!(out, "  kernel {} ({}) | {} CPUs", s.kernel, if s.preempt_rt { "PREEMPT_RT" } else { "not PREEMPT_RT" }, s.cpus);
+    for p in &s.processes {
+        let cpu = p.cpu.map_or_else(|| "any CPU".to_owned(), |c| format!("CPU {c}"));
+        let _ = writeln!(
+            out,
+            "  {:<12} pid {:<8} {} {} on {} | mlockall {}",
+            p.process,
+            p.pid,
+            p.policy,
+            p.priority,
+            cpu,
+            if p.mlockall { "yes" } else { "no" }
+        );
+    }
+    for g in s.settings.iter().filter(|g| !g.granted) {
+        let _ = writeln!(out, "  warning: {} {} {} refused: {}", g.process, g.setting, g.requested, g.detail);
+    }
+    match r.cycle_allocations {
+        Some(a) => {
+            let _ = writeln!(
+                out,
+                "  heap allocations in the cycle: {} (iceoryx2's per-sample chunk state: {} served from the fixed pool, peak {} of {} blocks)",
+                a.heap,
+                a.pooled,
+                a.pool_peak,
+                crate::cycle_alloc::CycleAllocations::POOL_BLOCKS
+            );
+        }
+        None => {
+            let _ = writeln!(out, "  heap allocations in the cycle: not counted");
+        }
+    }
+    out
+}
