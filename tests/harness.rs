@@ -1,1 +1,123 @@
-//! placeholder
+//! Helpers for the end-to-end tests: the workspace's binaries, one test at a time on the machine,
+//! a fresh run name and folder per test.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+/// The directory of the workspace's binaries (`target/<profile>`), next to this test's `deps/`.
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent().and_then(Path::parent).expect("target/<profile>/deps/<test>").to_path_buf()
+}
+
+/// Path of a workspace binary; panics with the command to build it if it is missing.
+pub fn bin(name: &str) -> PathBuf {
+    let path = bin_dir().join(name);
+    assert!(path.is_file(), "{} is missing: run `cargo build --workspace` (cargo test --workspace builds it)", path.display());
+    path
+}
+
+static MACHINE: Mutex<()> = Mutex::new(());
+
+/// These tests start several processes, some SCHED_FIFO, and measure timing: they run one at a
+/// time, never beside each other.
+pub fn exclusive() -> MutexGuard<'static, ()> {
+    MACHINE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A run name no other test (or test process) uses.
+pub fn run_name(test: &str) -> String {
+    format!("t{}-{test}", std::process::id())
+}
+
+/// A fresh folder under the target directory.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = bin_dir().join("system-tests").join(format!("{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Runs `executive` with `args` to completion.
+pub fn executive(args: &[&str]) -> Output {
+    Command::new(bin("executive")).args(args).output().expect("executive starts")
+}
+
+/// Starts `executive` with `args` in the background, stdout captured.
+pub fn spawn_executive(args: &[&str]) -> Child {
+    Command::new(bin("executive"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("executive starts")
+}
+
+/// Waits for `child` up to `timeout`; kills it and panics if it does not end.
+pub fn wait_for(mut child: Child, timeout: Duration) -> (Output, Duration) {
+    let started = Instant::now();
+    loop {
+        if child.try_wait().expect("try_wait").is_some() {
+            return (child.wait_with_output().expect("output"), started.elapsed());
+        }
+        if started.elapsed() > timeout {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("output");
+            panic!("did not end within {timeout:?}; stderr: {}", String::from_utf8_lossy(&out.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The one JSON object on stdout.
+pub fn json(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!("stdout is not one JSON object ({e}); stderr: {}", String::from_utf8_lossy(&out.stderr))
+    })
+}
+
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Pids of the processes whose command line has `--run <run>` and whose name is `name`.
+pub fn pids_of(name: &str, run: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmdline.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        let is_name = args.first().is_some_and(|a| Path::new(a).file_name().is_some_and(|f| f == name));
+        let has_run = args.windows(2).any(|w| w[0] == "--run" && w[1] == run);
+        if is_name && has_run {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Waits until `name` of run `run` is running; returns its pid.
+pub fn await_process(name: &str, run: &str, timeout: Duration) -> u32 {
+    let started = Instant::now();
+    loop {
+        if let Some(pid) = pids_of(name, run).first() {
+            return *pid;
+        }
+        assert!(started.elapsed() < timeout, "{name} of run {run} did not start within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Sends `signal` to `pid`.
+pub fn signal(pid: u32, signal: &str) {
+    let status = Command::new("kill").args([&format!("-{signal}"), &pid.to_string()]).status().expect("kill runs");
+    assert!(status.success(), "kill -{signal} {pid}");
+}
+
+/// A number from a JSON value.
+pub fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}

@@ -34,6 +34,9 @@ pub enum Command {
     /// Both experiments of the paper for both controllers and both boundary functions, with the
     /// SMC's λ sweep; prints Tables 4 and 5 beside the paper's values.
     Reproduce(ReproduceArgs),
+    /// A bare absolute-sleep loop at the attitude period with the dispatcher's real-time
+    /// settings: the wake-up latency this machine gives any periodic thread.
+    Baseline(BaselineArgs),
     /// Drive the plant open loop from a CSV of rotor speed commands and write its states.
     PlantReplay(ReplayArgs),
     /// Show the configuration.
@@ -106,6 +109,18 @@ pub struct ReproduceArgs {
     pub json: bool,
     #[arg(long)]
     pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct BaselineArgs {
+    /// How long to run (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -303,12 +318,32 @@ fn run_replay(args: ReplayArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
+fn run_baseline(args: BaselineArgs) -> Result<i32, CliError> {
+    let plan = Plan::new(load_config(args.config.as_deref())?).map_err(|e| CliError::Input(e.to_string()))?;
+    if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= 3600.0) {
+        return Err(CliError::Input(format!("--duration {}: must be between 0 and 3600 s", args.duration)));
+    }
+    let cycles = (args.duration / plan.tick_s).round().max(1.0) as u64;
+    let r = crate::baseline::baseline(&plan, cycles);
+    if args.json {
+        println!("{}", serde_json::to_string(&r).expect("report serialises"));
+    } else {
+        let d = r.latency_us;
+        let cpu = r.cpu.map_or_else(|| "any CPU".to_owned(), |c| format!("CPU {c}"));
+        println!("bare clock_nanosleep loop: {} cycles of {} µs, {} {} on {cpu}", r.cycles, r.period_us, r.policy, r.priority);
+        println!("  wake-up latency (µs)  min {:.1}  avg {:.1}  p50 {:.1}  p99 {:.1}  p99.9 {:.1}  max {:.1}", d.min, d.avg, d.p50, d.p99, d.p999, d.max);
+        println!("  wake-ups later than one period: {}", r.over_one_period);
+    }
+    Ok(0)
+}
+
 /// Runs the parsed command line; returns the exit code.
 pub fn run(cli: Cli) -> Result<i32, CliError> {
     match cli.command {
         Command::Sim(a) => run_sim(a),
         Command::Run(a) => run_run(a),
         Command::Reproduce(a) => run_reproduce(a),
+        Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
         Command::Config(_) => {
             print!("{DEFAULT_TOML}");

@@ -2,6 +2,7 @@
 //! flight loop that is the reference answer, the sinks that measure a run, the `reproduce`
 //! experiment set, plots, open-loop plant replay, and the command line that drives them.
 
+pub mod baseline;
 pub mod cli;
 pub mod config;
 pub mod cycle_alloc;

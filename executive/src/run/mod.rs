@@ -171,9 +171,9 @@ fn await_participants(
     }
 }
 
-/// Applies the dispatcher thread's real-time settings; returns the grants and the
-/// cpu_dma_latency file to hold open.
-fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
+/// Applies the dispatcher thread's real-time settings to the calling thread; returns the grants
+/// and the cpu_dma_latency file to hold open.
+pub fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
     let r = &plan.config.realtime;
     let mut grants = Vec::new();
     if r.cpu >= 0 {

@@ -1,0 +1,60 @@
+//! `executive baseline`: a bare absolute-sleep loop at the attitude period, on the dispatcher's
+//! CPU, priority and settings, with no work and no IPC. Its wake-up latency is what this machine
+//! gives any periodic thread; the executive's release latency is judged against it.
+
+use crate::plan::Plan;
+use crate::run::realtime_setup;
+use crate::timing::{Distribution, LatencyHistogram};
+use bus::time::{now_ns, wait_until_ns};
+use serde::Serialize;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BaselineReport {
+    pub period_us: u32,
+    pub cycles: u64,
+    pub policy: &'static str,
+    pub priority: i32,
+    pub cpu: Option<usize>,
+    /// Wake-up latency: actual wake-up − absolute deadline.
+    pub latency_us: Distribution,
+    /// Wake-ups later than one period.
+    pub over_one_period: u64,
+}
+
+/// Runs the loop for `cycles` periods on a thread set up like the dispatcher.
+pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
+    let plan = plan.clone();
+    std::thread::Builder::new()
+        .name("baseline".into())
+        .spawn(move || {
+            let (grants, _dma) = realtime_setup(&plan);
+            let cpu = grants.iter().find(|g| g.setting == "affinity" && g.granted).map(|_| plan.config.realtime.cpu as usize);
+            let (policy, priority) = bus::rt::current_policy();
+            let period = u64::from(plan.config.schedule.attitude_period_us) * 1000;
+            let spin = u64::from(plan.config.realtime.spin_us) * 1000;
+            let mut histogram = LatencyHistogram::default();
+            let mut over = 0;
+            let start = now_ns() + 10 * period;
+            for k in 0..cycles {
+                let deadline = start + k * period;
+                wait_until_ns(deadline, spin);
+                let late = now_ns().saturating_sub(deadline);
+                histogram.record(late);
+                if late > period {
+                    over += 1;
+                }
+            }
+            BaselineReport {
+                period_us: plan.config.schedule.attitude_period_us,
+                cycles,
+                policy,
+                priority,
+                cpu,
+                latency_us: histogram.distribution().expect("at least one cycle"),
+                over_one_period: over,
+            }
+        })
+        .expect("a thread starts")
+        .join()
+        .expect("the baseline loop does not panic")
+}
