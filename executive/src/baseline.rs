@@ -17,8 +17,9 @@ pub struct BaselineReport {
     pub cpu: Option<usize>,
     /// Wake-up latency: actual wake-up − absolute deadline.
     pub latency_us: Distribution,
-    /// Wake-ups later than one period.
+    /// Wake-ups later than one period, and later than the attitude task's deadline.
     pub over_one_period: u64,
+    pub over_deadline: u64,
 }
 
 /// Runs the loop for `cycles` periods on a thread set up like the dispatcher.
@@ -33,16 +34,16 @@ pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
             let period = u64::from(plan.config.schedule.attitude_period_us) * 1000;
             let spin = u64::from(plan.config.realtime.spin_us) * 1000;
             let mut histogram = LatencyHistogram::default();
-            let mut over = 0;
+            let deadline_ns = u64::from(plan.config.schedule.attitude_deadline_us) * 1000;
+            let (mut over, mut over_deadline) = (0, 0);
             let start = now_ns() + 10 * period;
             for k in 0..cycles {
                 let deadline = start + k * period;
                 wait_until_ns(deadline, spin);
                 let late = now_ns().saturating_sub(deadline);
                 histogram.record(late);
-                if late > period {
-                    over += 1;
-                }
+                over += u64::from(late > period);
+                over_deadline += u64::from(late > deadline_ns);
             }
             BaselineReport {
                 period_us: plan.config.schedule.attitude_period_us,
@@ -52,6 +53,7 @@ pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
                 cpu,
                 latency_us: histogram.distribution().expect("at least one cycle"),
                 over_one_period: over,
+                over_deadline,
             }
         })
         .expect("a thread starts")

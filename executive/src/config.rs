@@ -114,7 +114,9 @@ pub struct RealtimeConfig {
     /// the state of its own cycle.
     pub release_offset_us: u32,
     pub overrun_policy: crate::dispatch::OverrunPolicy,
-    /// Real time: a plant that publishes nothing new for this long is declared lost (ms).
+    /// Real time: a plant that publishes nothing new for this long is declared lost (ms). A dead
+    /// plant is noticed sooner, by the supervisor; this catches one that hangs. It is well above
+    /// the VM's stalls of several milliseconds.
     pub plant_silence_ms: u32,
 }
 
@@ -130,7 +132,7 @@ impl Default for RealtimeConfig {
             spin_us: 0,
             release_offset_us: 500,
             overrun_policy: crate::dispatch::OverrunPolicy::Skip,
-            plant_silence_ms: 20,
+            plant_silence_ms: 250,
         }
     }
 }
