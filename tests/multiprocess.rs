@@ -184,3 +184,37 @@ fn a_run_nobody_joins_fails_with_a_clear_error() {
     let e = stderr(&out);
     assert!(e.contains("plant and disturbance did not join"), "{e}");
 }
+
+#[test]
+fn refused_real_time_settings_degrade_with_a_warning_not_silently() {
+    let _machine = exclusive();
+    let dir = temp_dir("refused");
+    let config = dir.join("no-such-cpu.toml");
+    std::fs::write(&config, "[realtime]\ncpu = 64\nparticipant_cpu = 64\n").unwrap();
+    let run = run_name("refused");
+    let out = executive(&["run", "--mode", "realtime", "--duration", "1", "--run", &run, "--config", config.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("warning: executive affinity cpu 64 refused"), "{text}");
+    assert!(stderr(&out).contains("plant: warning: plant: affinity cpu 64 refused"), "{}", stderr(&out));
+    let json_out = executive(&["run", "--mode", "realtime", "--duration", "1", "--json", "--run", &run, "--config", config.to_str().unwrap()]);
+    let r = json(&json_out);
+    let affinity = r["system"]["settings"].as_array().unwrap().iter().find(|s| s["setting"] == "affinity").unwrap().clone();
+    assert_eq!(affinity["granted"], false);
+    assert!(affinity["detail"].as_str().unwrap().contains("cpu 64"));
+    assert_eq!(r["system"]["processes"][0]["cpu"], serde_json::Value::Null);
+}
+
+#[test]
+fn a_second_executive_cannot_take_over_a_run_in_progress() {
+    let _machine = exclusive();
+    let run = run_name("busy");
+    let first = spawn_executive(&["run", "--mode", "lockstep", "--attach", "--run", &run]);
+    std::thread::sleep(Duration::from_millis(500));
+    let second = executive(&["run", "--mode", "lockstep", "--attach", "--run", &run]);
+    assert_eq!(second.status.code(), Some(1));
+    assert!(stderr(&second).contains("already in progress"), "{}", stderr(&second));
+    signal(first.id(), "INT");
+    let (out, _) = wait_for(first, Duration::from_secs(10));
+    assert_ne!(out.status.code(), Some(0), "interrupted while waiting for participants");
+}

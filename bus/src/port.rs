@@ -148,6 +148,22 @@ impl Bus {
         self.event(topic)?.listener_builder().create().map_err(|e| iox(format!("listen on {}", topic.suffix()))(&e))
     }
 
+    /// Process ids of the live nodes of `run` named `<run>/<role>`.
+    pub fn live_nodes(run: &RunId, role: &str) -> Vec<u32> {
+        let name = format!("{run}/{role}");
+        let mut pids = Vec::new();
+        let _ = Node::<ipc::Service>::list(&iceoryx_config(), |state| {
+            if let NodeState::Alive(view) = state
+                && let Some(d) = view.details()
+                && d.name().as_str() == name
+            {
+                pids.push(d.process_id().value() as u32);
+            }
+            CallbackProgression::Continue
+        });
+        pids
+    }
+
     /// Removes the resources of every dead node (of any run), and returns the names of those that
     /// belonged to this run.
     pub fn clean_up_dead_nodes(&self) -> Vec<String> {

@@ -40,6 +40,8 @@ pub enum ScheduleError {
     Utilisation { utilisation: f64 },
     #[error("frame {frame} needs {needed_us} µs of budget in a {minor_us} µs minor frame")]
     FrameOverfull { frame: usize, needed_us: u32, minor_us: u32 },
+    #[error("frame {frame} releases {tasks} tasks; at most {max} fit in one frame")]
+    FrameCrowded { frame: usize, tasks: usize, max: usize },
 }
 
 fn gcd(a: u64, b: u64) -> u64 {
@@ -98,6 +100,9 @@ impl ScheduleTable {
                     .map(|(id, _)| id),
             );
             frame.sort_by_key(|&id| (tasks[id].order, id));
+            if frame.len() > crate::dispatch::MAX_TASKS_PER_FRAME {
+                return Err(ScheduleError::FrameCrowded { frame: f, tasks: frame.len(), max: crate::dispatch::MAX_TASKS_PER_FRAME });
+            }
             let needed: u32 = frame.iter().map(|&id| tasks[id].budget_us).sum();
             if u64::from(needed) > minor {
                 return Err(ScheduleError::FrameOverfull { frame: f, needed_us: needed, minor_us: minor as u32 });
@@ -169,6 +174,8 @@ mod tests {
         b.budget_us = 600;
         assert!(matches!(ScheduleTable::new(vec![a, b]), Err(ScheduleError::FrameOverfull { frame: 0, .. })));
         assert!(matches!(ScheduleTable::new(vec![task("a", 997, 0), task("b", 1009, 1)]), Err(ScheduleError::MajorTooLong { .. })));
+        let crowd: Vec<TaskSpec> = (0..9).map(|i| TaskSpec { budget_us: 1, ..task("t", 1000, i) }).collect();
+        assert!(matches!(ScheduleTable::new(crowd), Err(ScheduleError::FrameCrowded { tasks: 9, .. })));
     }
 
     proptest! {

@@ -319,6 +319,9 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         Some(name) => RunId::new(name).map_err(|e| RunError(e.to_string()))?,
         None => RunId::unique(),
     };
+    if let Some(pid) = Bus::live_nodes(&run, "executive").first() {
+        return Err(RunError(format!("run `{run}` is already in progress (executive pid {pid}): choose another --run name")));
+    }
     let flags = RunFlags::new();
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, flags.signal.clone()).map_err(|e| RunError(format!("cannot handle signals: {e}")))?;
