@@ -248,7 +248,7 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
 
 fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach };
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json };
     if !args.json {
         eprintln!(
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",

@@ -4,7 +4,7 @@
 use crate::dispatch::{LostReason, Stop};
 use bus::msg::Role;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 
 #[derive(Debug, Default)]
 pub struct RunFlags {
@@ -15,6 +15,8 @@ pub struct RunFlags {
     lost_how: AtomicU32,
     /// Set when the dispatcher is done, so the supervisor stops watching.
     pub over: AtomicBool,
+    /// The frame the dispatcher last finished, for progress lines (one relaxed store per frame).
+    pub frame: AtomicU64,
 }
 
 impl RunFlags {

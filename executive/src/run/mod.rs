@@ -58,6 +58,8 @@ pub struct RunOptions {
     pub run: Option<String>,
     /// Do not start the participants: wait for ones started by hand (`plant --run NAME`).
     pub attach: bool,
+    /// Print a progress line to stderr every few seconds of a long run.
+    pub progress: bool,
 }
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
@@ -348,6 +350,16 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
             .spawn(move || dispatcher_main(plan, run, mode, flags))
             .map_err(|e| RunError(format!("cannot start the dispatcher: {e}")))?
     };
+    let (tick_s, ticks) = (plan.tick_s, plan.scenario.ticks);
+    let mut next_report = std::time::Instant::now() + Duration::from_secs(5);
+    while !dispatcher.is_finished() {
+        std::thread::sleep(Duration::from_millis(50));
+        if opts.progress && std::time::Instant::now() >= next_report {
+            let frame = flags.frame.load(std::sync::atomic::Ordering::Relaxed);
+            eprintln!("executive: {:.1} of {:.1} s flown", frame as f64 * tick_s, ticks as f64 * tick_s);
+            next_report += Duration::from_secs(5);
+        }
+    }
     let dispatched = dispatcher.join().unwrap_or_else(|_| Err("the dispatcher panicked".into()));
     flags.over.store(true, std::sync::atomic::Ordering::SeqCst);
     let (mut children, mut losses) = supervisor.join().unwrap_or_default();

@@ -157,6 +157,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
     /// Drains new states into the flight sinks; the final call after the last frame picks up the
     /// last state.
     pub fn monitor(&mut self, frame: u64) -> Result<(), Stop> {
+        self.flags.frame.store(frame, std::sync::atomic::Ordering::Relaxed);
         if let Some(d) = latest(&self.ports.monitor_disturbance) {
             self.disturbance = Vec3::from(d.acceleration);
         }
