@@ -33,6 +33,8 @@ pub struct PlantStateMsg {
 #[repr(C)]
 #[type_name("quadexec::Disturbance")]
 pub struct DisturbanceMsg {
+    /// Draws so far (consecutive unless a reader lost some).
+    pub seq: u64,
     pub cycle: u64,
     pub published_ns: u64,
     pub acceleration: [f64; 3],
@@ -43,6 +45,8 @@ pub struct DisturbanceMsg {
 #[repr(C)]
 #[type_name("quadexec::AttitudeSetpoint")]
 pub struct AttitudeSetpointMsg {
+    /// Position task releases that produced a setpoint so far.
+    pub seq: u64,
     /// Cycle id of the state it was computed from.
     pub cycle: u64,
     pub published_ns: u64,
@@ -61,6 +65,8 @@ pub struct AttitudeSetpointMsg {
 #[repr(C)]
 #[type_name("quadexec::RotorCommand")]
 pub struct RotorCommandMsg {
+    /// Attitude task releases that produced a command so far.
+    pub seq: u64,
     pub cycle: u64,
     /// `published_ns` of the state it was computed from, so the plant can time the loop.
     pub state_published_ns: u64,
@@ -189,11 +195,31 @@ pub struct RunSpecMsg {
     pub lock_memory: u32,
 }
 
+/// The reference the position task flew at one of its releases (NED).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Reference")]
+pub struct ReferenceMsg {
+    pub seq: u64,
+    /// Cycle id of the state the position task ran on, the run time of that cycle, and when the
+    /// plant published that state.
+    pub cycle: u64,
+    pub time_ns: u64,
+    pub state_published_ns: u64,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    pub acceleration: [f64; 3],
+    pub yaw: f64,
+}
+
 /// One release of one task, as timed by the executive.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("quadexec::TaskTiming")]
 pub struct TaskTimingMsg {
+    /// Count of timing records of the run so far (all tasks): consecutive unless a reader lost
+    /// some.
+    pub seq: u64,
     /// Index of the task in the schedule's task set.
     pub task: u32,
     /// Bit set of [`TaskTimingMsg::DEADLINE_MISS`], [`TaskTimingMsg::OVERRUN`],
@@ -214,6 +240,100 @@ impl TaskTimingMsg {
     pub const SKIPPED: u32 = 4;
 }
 
+/// One task's timing over the last second of the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::TimingSummary")]
+pub struct TimingSummaryMsg {
+    pub seq: u64,
+    pub task: u32,
+    pub _pad: u32,
+    /// CLOCK_MONOTONIC instants the window covers.
+    pub window_start_ns: u64,
+    pub window_end_ns: u64,
+    /// Releases in the window, and the release rate (Hz).
+    pub releases: u64,
+    pub rate_hz: f64,
+    /// Release latency of the window (µs): last, p99 (the upper edge of a log bucket, at most
+    /// 19 % above the true value), max.
+    pub last_latency_us: f64,
+    pub p99_latency_us: f64,
+    pub max_latency_us: f64,
+    pub max_exec_us: f64,
+    /// Deadline misses, overruns and skipped releases in the window, and since the start.
+    pub misses: u64,
+    pub overruns: u64,
+    pub skipped: u64,
+    pub total_releases: u64,
+    pub total_misses: u64,
+}
+
+/// Run event kinds.
+pub mod event {
+    pub const STARTED: u32 = 1;
+    pub const JOINED: u32 = 2;
+    pub const LOST: u32 = 3;
+    pub const FAULT: u32 = 4;
+    /// The run ended; the text is the final report as JSON.
+    pub const STOPPED: u32 = 5;
+
+    pub fn name(kind: u32) -> &'static str {
+        match kind {
+            STARTED => "started",
+            JOINED => "joined",
+            LOST => "lost",
+            FAULT => "fault",
+            STOPPED => "stopped",
+            _ => "unknown",
+        }
+    }
+}
+
+/// Longest text a run event carries (bytes): the final report fits.
+pub const EVENT_TEXT: usize = 16 * 1024;
+
+/// Something that happened to the run: started, a participant joined or was lost, a fault, the
+/// stop with the final report.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::RunEvent")]
+pub struct RunEventMsg {
+    pub seq: u64,
+    pub published_ns: u64,
+    /// See [`event`].
+    pub kind: u32,
+    /// The participant concerned ([`Role`] as u32; 0: none).
+    pub role: u32,
+    pub text_len: u32,
+    pub _pad: u32,
+    pub text: [u8; EVENT_TEXT],
+}
+
+impl RunEventMsg {
+    /// An event with `text` (cut at [`EVENT_TEXT`] bytes, on a character boundary).
+    pub fn new(seq: u64, kind: u32, role: Option<Role>, text: &str) -> Self {
+        let mut end = text.len().min(EVENT_TEXT);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut buf = [0u8; EVENT_TEXT];
+        buf[..end].copy_from_slice(&text.as_bytes()[..end]);
+        Self {
+            seq,
+            published_ns: crate::time::now_ns(),
+            kind,
+            role: role.map_or(0, |r| r as u32),
+            text_len: end as u32,
+            _pad: 0,
+            text: buf,
+        }
+    }
+
+    pub fn text(&self) -> &str {
+        std::str::from_utf8(&self.text[..self.text_len as usize]).unwrap_or("")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -222,12 +342,22 @@ mod tests {
     fn payload_sizes_are_what_the_layout_says() {
         // No implicit padding: the size is the sum of the fields.
         assert_eq!(size_of::<PlantStateMsg>(), 5 * 8 + 17 * 8);
-        assert_eq!(size_of::<DisturbanceMsg>(), 2 * 8 + 3 * 8);
-        assert_eq!(size_of::<AttitudeSetpointMsg>(), 2 * 8 + 4 * 8 + 6 * 8);
-        assert_eq!(size_of::<RotorCommandMsg>(), 3 * 8 + 4 * 8 + 8);
+        assert_eq!(size_of::<DisturbanceMsg>(), 3 * 8 + 3 * 8);
+        assert_eq!(size_of::<AttitudeSetpointMsg>(), 3 * 8 + 4 * 8 + 6 * 8);
+        assert_eq!(size_of::<RotorCommandMsg>(), 4 * 8 + 4 * 8 + 8);
         assert_eq!(size_of::<ControlMsg>(), 24);
         assert_eq!(size_of::<JoinMsg>(), 24);
-        assert_eq!(size_of::<TaskTimingMsg>(), 56);
+        assert_eq!(size_of::<TaskTimingMsg>(), 64);
+        assert_eq!(size_of::<ReferenceMsg>(), 4 * 8 + 10 * 8);
+        assert_eq!(size_of::<TimingSummaryMsg>(), 15 * 8);
+    }
+
+    #[test]
+    fn event_text_is_cut_on_a_character_boundary() {
+        let long = "é".repeat(EVENT_TEXT);
+        let e = RunEventMsg::new(0, event::STOPPED, None, &long);
+        assert!(e.text().len() <= EVENT_TEXT && e.text().chars().all(|c| c == 'é'));
+        assert_eq!(RunEventMsg::new(1, event::JOINED, Some(Role::Plant), "pid 7").text(), "pid 7");
     }
 
     #[test]

@@ -19,6 +19,12 @@ pub enum Topic {
     AttitudeSetpoint,
     /// [`crate::msg::TaskTimingMsg`], executive → telemetry: one per task release.
     TaskTiming,
+    /// [`crate::msg::TimingSummaryMsg`], executive → telemetry: per task, once a second.
+    TimingSummary,
+    /// [`crate::msg::ReferenceMsg`], position task → telemetry.
+    Reference,
+    /// [`crate::msg::RunEventMsg`], executive → telemetry.
+    RunEvent,
     /// Event: wakes the disturbance generator on lockstep ticks where a draw is due.
     DisturbanceWake,
 }
@@ -35,6 +41,9 @@ impl Topic {
             Self::Disturbance => "disturbance/acceleration",
             Self::AttitudeSetpoint => "executive/attitude_setpoint",
             Self::TaskTiming => "executive/task_timing",
+            Self::TimingSummary => "executive/timing_summary",
+            Self::Reference => "executive/reference",
+            Self::RunEvent => "run/event",
             Self::DisturbanceWake => "disturbance/wake",
         }
     }
@@ -47,10 +56,14 @@ impl Topic {
             Self::Join => 16,
             // The disturbance generator, asleep between draws, reads only the newest tick.
             Self::Control => 8,
-            // The executive drains states every frame; the depth covers a stalled frame or two.
-            Self::PlantState => 64,
+            // The executive drains states every frame; the telemetry bridge polls every
+            // millisecond or so: the depth rides out half a second of a stalled reader.
+            Self::PlantState => 512,
             Self::RotorCommand | Self::Disturbance | Self::AttitudeSetpoint => 16,
-            Self::TaskTiming => 1024,
+            // Telemetry readers poll every millisecond or so; these depths ride out ~0.5 s stalls.
+            Self::TaskTiming => 1024 + 256,
+            Self::TimingSummary | Self::Reference => 256,
+            Self::RunEvent => 32,
             Self::DisturbanceWake => 1,
         }
     }
@@ -60,6 +73,7 @@ impl Topic {
         match self {
             Self::RunSpec | Self::Disturbance => 1,
             Self::Join => 4,
+            Self::RunEvent => 8,
             _ => 0,
         }
     }

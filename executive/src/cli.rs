@@ -4,7 +4,7 @@
 use crate::{
     config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
     jitter,
-    run::{Mode, RunOptions, report::{RunReport, summary as run_summary}},
+    run::{Mode, RunOptions, report::{RunReport, summary as run_summary}, telemetry_children::TelemetryOptions},
     sim::SimReport,
     plan::Plan,
     plots::{Labelled, write_run_plots},
@@ -97,6 +97,15 @@ pub struct RunArgs {
     /// Do not start the participants; wait for ones started by hand.
     #[arg(long)]
     pub attach: bool,
+    /// Start the telemetry bridge: the run is republished on Zenoh for remote subscribers.
+    #[arg(long)]
+    pub telemetry: bool,
+    /// Record the run's telemetry to this MCAP file (starts the bridge too).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Loopback endpoint the bridge listens on.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    pub telemetry_endpoint: String,
 }
 
 #[derive(Debug, Args)]
@@ -248,7 +257,9 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
 
 fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json };
+    let telemetry = (args.telemetry || args.record.is_some())
+        .then(|| TelemetryOptions { endpoint: args.telemetry_endpoint.clone(), record: args.record.clone() });
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry };
     if !args.json {
         eprintln!(
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
@@ -258,8 +269,9 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             plan.controller.name()
         );
     }
-    let outcome = crate::run::run(&plan, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
-    let report = RunReport::new(&plan, &outcome);
+    let mut outcome = crate::run::run(&plan, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
+    let mut report = RunReport::new(&plan, &outcome);
+    report.telemetry = outcome.finish_telemetry(&serde_json::to_string(&report).expect("report serialises"));
     let json = serde_json::to_string(&report).expect("report serialises");
     if args.json {
         println!("{json}");

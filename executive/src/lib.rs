@@ -17,4 +17,5 @@ pub mod run;
 pub mod schedule;
 pub mod sim;
 pub mod sinks;
+pub mod telemetry_out;
 pub mod timing;

@@ -11,14 +11,16 @@ pub mod flags;
 pub mod participants;
 pub mod report;
 pub mod tasks;
+pub mod telemetry_children;
 
 use crate::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
-use crate::dispatch::{Clock, DispatchSummary, Stop, dispatch};
+use crate::dispatch::{Clock, DispatchSummary, Stop, TimingSink, dispatch};
+use crate::telemetry_out::TimingPublisher;
 use crate::flight::FlightSink;
 use crate::plan::Plan;
 use crate::sinks::{FlightMetrics, Trace, TrajectoryDigest};
 use crate::timing::TimingStats;
-use bus::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
+use bus::msg::{ControlMsg, JoinMsg, Role, RunEventMsg, RunSpecMsg, event, mode};
 use bus::port::send;
 use bus::rt::{self, Grant};
 use bus::time::now_ns;
@@ -60,6 +62,8 @@ pub struct RunOptions {
     pub attach: bool,
     /// Print a progress line to stderr every few seconds of a long run.
     pub progress: bool,
+    /// Start the Zenoh bridge (and the recorder) beside the run.
+    pub telemetry: Option<telemetry_children::TelemetryOptions>,
 }
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
@@ -87,6 +91,10 @@ pub struct DispatchOutcome {
     pub mlocked: bool,
     pub wall_ns: u64,
     pub cycle_allocations: Option<CycleAllocations>,
+    /// Run events published so far (their sequence numbers are 0..this).
+    pub events_sent: u64,
+    /// Telemetry records that could not be sent.
+    pub telemetry_send_failures: u64,
 }
 
 /// The result of a run, for the report.
@@ -98,6 +106,19 @@ pub struct RunOutcome {
     pub losses: Losses,
     /// How each started participant ended.
     pub exits: Vec<(Role, String)>,
+    /// The telemetry processes, still running until the `stopped` event (see
+    /// [`RunOutcome::finish_telemetry`]).
+    pub telemetry: Option<telemetry_children::Telemetry>,
+}
+
+impl RunOutcome {
+    /// Publishes the `stopped` event with the final report, then waits for the telemetry
+    /// processes to pass it on and end; returns their counts.
+    pub fn finish_telemetry(&mut self, report_json: &str) -> Option<telemetry_children::TelemetryCounts> {
+        // The publisher must outlive the hand-over: a sample goes with its publisher.
+        let _publisher = publish_stopped(self, report_json);
+        self.telemetry.take().map(|t| t.finish(Duration::from_secs(10)))
+    }
 }
 
 fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
@@ -204,6 +225,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
     let ports = TaskPorts {
         position_state: bus.subscriber(Topic::PlantState).map_err(err)?,
         setpoint_out: bus.publisher(Topic::AttitudeSetpoint).map_err(err)?,
+        reference_out: bus.publisher(Topic::Reference).map_err(err)?,
         attitude_state: bus.subscriber(Topic::PlantState).map_err(err)?,
         setpoint_in: bus.subscriber(Topic::AttitudeSetpoint).map_err(err)?,
         command_out: bus.publisher(Topic::RotorCommand).map_err(err)?,
@@ -214,7 +236,23 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
     let clock_disturbances = bus.subscriber(Topic::Disturbance).map_err(err)?;
     let wake = bus.notifier(Topic::DisturbanceWake).map_err(err)?;
     let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
+    let events = bus.publisher::<RunEventMsg>(Topic::RunEvent).map_err(err)?;
+    let mut publisher = TimingPublisher::new(
+        bus.publisher(Topic::TaskTiming).map_err(err)?,
+        bus.publisher(Topic::TimingSummary).map_err(err)?,
+        plan.schedule.tasks().len(),
+    );
     let joined = await_participants(&bus, run_spec(&plan, mode), &flags, join_timeout).inspect_err(|_| stop_participants(&control))?;
+    let mut event_seq = 0;
+    let mut event = |kind, role, text: &str| {
+        send(&events, RunEventMsg::new(event_seq, kind, role, text));
+        event_seq += 1;
+    };
+    for j in &joined {
+        let role = Role::from_u32(j.role);
+        event(event::JOINED, role, &format!("{} joined: pid {}", role.map_or("?", Role::name), j.pid));
+    }
+    event(event::STARTED, None, &format!("{} run `{run}` of {} s started", mode.name(), plan.duration_s()));
     // The first notify connects the notifier to the generator's listener (which allocates):
     // do it now, outside the cycle.
     let _ = wake.notify();
@@ -245,7 +283,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
                 timeout: Duration::from_millis(u64::from(plan.config.lockstep.hand_off_timeout_ms)),
                 flags: flags.clone(),
             };
-            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut timing, &mut releases, ticks);
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, &mut publisher), &mut releases, ticks);
             stop_participants(&clock.control);
             outcome
         }
@@ -260,16 +298,21 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
                 spin_ns: u64::from(r.spin_us) * 1000,
                 flags: flags.clone(),
             };
-            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut timing, &mut releases, ticks);
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, &mut publisher), &mut releases, ticks);
             stop_participants(&control);
             outcome
         }
     };
     let wall_ns = now_ns() - started;
+    if let Some(Stop::ParticipantLost { participant, reason, cycle }) = stop {
+        let role = [Role::Plant, Role::Disturbance].into_iter().find(|r| r.name() == participant);
+        event(event::LOST, role, &format!("the {participant} was lost at cycle {cycle}: {reason}"));
+    }
     let cycle_allocations = match (allocations_before, cycle_allocations()) {
         (Some(before), Some(after)) => Some(after.since(before)),
         _ => None,
     };
+    let events_sent = event_seq;
     let ((digest, (metrics, trace)), monitor) = tasks.into_sink();
     Ok(DispatchOutcome {
         digest,
@@ -286,7 +329,19 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
         mlocked,
         wall_ns,
         cycle_allocations,
+        events_sent,
+        telemetry_send_failures: publisher.send_failures,
     })
+}
+
+/// Publishes the run's last event, `stopped`, carrying the final report (JSON): the telemetry
+/// bridge forwards it and then ends. Returns the node and publisher, to keep while the event is
+/// being read.
+fn publish_stopped(outcome: &RunOutcome, report_json: &str) -> Option<(Bus, bus::port::Pub<RunEventMsg>)> {
+    let bus = Bus::new(&outcome.run, "executive-report").ok()?;
+    let events = bus.publisher::<RunEventMsg>(Topic::RunEvent).ok()?;
+    send(&events, RunEventMsg::new(outcome.dispatch.events_sent, event::STOPPED, None, report_json));
+    Some((bus, events))
 }
 
 /// The cycle proper: every frame, then the final release that delivers the last state. Counted
@@ -295,7 +350,7 @@ fn run_cycle<S: FlightSink>(
     plan: &Plan,
     clock: &mut impl Clock,
     tasks: &mut ExecutiveTasks<S>,
-    timing: &mut TimingStats,
+    timing: &mut impl TimingSink,
     releases: &mut [u64],
     ticks: u64,
 ) -> (DispatchSummary, Option<Stop>) {
@@ -329,6 +384,13 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         signal_hook::flag::register(signal, flags.signal.clone()).map_err(|e| RunError(format!("cannot handle signals: {e}")))?;
     }
     let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
+    let telemetry = match &opts.telemetry {
+        Some(t) => {
+            let dir = participants::binary_dir().map_err(RunError)?;
+            Some(telemetry_children::Telemetry::start(&dir, run.as_str(), t).map_err(RunError)?)
+        }
+        None => None,
+    };
     let children = if opts.attach {
         Vec::new()
     } else {
@@ -372,5 +434,5 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         .map(|c| (c.role, c.status.as_ref().map_or_else(|| "unknown".to_owned(), participants::describe)))
         .collect();
     let dispatch = dispatched.map_err(RunError)?;
-    Ok(RunOutcome { run, mode: opts.mode, dispatch, losses, exits })
+    Ok(RunOutcome { run, mode: opts.mode, dispatch, losses, exits, telemetry })
 }

@@ -116,6 +116,9 @@ pub struct RunReport {
     pub cycle_allocations: Option<crate::cycle_alloc::CycleAllocations>,
     /// Dead participant nodes whose shared-memory resources were removed.
     pub cleaned_up_nodes: Vec<String>,
+    /// Telemetry samples published, dropped and recorded (`--telemetry`, `--record`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub telemetry: Option<super::telemetry_children::TelemetryCounts>,
 }
 
 fn process_facts(j: &JoinMsg) -> ProcessFacts {
@@ -192,6 +195,7 @@ impl RunReport {
             speed_x_realtime: if wall_s > 0.0 { flown_s / wall_s } else { 0.0 },
             cycle_allocations: d.cycle_allocations,
             cleaned_up_nodes: o.losses.cleaned.clone(),
+            telemetry: None,
         }
     }
 
@@ -269,6 +273,18 @@ pub fn summary(r: &RunReport) -> String {
     }
     for g in s.settings.iter().filter(|g| !g.granted) {
         let _ = writeln!(out, "  warning: {} {} {} refused: {}", g.process, g.setting, g.requested, g.detail);
+    }
+    if let Some(t) = &r.telemetry {
+        let n = |v: Option<u64>| v.map_or_else(|| "?".to_owned(), |n| n.to_string());
+        let _ = write!(out, "  telemetry: {} samples published on Zenoh, {} dropped", n(t.published), n(t.dropped));
+        match &t.record_file {
+            Some(f) => {
+                let _ = writeln!(out, ", {} recorded to {f}", n(t.recorded));
+            }
+            None => {
+                let _ = writeln!(out);
+            }
+        }
     }
     match r.cycle_allocations {
         Some(a) => {

@@ -13,7 +13,7 @@ use crate::flight::{AttitudeCore, Control, FlightSink, PositionCore, Sample};
 use crate::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
 use crate::schedule::TaskId;
 use crate::timing::LatencyHistogram;
-use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, RotorCommandMsg};
+use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, ReferenceMsg, RotorCommandMsg};
 use bus::port::{Pub, Sub, latest, send};
 use bus::time::now_ns;
 use controllers::{AttitudeSetpoint, PositionOutput};
@@ -39,6 +39,7 @@ pub fn plant_state(m: &PlantStateMsg) -> PlantState {
 pub struct TaskPorts {
     pub position_state: Sub<PlantStateMsg>,
     pub setpoint_out: Pub<AttitudeSetpointMsg>,
+    pub reference_out: Pub<ReferenceMsg>,
     pub attitude_state: Sub<PlantStateMsg>,
     pub setpoint_in: Sub<AttitudeSetpointMsg>,
     pub command_out: Pub<RotorCommandMsg>,
@@ -60,6 +61,9 @@ pub struct MonitorStats {
     pub stale_inputs: u64,
     /// Samples that could not be sent.
     pub send_failures: u64,
+    /// Setpoints and rotor commands sent (their sequence numbers).
+    pub position_outputs: u64,
+    pub commands: u64,
 }
 
 #[derive(Debug)]
@@ -112,7 +116,10 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         let reference = self.position.reference_at(input.cycle);
         let out = self.position.step(&state, &reference);
         let sp = out.setpoint;
+        let seq = self.stats.position_outputs;
+        self.stats.position_outputs += 1;
         let msg = AttitudeSetpointMsg {
+            seq,
             cycle: input.cycle,
             published_ns: now_ns(),
             thrust: sp.thrust,
@@ -122,7 +129,17 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             sliding: out.sliding.into(),
             accel_cmd: out.accel_cmd.into(),
         };
-        if !send(&self.ports.setpoint_out, msg) {
+        let flown = ReferenceMsg {
+            seq,
+            cycle: input.cycle,
+            time_ns: input.time_ns,
+            state_published_ns: input.published_ns,
+            position: reference.position.into(),
+            velocity: reference.velocity.into(),
+            acceleration: reference.acceleration.into(),
+            yaw: reference.yaw,
+        };
+        if !send(&self.ports.setpoint_out, msg) | !send(&self.ports.reference_out, flown) {
             self.stats.send_failures += 1;
         }
         self.last_position = Some((input.cycle, out));
@@ -141,6 +158,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         let published_ns = now_ns();
         self.stats.state_to_command.record(published_ns.saturating_sub(input.published_ns));
         let msg = RotorCommandMsg {
+            seq: self.stats.commands,
             cycle: input.cycle,
             state_published_ns: input.published_ns,
             published_ns,
@@ -148,6 +166,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             saturated: u32::from(mix.saturated),
             _pad: 0,
         };
+        self.stats.commands += 1;
         if !send(&self.ports.command_out, msg) {
             self.stats.send_failures += 1;
         }

@@ -29,6 +29,7 @@ struct Args {
 }
 
 struct Generator {
+    draws: u64,
     model: Option<DisturbanceModel>,
     hold_ticks: u64,
     publisher: Pub<DisturbanceMsg>,
@@ -37,7 +38,8 @@ struct Generator {
 impl Generator {
     fn publish(&mut self, cycle: u64) {
         let acceleration = self.model.as_mut().map_or([0.0; 3], |m| m.draw().into());
-        send(&self.publisher, DisturbanceMsg { cycle, published_ns: now_ns(), acceleration });
+        send(&self.publisher, DisturbanceMsg { seq: self.draws, cycle, published_ns: now_ns(), acceleration });
+        self.draws += 1;
     }
 }
 
@@ -89,6 +91,7 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
     }
     let spec = joined.spec;
     let mut generator = Generator {
+        draws: 0,
         model: (spec.disturbance_enabled != 0).then(|| DisturbanceModel::new(spec.disturbance_seed, spec.disturbance_amplitude)),
         hold_ticks: u64::from(spec.disturbance_hold_ticks.max(1)),
         publisher: joined.bus.publisher(Topic::Disturbance)?,

@@ -1,0 +1,154 @@
+//! The telemetry processes of `executive run --telemetry` / `--record`: the Zenoh bridge and the
+//! MCAP recorder, started from the binaries beside the executive. They are separate processes, so
+//! Zenoh never enters the executive; each prints a ready line, then one JSON line of counts when
+//! the run's `stopped` event has gone through.
+
+use serde::Serialize;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+/// What to start.
+#[derive(Debug, Clone)]
+pub struct TelemetryOptions {
+    /// The loopback endpoint the bridge listens on (and the recorder connects to).
+    pub endpoint: String,
+    pub record: Option<PathBuf>,
+}
+
+/// Counts the telemetry processes reported at the end.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct TelemetryCounts {
+    pub published: Option<u64>,
+    pub dropped: Option<u64>,
+    pub recorded: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record_file: Option<String>,
+    /// The processes' own JSON reports.
+    pub bridge: serde_json::Value,
+    pub recorder: serde_json::Value,
+}
+
+struct Reporting {
+    name: &'static str,
+    child: Child,
+    lines: Receiver<String>,
+}
+
+fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: Duration) -> Result<Reporting, String> {
+    let path = dir.join(name);
+    if !path.is_file() {
+        return Err(format!("the `{name}` binary is not beside the executive ({}): build the workspace", path.display()));
+    }
+    let mut child = Command::new(&path)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .process_group(0)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
+    let stdout = child.stdout.take().expect("stdout is piped");
+    let (tx, lines) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let deadline = Instant::now() + timeout;
+    loop {
+        match lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            Ok(line) if line.trim() == ready => return Ok(Reporting { name, child, lines }),
+            Ok(_) => {}
+            Err(_) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(format!("`{name}` did not get ready within {timeout:?}"));
+            }
+        }
+    }
+}
+
+use std::os::unix::process::CommandExt;
+
+/// The running telemetry processes.
+pub struct Telemetry {
+    bridge: Reporting,
+    recorder: Option<Reporting>,
+    record_file: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for Telemetry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Telemetry").field("bridge", &self.bridge.child.id()).finish()
+    }
+}
+
+impl Telemetry {
+    /// Starts the recorder (if asked for), then the bridge, and waits until both are ready: with
+    /// a recorder the bridge waits for it to subscribe, so the recording misses nothing.
+    pub fn start(dir: &Path, run: &str, opts: &TelemetryOptions) -> Result<Self, String> {
+        let recorder = match &opts.record {
+            Some(file) => Some(start(
+                dir,
+                "record",
+                &["--out".into(), file.display().to_string(), "-e".into(), opts.endpoint.clone()],
+                "record: ready",
+                Duration::from_secs(10),
+            )?),
+            None => None,
+        };
+        let mut args = vec!["--run".to_owned(), run.to_owned(), "-l".to_owned(), opts.endpoint.clone()];
+        if recorder.is_some() {
+            args.push("--wait-for-subscriber".to_owned());
+        }
+        let bridge = start(dir, "bridge", &args, "bridge: ready", Duration::from_secs(15))?;
+        Ok(Self { bridge, recorder, record_file: opts.record.clone() })
+    }
+
+    /// Waits (bounded) for both processes to end after the run's `stopped` event, and collects
+    /// their counts; a process that does not end is stopped and reported as `null`.
+    pub fn finish(self, timeout: Duration) -> TelemetryCounts {
+        let collect = |mut r: Reporting| -> serde_json::Value {
+            let deadline = Instant::now() + timeout;
+            let mut last = serde_json::Value::Null;
+            loop {
+                match r.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+                    Ok(line) => {
+                        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&line) {
+                            last = v;
+                        }
+                    }
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                        eprintln!("executive: warning: `{}` did not end within {timeout:?}; stopping it", r.name);
+                        // SAFETY: kill(2) on our own child, not yet reaped.
+                        #[allow(unsafe_code)]
+                        unsafe {
+                            libc::kill(r.child.id() as libc::pid_t, libc::SIGINT);
+                        }
+                        std::thread::sleep(Duration::from_millis(500));
+                        let _ = r.child.kill();
+                        break;
+                    }
+                }
+            }
+            let _ = r.child.wait();
+            last
+        };
+        let recorder = self.recorder.map(collect).unwrap_or(serde_json::Value::Null);
+        let bridge = collect(self.bridge);
+        TelemetryCounts {
+            published: bridge["published_total"].as_u64(),
+            dropped: bridge["dropped_total"].as_u64(),
+            recorded: recorder["recorded_total"].as_u64(),
+            record_file: self.record_file.map(|f| f.display().to_string()),
+            bridge,
+            recorder,
+        }
+    }
+}

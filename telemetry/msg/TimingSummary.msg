@@ -1,0 +1,14 @@
+# One task's timing over the last second (published once a second per task).
+std_msgs/Header header
+string task
+uint64 releases
+float64 rate_hz
+float64 last_latency_us
+float64 p99_latency_us    # upper edge of a logarithmic bucket, at most 19 % above
+float64 max_latency_us
+float64 max_exec_us
+uint64 misses
+uint64 overruns
+uint64 skipped
+uint64 total_releases
+uint64 total_misses

@@ -1,0 +1,253 @@
+//! `bridge`: republishes a run's iceoryx2 samples on Zenoh, as CDR with ROS 2 types, under
+//! rmw_zenoh's key layout (`<domain>/<namespace>/<topic>/<type>/<hash>`).
+//!
+//! It is a separate process and never in the real-time path: it reads the run's bounded iceoryx2
+//! queues, so if it is slow, stalls or dies the run does not notice; the oldest samples are then
+//! dropped. Every topic carries a source sequence number, so every drop is counted (here, from
+//! the gaps) and visible downstream (in the attachment's sequence numbers). It ends after the
+//! run's `stopped` event (or on SIGINT/SIGTERM) and prints one JSON line of counts on stdout.
+
+use bus::msg::{
+    AttitudeSetpointMsg, DisturbanceMsg, EVENT_TEXT, PlantStateMsg, ReferenceMsg, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
+    TimingSummaryMsg, event,
+};
+use bus::port::Sub;
+use bus::{Bus, RunId, Topic};
+use clap::Parser;
+use std::io::Write as _;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use telemetry::{encode, schema, wire, zconf};
+use zenoh::Wait;
+
+#[derive(Debug, Parser)]
+#[command(name = "bridge", about = "Republish a run's telemetry from iceoryx2 on Zenoh (CDR, ROS 2 types, rmw_zenoh keys)")]
+struct Args {
+    /// The run to bridge (as given to `executive run --run`).
+    #[arg(long)]
+    run: String,
+    /// ROS domain id: the first segment of every key.
+    #[arg(long, default_value_t = 0)]
+    domain: u32,
+    /// Namespace: the second segment of every key.
+    #[arg(long, default_value = "quad0")]
+    namespace: String,
+    /// Before reading any sample, wait (up to 10 s) until a Zenoh subscriber matches the plant
+    /// pose, so a recorder or viewer started first misses nothing.
+    #[arg(long)]
+    wait_for_subscriber: bool,
+    #[command(flatten)]
+    zenoh: zconf::ZenohArgs,
+}
+
+/// Counts of one topic.
+#[derive(Debug, Default, Clone, Copy)]
+struct Counts {
+    published: u64,
+    dropped: u64,
+    last_seq: Option<u64>,
+}
+
+impl Counts {
+    /// Notes source sequence number `seq`; a gap is a drop.
+    fn saw(&mut self, seq: u64) {
+        if let Some(last) = self.last_seq
+            && seq > last + 1
+        {
+            self.dropped += seq - last - 1;
+        }
+        self.last_seq = Some(seq);
+    }
+}
+
+struct Out {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    counts: Counts,
+}
+
+struct Bridge {
+    outs: Vec<Out>,
+    gid: [u8; 16],
+    attachment: Vec<u8>,
+    failures: u64,
+}
+
+impl Bridge {
+    fn index(name: &str) -> usize {
+        schema::TOPICS.iter().position(|t| t.name == name).expect("known topic")
+    }
+
+    fn put(&mut self, topic: usize, payload: Option<&[u8]>, seq: u64, stamp_ns: u64) {
+        let Some(payload) = payload else {
+            self.failures += 1;
+            return;
+        };
+        wire::attachment(&mut self.attachment, seq as i64, stamp_ns as i64, &self.gid);
+        let out = &mut self.outs[topic];
+        match out.publisher.put(payload.to_vec()).attachment(self.attachment.clone()).wait() {
+            Ok(()) => out.counts.published += 1,
+            Err(_) => self.failures += 1,
+        }
+    }
+}
+
+struct Inputs {
+    state: Sub<PlantStateMsg>,
+    reference: Sub<ReferenceMsg>,
+    setpoint: Sub<AttitudeSetpointMsg>,
+    command: Sub<RotorCommandMsg>,
+    disturbance: Sub<DisturbanceMsg>,
+    timing: Sub<TaskTimingMsg>,
+    summary: Sub<TimingSummaryMsg>,
+    events: Sub<RunEventMsg>,
+}
+
+fn open_inputs(bus: &Bus) -> Result<Inputs, bus::BusError> {
+    Ok(Inputs {
+        state: bus.subscriber(Topic::PlantState)?,
+        reference: bus.subscriber(Topic::Reference)?,
+        setpoint: bus.subscriber(Topic::AttitudeSetpoint)?,
+        command: bus.subscriber(Topic::RotorCommand)?,
+        disturbance: bus.subscriber(Topic::Disturbance)?,
+        timing: bus.subscriber(Topic::TaskTiming)?,
+        summary: bus.subscriber(Topic::TimingSummary)?,
+        events: bus.subscriber(Topic::RunEvent)?,
+    })
+}
+
+/// Moves everything queued to Zenoh; returns (samples moved, whether the run stopped).
+fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8], last_state_ns: &mut u64) -> (u64, bool) {
+    let (pose, twist, reference, setpoint, command, disturbance, timing, summary, events) = (
+        Bridge::index("plant/pose"),
+        Bridge::index("plant/twist"),
+        Bridge::index("reference/pose"),
+        Bridge::index("control/attitude_setpoint"),
+        Bridge::index("control/rotor_command"),
+        Bridge::index("disturbance"),
+        Bridge::index("timing/task"),
+        Bridge::index("timing/summary"),
+        Bridge::index("events"),
+    );
+    let mut moved = 0;
+    let mut stopped = false;
+    while let Ok(Some(s)) = inp.state.receive() {
+        b.outs[pose].counts.saw(s.cycle);
+        b.outs[twist].counts.saw(s.cycle);
+        b.put(pose, encode::plant_pose(buf, &s), s.cycle, s.published_ns);
+        b.put(twist, encode::plant_twist(buf, &s), s.cycle, s.published_ns);
+        *last_state_ns = s.published_ns;
+        moved += 1;
+    }
+    while let Ok(Some(r)) = inp.reference.receive() {
+        b.outs[reference].counts.saw(r.seq);
+        b.put(reference, encode::reference_pose(buf, &r), r.seq, r.state_published_ns);
+        moved += 1;
+    }
+    while let Ok(Some(a)) = inp.setpoint.receive() {
+        b.outs[setpoint].counts.saw(a.seq);
+        b.put(setpoint, encode::attitude_setpoint(buf, &a, a.published_ns), a.seq, a.published_ns);
+        moved += 1;
+    }
+    while let Ok(Some(c)) = inp.command.receive() {
+        b.outs[command].counts.saw(c.seq);
+        b.put(command, encode::rotor_command(buf, &c), c.seq, c.published_ns);
+        moved += 1;
+    }
+    while let Ok(Some(d)) = inp.disturbance.receive() {
+        b.outs[disturbance].counts.saw(d.seq);
+        b.put(disturbance, encode::disturbance(buf, &d), d.seq, d.published_ns);
+        moved += 1;
+    }
+    while let Ok(Some(t)) = inp.timing.receive() {
+        b.outs[timing].counts.saw(t.seq);
+        b.put(timing, encode::task_timing(buf, &t), t.seq, t.release_ns);
+        moved += 1;
+    }
+    while let Ok(Some(s)) = inp.summary.receive() {
+        b.outs[summary].counts.saw(s.seq);
+        b.put(summary, encode::timing_summary(buf, &s), s.seq, s.window_end_ns);
+        moved += 1;
+    }
+    while let Ok(Some(e)) = inp.events.receive() {
+        b.outs[events].counts.saw(e.seq);
+        b.put(events, encode::run_event(buf, &e), e.seq, e.published_ns);
+        stopped |= e.kind == event::STOPPED;
+        moved += 1;
+    }
+    (moved, stopped)
+}
+
+fn run(args: &Args) -> Result<serde_json::Value, String> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
+    }
+    let run = RunId::new(&args.run).map_err(|e| e.to_string())?;
+    let bus = Bus::new(&run, "telemetry").map_err(|e| e.to_string())?;
+    let inputs = open_inputs(&bus).map_err(|e| e.to_string())?;
+    let config = args.zenoh.config(zconf::Side::Bridge)?;
+    let session = zenoh::open(config).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
+    let mut outs = Vec::new();
+    for t in schema::TOPICS {
+        let key = wire::key(args.domain, &args.namespace, t.name, t.ros_type);
+        let publisher = session
+            .declare_publisher(key.clone())
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .wait()
+            .map_err(|e| format!("cannot publish on {key}: {e}"))?;
+        outs.push(Out { publisher, counts: Counts::default() });
+    }
+    let mut bridge = Bridge { outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0 };
+    if args.wait_for_subscriber {
+        let started = Instant::now();
+        let pose = &bridge.outs[Bridge::index("plant/pose")].publisher;
+        while !pose.matching_status().wait().map(|m| m.matching()).unwrap_or(false) {
+            if started.elapsed() > Duration::from_secs(10) || stop.load(Ordering::Relaxed) {
+                return Err("no Zenoh subscriber matched within 10 s".into());
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    println!("bridge: ready");
+    let _ = std::io::stdout().flush();
+    let mut buf = vec![0u8; EVENT_TEXT + 1024];
+    let mut last_state_ns = 0;
+    loop {
+        let (moved, stopped) = pump(&mut bridge, &inputs, &mut buf, &mut last_state_ns);
+        if stopped || stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if moved == 0 {
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+    let mut published = serde_json::Map::new();
+    let mut dropped = serde_json::Map::new();
+    for (t, o) in schema::TOPICS.iter().zip(&bridge.outs) {
+        published.insert(t.name.to_owned(), o.counts.published.into());
+        dropped.insert(t.name.to_owned(), o.counts.dropped.into());
+    }
+    let total = |m: &serde_json::Map<String, serde_json::Value>| m.values().filter_map(serde_json::Value::as_u64).sum::<u64>();
+    let report = serde_json::json!({
+        "published_total": total(&published),
+        "dropped_total": total(&dropped),
+        "encode_or_send_failures": bridge.failures,
+        "published": published,
+        "dropped": dropped,
+    });
+    drop(bridge);
+    let _ = session.close().wait();
+    Ok(report)
+}
+
+fn main() {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(report) => println!("{report}"),
+        Err(e) => {
+            eprintln!("bridge: error: {e}");
+            std::process::exit(1);
+        }
+    }
+}

@@ -1,0 +1,59 @@
+//! `echo [TOPIC]`: prints a run's telemetry from Zenoh, one decoded sample per line.
+
+use clap::Parser;
+use telemetry::{encode, wire, zconf};
+use zenoh::Wait;
+
+#[derive(Debug, Parser)]
+#[command(name = "echo", about = "Print a run's telemetry from Zenoh, one decoded sample per line")]
+struct Args {
+    /// Topic below the namespace (e.g. plant/pose, timing/summary); all topics when absent.
+    topic: Option<String>,
+    #[arg(long, default_value_t = 0)]
+    domain: u32,
+    #[arg(long, default_value = "quad0")]
+    namespace: String,
+    /// Exit after this many samples.
+    #[arg(long)]
+    count: Option<u64>,
+    #[command(flatten)]
+    zenoh: zconf::ZenohArgs,
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let ns = args.namespace.trim_matches('/');
+    let selector = match &args.topic {
+        Some(t) => format!("{}/{ns}/{}/*/*", args.domain, t.trim_matches('/')),
+        None => format!("{}/{ns}/**", args.domain),
+    };
+    let session = zenoh::open(args.zenoh.config(zconf::Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
+    let subscriber = session.declare_subscriber(&selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
+    eprintln!("echo: listening on {selector}");
+    let mut seen = 0;
+    while let Ok(sample) = subscriber.recv() {
+        let key = sample.key_expr().as_str();
+        let payload = sample.payload().to_bytes();
+        let seq = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes())).map_or(-1, |a| a.0);
+        let line = match wire::parse_key(key, args.domain, &args.namespace) {
+            Some((topic, ros_type)) => match encode::describe(&ros_type, &payload) {
+                Ok(text) => format!("{topic} seq={seq} {text}"),
+                Err(e) => format!("{topic} seq={seq} ({e})"),
+            },
+            None => format!("{key} ({} bytes)", payload.len()),
+        };
+        println!("{line}");
+        seen += 1;
+        if args.count.is_some_and(|n| seen >= n) {
+            break;
+        }
+    }
+    let _ = session.close().wait();
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run(&Args::parse()) {
+        eprintln!("echo: error: {e}");
+        std::process::exit(1);
+    }
+}

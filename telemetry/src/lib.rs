@@ -1,0 +1,16 @@
+//! Telemetry, outside the real-time path: the bridge that republishes a run's iceoryx2 samples on
+//! Zenoh, the MCAP recorder, and the subscriber tools.
+//!
+//! * [`cdr`]: CDR (XCDR1, little endian) encoding into fixed buffers, and decoding.
+//! * [`schema`]: the topics, their ROS 2 types and `.msg` definitions.
+//! * [`encode`]: bus samples to CDR, and CDR back to readable text.
+//! * [`wire`]: rmw_zenoh's key expressions and attachment.
+//! * [`zconf`]: Zenoh configuration from Zenoh's own command-line flags.
+//!
+//! Zenoh is compiled into this crate only; no process that runs a real-time task links it.
+
+pub mod cdr;
+pub mod encode;
+pub mod schema;
+pub mod wire;
+pub mod zconf;

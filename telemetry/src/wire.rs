@@ -1,0 +1,103 @@
+//! rmw_zenoh's wire conventions: key expressions `<domain>/<namespace>/<topic>/<type>/<hash>`
+//! and the attachment every sample carries (sequence number, source time stamp, publisher id),
+//! encoded as rmw_zenoh encodes it with Zenoh's serializer: each key a length-prefixed string,
+//! the two numbers little-endian `int64`, the id a length-prefixed 16-byte buffer.
+//!
+//! The type-hash segment is `TypeHashNotSupported`, as rmw_zenoh writes it where no RIHS01 hash
+//! is available; subscribers matching `0/quad0/**` are unaffected.
+
+/// The type-hash segment of every key.
+pub const TYPE_HASH: &str = "TypeHashNotSupported";
+
+/// The key expression of `topic` (e.g. `plant/pose`) of ROS type `ros_type`.
+pub fn key(domain: u32, namespace: &str, topic: &str, ros_type: &str) -> String {
+    let ns = namespace.trim_matches('/');
+    let prefix = if ns.is_empty() { format!("{domain}") } else { format!("{domain}/{ns}") };
+    format!("{prefix}/{topic}/{}/{TYPE_HASH}", crate::schema::dds_type(ros_type))
+}
+
+/// Splits a key made by [`key`] into (topic, ROS type); `None` for keys of other layouts.
+pub fn parse_key<'k>(k: &'k str, domain: u32, namespace: &str) -> Option<(&'k str, String)> {
+    let ns = namespace.trim_matches('/');
+    let prefix = if ns.is_empty() { format!("{domain}/") } else { format!("{domain}/{ns}/") };
+    let rest = k.strip_prefix(&prefix)?;
+    let rest = rest.strip_suffix(&format!("/{TYPE_HASH}"))?;
+    let (topic, dds) = rest.rsplit_once('/')?;
+    let (package, name) = dds.split_once("::msg::dds_::")?;
+    Some((topic, format!("{package}/msg/{}", name.strip_suffix('_')?)))
+}
+
+fn leb128(out: &mut Vec<u8>, mut n: usize) {
+    loop {
+        let byte = (n & 0x7f) as u8;
+        n >>= 7;
+        if n == 0 {
+            out.push(byte);
+            return;
+        }
+        out.push(byte | 0x80);
+    }
+}
+
+fn string(out: &mut Vec<u8>, s: &str) {
+    leb128(out, s.len());
+    out.extend_from_slice(s.as_bytes());
+}
+
+/// The attachment of one sample, written into `out` (cleared first; reuse it across samples).
+pub fn attachment(out: &mut Vec<u8>, sequence_number: i64, source_timestamp: i64, source_gid: &[u8; 16]) {
+    out.clear();
+    string(out, "sequence_number");
+    out.extend_from_slice(&sequence_number.to_le_bytes());
+    string(out, "source_timestamp");
+    out.extend_from_slice(&source_timestamp.to_le_bytes());
+    string(out, "source_gid");
+    leb128(out, source_gid.len());
+    out.extend_from_slice(source_gid);
+}
+
+/// Reads an attachment made by [`attachment`] (or by rmw_zenoh): (sequence number, time stamp).
+pub fn parse_attachment(b: &[u8]) -> Option<(i64, i64)> {
+    let mut pos = 0;
+    let mut key = |name: &str| -> Option<i64> {
+        let n = *b.get(pos)? as usize;
+        let found = b.get(pos + 1..pos + 1 + n)? == name.as_bytes();
+        let value = b.get(pos + 1 + n..pos + 9 + n)?;
+        pos += 9 + n;
+        found.then(|| i64::from_le_bytes(value.try_into().expect("8 bytes")))
+    };
+    Some((key("sequence_number")?, key("source_timestamp")?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_follow_the_rmw_zenoh_layout_and_parse_back() {
+        let k = key(0, "quad0", "plant/pose", "geometry_msgs/msg/PoseStamped");
+        assert_eq!(k, "0/quad0/plant/pose/geometry_msgs::msg::dds_::PoseStamped_/TypeHashNotSupported");
+        assert_eq!(parse_key(&k, 0, "quad0"), Some(("plant/pose", "geometry_msgs/msg/PoseStamped".to_owned())));
+        assert_eq!(parse_key(&k, 1, "quad0"), None);
+        assert_eq!(key(3, "/", "events", "quadexec_msgs/msg/RunEvent"), "3/events/quadexec_msgs::msg::dds_::RunEvent_/TypeHashNotSupported");
+    }
+
+    #[test]
+    fn attachment_bytes_are_zenoh_serializer_layout() {
+        let mut out = Vec::new();
+        attachment(&mut out, 5, 7, &[9; 16]);
+        let mut want = vec![15];
+        want.extend(b"sequence_number");
+        want.extend(5i64.to_le_bytes());
+        want.push(16);
+        want.extend(b"source_timestamp");
+        want.extend(7i64.to_le_bytes());
+        want.push(10);
+        want.extend(b"source_gid");
+        want.push(16);
+        want.extend([9; 16]);
+        assert_eq!(out, want);
+        assert_eq!(parse_attachment(&out), Some((5, 7)));
+        assert_eq!(parse_attachment(&out[..10]), None);
+    }
+}
