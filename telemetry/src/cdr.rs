@@ -146,7 +146,8 @@ mod tests {
         let bytes = w.finish().unwrap();
         assert_eq!(
             bytes,
-            [0, 1, 0, 0, 7, 0, 0, 0, 4, 3, 2, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xf0, 0x3f].as_slice()
+            // u8 at 0, three bytes of padding, u32 at 4, f64 at 8 (already aligned).
+            [0, 1, 0, 0, 7, 0, 0, 0, 4, 3, 2, 1, 0, 0, 0, 0, 0, 0, 0xf0, 0x3f].as_slice()
         );
         let mut r = Reader::new(bytes).unwrap();
         assert_eq!((r.u8().unwrap(), r.u32().unwrap(), r.f64().unwrap()), (7, 0x0102_0304, 1.0));
