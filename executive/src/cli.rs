@@ -106,6 +106,10 @@ pub struct RunArgs {
     /// Loopback endpoint the bridge listens on.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     pub telemetry_endpoint: String,
+    /// Start the run only once this many Zenoh subscribers (besides the recorder) are connected,
+    /// so they see it from the first sample.
+    #[arg(long, default_value_t = 0)]
+    pub telemetry_wait_peers: usize,
 }
 
 #[derive(Debug, Args)]
@@ -258,7 +262,11 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
 fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
     let telemetry = (args.telemetry || args.record.is_some())
-        .then(|| TelemetryOptions { endpoint: args.telemetry_endpoint.clone(), record: args.record.clone() });
+        .then(|| TelemetryOptions {
+            endpoint: args.telemetry_endpoint.clone(),
+            record: args.record.clone(),
+            wait_peers: args.telemetry_wait_peers,
+        });
     let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry };
     if !args.json {
         eprintln!(

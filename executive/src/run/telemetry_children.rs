@@ -16,6 +16,8 @@ pub struct TelemetryOptions {
     /// The loopback endpoint the bridge listens on (and the recorder connects to).
     pub endpoint: String,
     pub record: Option<PathBuf>,
+    /// Zenoh subscribers (besides the recorder) the bridge waits for before the run starts.
+    pub wait_peers: usize,
 }
 
 /// Counts the telemetry processes reported at the end.
@@ -102,10 +104,15 @@ impl Telemetry {
             )?),
             None => None,
         };
-        let mut args = vec!["--run".to_owned(), run.to_owned(), "-l".to_owned(), opts.endpoint.clone()];
-        if recorder.is_some() {
-            args.push("--wait-for-subscriber".to_owned());
-        }
+        let peers = opts.wait_peers + usize::from(recorder.is_some());
+        let args = vec![
+            "--run".to_owned(),
+            run.to_owned(),
+            "-l".to_owned(),
+            opts.endpoint.clone(),
+            "--wait-for-peers".to_owned(),
+            peers.to_string(),
+        ];
         let bridge = start(dir, "bridge", &args, "bridge: ready", Duration::from_secs(15))?;
         Ok(Self { bridge, recorder, record_file: opts.record.clone() })
     }

@@ -33,10 +33,10 @@ struct Args {
     /// Namespace: the second segment of every key.
     #[arg(long, default_value = "quad0")]
     namespace: String,
-    /// Before reading any sample, wait (up to 10 s) until a Zenoh subscriber matches the plant
-    /// pose, so a recorder or viewer started first misses nothing.
-    #[arg(long)]
-    wait_for_subscriber: bool,
+    /// Before reading any sample, wait (up to 10 s) until this many Zenoh peers are connected and
+    /// a subscriber matches the plant pose, so recorders and viewers started first miss nothing.
+    #[arg(long, default_value_t = 0)]
+    wait_for_peers: usize,
     #[command(flatten)]
     zenoh: zconf::ZenohArgs,
 }
@@ -199,15 +199,21 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         outs.push(Out { publisher, counts: Counts::default() });
     }
     let mut bridge = Bridge { outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0 };
-    if args.wait_for_subscriber {
+    if args.wait_for_peers > 0 {
         let started = Instant::now();
         let pose = &bridge.outs[Bridge::index("plant/pose")].publisher;
-        while !pose.matching_status().wait().map(|m| m.matching()).unwrap_or(false) {
+        let ready = || {
+            session.info().peers_zid().wait().count() >= args.wait_for_peers
+                && pose.matching_status().wait().map(|m| m.matching()).unwrap_or(false)
+        };
+        while !ready() {
             if started.elapsed() > Duration::from_secs(10) || stop.load(Ordering::Relaxed) {
-                return Err("no Zenoh subscriber matched within 10 s".into());
+                return Err(format!("fewer than {} Zenoh subscribers connected within 10 s", args.wait_for_peers));
             }
             std::thread::sleep(Duration::from_millis(10));
         }
+        // Declarations travel just behind the connections: give the last ones a moment.
+        std::thread::sleep(Duration::from_millis(200));
     }
     println!("bridge: ready");
     let _ = std::io::stdout().flush();
