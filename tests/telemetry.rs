@@ -45,9 +45,16 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let top_file = dir.join("top.txt");
+    let top = Command::new(bin("top"))
+        .args(["-e", &ep, "--iterations", "8"])
+        .stdout(std::fs::File::create(&top_file).unwrap())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "10", "--json", "--run", &run_name("telemetry"),
-        "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",
+        "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "2",
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     std::thread::sleep(Duration::from_millis(500));
@@ -71,6 +78,10 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     assert_eq!(t["recorder"]["recorded"]["timing/task"], releases);
     assert_eq!(t["published"], t["recorded"]);
     assert!(echoed.contains("events seq=") && echoed.contains("kind=stopped"), "the stop event came through");
+    wait_for(top, Duration::from_secs(20));
+    let screen = std::fs::read_to_string(&top_file).unwrap();
+    let last = screen.rsplit("quadexec top").next().unwrap();
+    assert!(last.contains("attitude") && last.contains("position") && last.contains("P99"), "top shows every task:\n{last}");
 
     // The Python MCAP readers decode the recording: same counts.
     let py = python("read_mcap.py", &[mcap.to_str().unwrap()]).output().expect("python3 runs");

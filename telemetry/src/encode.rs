@@ -335,6 +335,59 @@ mod tests {
     }
 
     #[test]
+    fn timing_summary_golden() {
+        let mut buf = [0u8; 512];
+        let s = TimingSummaryMsg {
+            task: 0,
+            releases: 200,
+            rate_hz: 200.0,
+            last_latency_us: 20.5,
+            p99_latency_us: 48.0,
+            max_latency_us: 70.25,
+            max_exec_us: 3.5,
+            misses: 1,
+            overruns: 2,
+            skipped: 3,
+            total_releases: 1000,
+            total_misses: 4,
+            window_end_ns: STAMP_NS,
+            ..Default::default()
+        };
+        let mut want = header_empty(); // 13 bytes of payload
+        want.extend([0, 0, 0]); // pad to 16
+        want.extend(9u32.to_le_bytes());
+        want.extend(b"position\0"); // payload at 29
+        want.extend([0, 0, 0]); // pad to 32
+        want.extend(200u64.to_le_bytes());
+        for v in [200.0, 20.5, 48.0, 70.25, 3.5] {
+            want.extend(le64(v));
+        }
+        for v in [1u64, 2, 3, 1000, 4] {
+            want.extend(v.to_le_bytes());
+        }
+        assert_eq!(timing_summary(&mut buf, &s).unwrap(), want.as_slice());
+    }
+
+    #[test]
+    fn run_event_golden() {
+        let mut buf = [0u8; 256];
+        let mut e = RunEventMsg::new(0, event::LOST, Some(Role::Plant), "gone");
+        e.published_ns = STAMP_NS;
+        // Payload offsets: header ends at 13; "lost" at 16..25, "plant" at 28..38, "gone" at 40..49.
+        let mut want = header_empty();
+        want.extend([0, 0, 0]);
+        want.extend(5u32.to_le_bytes());
+        want.extend(b"lost\0");
+        want.extend([0, 0, 0]);
+        want.extend(6u32.to_le_bytes());
+        want.extend(b"plant\0");
+        want.extend([0, 0]);
+        want.extend(5u32.to_le_bytes());
+        want.extend(b"gone\0");
+        assert_eq!(run_event(&mut buf, &e).unwrap(), want.as_slice());
+    }
+
+    #[test]
     fn timing_summary_and_run_event_decode_back() {
         let mut buf = vec![0u8; 20 * 1024];
         let s = TimingSummaryMsg { task: 1, releases: 1000, rate_hz: 1000.0, p99_latency_us: 48.0, window_end_ns: STAMP_NS, ..Default::default() };

@@ -1,0 +1,111 @@
+//! `top`: a live terminal view of every task's timing, refreshed once a second from the run's
+//! 1 Hz timing summaries on Zenoh, as `top` does for processes.
+
+use clap::Parser;
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+use telemetry::{cdr::Reader, wire, zconf};
+use zenoh::Wait;
+
+#[derive(Debug, Parser)]
+#[command(name = "top", about = "Live view of a run's task timing (rate, last, p99, max, misses)")]
+struct Args {
+    #[arg(long, default_value_t = 0)]
+    domain: u32,
+    #[arg(long, default_value = "quad0")]
+    namespace: String,
+    /// Print this many refreshes and exit (default: until Ctrl-C).
+    #[arg(long)]
+    iterations: Option<u64>,
+    #[command(flatten)]
+    zenoh: zconf::ZenohArgs,
+}
+
+/// The fields of a `quadexec_msgs/msg/TimingSummary` the view shows.
+#[derive(Debug, Clone, Default)]
+struct Row {
+    releases: u64,
+    rate_hz: f64,
+    last_us: f64,
+    p99_us: f64,
+    max_us: f64,
+    max_exec_us: f64,
+    misses: u64,
+    skipped: u64,
+    total_releases: u64,
+    total_misses: u64,
+}
+
+fn parse(cdr: &[u8]) -> Option<(String, Row)> {
+    let mut r = Reader::new(cdr).ok()?;
+    r.i32().ok()?;
+    r.u32().ok()?;
+    r.string().ok()?;
+    let task = r.string().ok()?.to_owned();
+    let releases = r.u64().ok()?;
+    let (rate_hz, last_us, p99_us, max_us, max_exec_us) = (r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?);
+    let (misses, _overruns, skipped, total_releases, total_misses) = (r.u64().ok()?, r.u64().ok()?, r.u64().ok()?, r.u64().ok()?, r.u64().ok()?);
+    Some((task, Row { releases, rate_hz, last_us, p99_us, max_us, max_exec_us, misses, skipped, total_releases, total_misses }))
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let ns = args.namespace.trim_matches('/');
+    let selector = format!("{}/{ns}/timing/summary/**", args.domain);
+    let session = zenoh::open(args.zenoh.config(zconf::Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
+    let subscriber = session.declare_subscriber(&selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
+    let events = session.declare_subscriber(format!("{}/{ns}/events/**", args.domain)).wait().map_err(|e| e.to_string())?;
+    let mut rows: BTreeMap<String, Row> = BTreeMap::new();
+    let mut status = String::from("waiting for a run");
+    let mut refreshes = 0;
+    let mut next = Instant::now();
+    loop {
+        while let Ok(Some(s)) = subscriber.try_recv() {
+            if let Some((task, row)) = parse(&s.payload().to_bytes()) {
+                rows.insert(task, row);
+            }
+        }
+        while let Ok(Some(e)) = events.try_recv() {
+            if let Some((_, ros_type)) = wire::parse_key(e.key_expr().as_str(), args.domain, &args.namespace)
+                && let Ok(line) = telemetry::encode::describe(&ros_type, &e.payload().to_bytes())
+            {
+                status = line.chars().take(100).collect();
+            }
+        }
+        if Instant::now() >= next {
+            // Clear the screen and home the cursor, as top does.
+            print!("\x1b[2J\x1b[H");
+            println!("quadexec top - {selector}");
+            println!("last event: {status}\n");
+            println!("{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", "TASK", "RATE Hz", "REL/s", "LAST µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
+            for (task, r) in &rows {
+                println!(
+                    "{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
+                    r.rate_hz,
+                    r.releases,
+                    r.last_us,
+                    r.p99_us,
+                    r.max_us,
+                    r.max_exec_us,
+                    r.misses + r.skipped,
+                    r.total_misses,
+                    r.total_releases
+                );
+            }
+            refreshes += 1;
+            if args.iterations.is_some_and(|n| refreshes >= n) {
+                break;
+            }
+            next += Duration::from_secs(1);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = session.close().wait();
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run(&Args::parse()) {
+        eprintln!("top: error: {e}");
+        std::process::exit(1);
+    }
+}
