@@ -72,7 +72,7 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     assert!(contiguous(&timing), "timing sequence numbers are contiguous from 0 ({} samples)", timing.len());
     assert_eq!(timing.len() as u64, releases, "one timing sample per release");
     assert!(poses.len() >= 10_000, "{} states", poses.len());
-    assert_eq!(t["dropped"], 0);
+    assert_eq!(t["dropped"], 0, "{}", t["bridge"]["dropped"]);
     assert_eq!(t["bridge"]["published"]["plant/pose"], poses.len() as u64);
     assert_eq!(t["recorder"]["recorded"]["plant/pose"], poses.len() as u64);
     assert_eq!(t["recorder"]["recorded"]["timing/task"], releases);

@@ -56,10 +56,11 @@ impl Topic {
             Self::Join => 16,
             // The disturbance generator, asleep between draws, reads only the newest tick.
             Self::Control => 8,
-            // The executive drains states every frame; the telemetry bridge polls every
-            // millisecond or so: the depth rides out half a second of a stalled reader.
-            Self::PlantState => 512,
-            Self::RotorCommand | Self::Disturbance | Self::AttitudeSetpoint => 16,
+            // The control loop reads only the newest of these; the depth is for the telemetry
+            // bridge, which polls every millisecond or so: it rides out half a second of a
+            // stalled reader before the oldest samples go.
+            Self::PlantState | Self::RotorCommand | Self::AttitudeSetpoint => 512,
+            Self::Disturbance => 16,
             // Telemetry readers poll every millisecond or so; these depths ride out ~0.5 s stalls.
             Self::TaskTiming => 1024 + 256,
             Self::TimingSummary | Self::Reference => 256,
