@@ -45,14 +45,22 @@ def seq_of(attachment: bytes):
 
 
 count, seqs, last, stopped = 0, [], None, False
-deadline = time.time() + 60
-while time.time() < deadline and not stopped:
+
+
+def drain():
+    """Takes every pose queued so far."""
+    global count, last
     sample = poses.try_recv()
     while sample is not None:
         last = pose_of(sample.payload.to_bytes())
         seqs.append(seq_of(sample.attachment.to_bytes()))
         count += 1
         sample = poses.try_recv()
+
+
+deadline = time.time() + 60
+while time.time() < deadline and not stopped:
+    drain()
     event = events.try_recv()
     while event is not None:
         stopped |= b"stopped" in event.payload.to_bytes()
@@ -61,12 +69,7 @@ while time.time() < deadline and not stopped:
         time.sleep(0.002)
 # Samples published just before the stop event may still be arriving.
 time.sleep(0.3)
-sample = poses.try_recv()
-while sample is not None:
-    last = pose_of(sample.payload.to_bytes())
-    seqs.append(seq_of(sample.attachment.to_bytes()))
-    count += 1
-    sample = poses.try_recv()
+drain()
 contiguous = seqs == list(range(seqs[0], seqs[0] + len(seqs))) if seqs else False
 print(json.dumps({"poses": count, "contiguous": contiguous, "first_seq": seqs[0] if seqs else None, "stopped": stopped, "last": last}))
 session.close()

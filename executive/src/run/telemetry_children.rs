@@ -5,6 +5,7 @@
 
 use serde::Serialize;
 use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
@@ -74,8 +75,6 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
         }
     }
 }
-
-use std::os::unix::process::CommandExt;
 
 /// The running telemetry processes.
 pub struct Telemetry {
