@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 secs=${1:-10}
-cargo build --release --workspace --quiet
+cargo build --release -p executive -p plant --quiet
 exe=target/release/executive
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
