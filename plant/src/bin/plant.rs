@@ -14,7 +14,6 @@ use bus::time::{now_ns, sleep_until_ns};
 use bus::wait::Backoff;
 use bus::{RunId, Topic};
 use clap::Parser;
-use nalgebra::UnitQuaternion;
 use plant::{Airframe, PlantState, Quadrotor, Vec3};
 use std::time::Duration;
 
@@ -175,8 +174,7 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
     }
     let spec = joined.spec;
     let airframe = airframe(&spec);
-    let mut start = PlantState::hovering_at(Vec3::from(spec.start_position), &airframe);
-    start.attitude = UnitQuaternion::identity();
+    let start = PlantState::hovering_at(Vec3::from(spec.start_position), &airframe);
     let mut quad = Quadrotor::new(airframe, start, spec.integration_step_s);
     let ports = Ports {
         state: joined.bus.publisher(Topic::PlantState)?,

@@ -117,7 +117,7 @@ fn open_inputs(bus: &Bus) -> Result<Inputs, bus::BusError> {
 }
 
 /// Moves everything queued to Zenoh; returns (samples moved, whether the run stopped).
-fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8], last_state_ns: &mut u64) -> (u64, bool) {
+fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
     let (pose, twist, reference, setpoint, command, disturbance, timing, summary, events) = (
         Bridge::index("plant/pose"),
         Bridge::index("plant/twist"),
@@ -136,7 +136,6 @@ fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8], last_state_ns: &mut u64) -
         b.outs[twist].counts.saw(s.cycle);
         b.put(pose, encode::plant_pose(buf, &s), s.cycle, s.published_ns);
         b.put(twist, encode::plant_twist(buf, &s), s.cycle, s.published_ns);
-        *last_state_ns = s.published_ns;
         moved += 1;
     }
     while let Ok(Some(r)) = inp.reference.receive() {
@@ -218,9 +217,8 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     println!("bridge: ready");
     let _ = std::io::stdout().flush();
     let mut buf = vec![0u8; EVENT_TEXT + 1024];
-    let mut last_state_ns = 0;
     loop {
-        let (moved, stopped) = pump(&mut bridge, &inputs, &mut buf, &mut last_state_ns);
+        let (moved, stopped) = pump(&mut bridge, &inputs, &mut buf);
         if stopped || stop.load(Ordering::Relaxed) {
             break;
         }
