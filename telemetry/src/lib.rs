@@ -4,6 +4,7 @@
 //! * [`cdr`]: CDR (XCDR1, little endian) encoding into fixed buffers, and decoding.
 //! * [`schema`]: the topics, their ROS 2 types and `.msg` definitions.
 //! * [`encode`]: bus samples to CDR, and CDR back to readable text.
+//! * [`typehash`]: RIHS01 type hashes, the last segment of every key.
 //! * [`wire`]: rmw_zenoh's key expressions and attachment.
 //! * [`zconf`]: Zenoh configuration from Zenoh's own command-line flags.
 //!
@@ -12,5 +13,6 @@
 pub mod cdr;
 pub mod encode;
 pub mod schema;
+pub mod typehash;
 pub mod wire;
 pub mod zconf;

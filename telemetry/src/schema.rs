@@ -37,48 +37,123 @@ pub fn dds_type(ros_type: &str) -> String {
     format!("{}::dds_::{name}_", parts.join("::"))
 }
 
-const TIME: &str = "int32 sec\nuint32 nanosec\n";
-const HEADER: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
-const POINT: &str = "float64 x\nfloat64 y\nfloat64 z\n";
-const QUATERNION: &str = "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
-const POSE: &str = "Point position\nQuaternion orientation\n";
-const VECTOR3: &str = "float64 x\nfloat64 y\nfloat64 z\n";
-const TWIST: &str = "Vector3 linear\nVector3 angular\n";
+/// Every message definition the topics use, by full ROS 2 type name: the standard ones as their
+/// packages define them (comments dropped), the project's from `telemetry/msg/`.
+const DEFINITIONS: [(&str, &str); 15] = [
+    ("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n"),
+    ("std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
+    ("geometry_msgs/msg/Point", "float64 x\nfloat64 y\nfloat64 z\n"),
+    ("geometry_msgs/msg/Quaternion", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"),
+    ("geometry_msgs/msg/Pose", "Point position\nQuaternion orientation\n"),
+    ("geometry_msgs/msg/PoseStamped", "std_msgs/Header header\nPose pose\n"),
+    ("geometry_msgs/msg/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
+    ("geometry_msgs/msg/Vector3Stamped", "std_msgs/Header header\nVector3 vector\n"),
+    ("geometry_msgs/msg/Twist", "Vector3 linear\nVector3 angular\n"),
+    ("geometry_msgs/msg/TwistStamped", "std_msgs/Header header\nTwist twist\n"),
+    ("quadexec_msgs/msg/AttitudeSetpoint", include_str!("../msg/AttitudeSetpoint.msg")),
+    ("quadexec_msgs/msg/RotorCommand", include_str!("../msg/RotorCommand.msg")),
+    ("quadexec_msgs/msg/TaskTiming", include_str!("../msg/TaskTiming.msg")),
+    ("quadexec_msgs/msg/TimingSummary", include_str!("../msg/TimingSummary.msg")),
+    ("quadexec_msgs/msg/RunEvent", include_str!("../msg/RunEvent.msg")),
+];
 
-/// `(type, definition)` of `ros_type` and of every type it uses, depth first.
-fn definitions(ros_type: &str) -> Vec<(&'static str, &'static str)> {
-    let header = [("std_msgs/Header", HEADER), ("builtin_interfaces/Time", TIME)];
-    let mut d = match ros_type {
-        "geometry_msgs/msg/PoseStamped" => vec![("geometry_msgs/PoseStamped", "std_msgs/Header header\nPose pose\n")],
-        "geometry_msgs/msg/TwistStamped" => vec![("geometry_msgs/TwistStamped", "std_msgs/Header header\nTwist twist\n")],
-        "geometry_msgs/msg/Vector3Stamped" => vec![("geometry_msgs/Vector3Stamped", "std_msgs/Header header\nVector3 vector\n")],
-        "quadexec_msgs/msg/AttitudeSetpoint" => vec![("quadexec_msgs/AttitudeSetpoint", include_str!("../msg/AttitudeSetpoint.msg"))],
-        "quadexec_msgs/msg/RotorCommand" => vec![("quadexec_msgs/RotorCommand", include_str!("../msg/RotorCommand.msg"))],
-        "quadexec_msgs/msg/TaskTiming" => vec![("quadexec_msgs/TaskTiming", include_str!("../msg/TaskTiming.msg"))],
-        "quadexec_msgs/msg/TimingSummary" => vec![("quadexec_msgs/TimingSummary", include_str!("../msg/TimingSummary.msg"))],
-        "quadexec_msgs/msg/RunEvent" => vec![("quadexec_msgs/RunEvent", include_str!("../msg/RunEvent.msg"))],
-        _ => return Vec::new(),
-    };
-    d.extend(header);
-    match ros_type {
-        "geometry_msgs/msg/PoseStamped" => {
-            d.extend([("geometry_msgs/Pose", POSE), ("geometry_msgs/Point", POINT), ("geometry_msgs/Quaternion", QUATERNION)]);
-        }
-        "geometry_msgs/msg/TwistStamped" => d.extend([("geometry_msgs/Twist", TWIST), ("geometry_msgs/Vector3", VECTOR3)]),
-        "geometry_msgs/msg/Vector3Stamped" => d.push(("geometry_msgs/Vector3", VECTOR3)),
-        _ => {}
-    }
-    d
+/// The `.msg` text of `ros_type` (`package/msg/Name`).
+pub fn definition(ros_type: &str) -> Option<&'static str> {
+    DEFINITIONS.iter().find(|(name, _)| *name == ros_type).map(|(_, body)| *body)
 }
 
-/// The full `ros2msg` schema text of `ros_type`, as MCAP recordings of ROS 2 carry it.
+/// How a field repeats its element type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Repeat {
+    One,
+    Array(u32),
+    BoundedSequence(u32),
+    Sequence,
+}
+
+/// One field (not a constant) of a message definition.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Field<'d> {
+    pub name: &'d str,
+    /// A primitive (`float64`, `string`, …) or a full nested type name (`std_msgs/msg/Header`).
+    pub element: String,
+    /// The bound of a `string<=N` element; 0 when unbounded.
+    pub string_bound: u32,
+    pub repeat: Repeat,
+}
+
+/// The primitive types of ROS 2 `.msg` files.
+pub const PRIMITIVES: [&str; 15] = [
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64",
+    "string", "wstring",
+];
+
+/// The fields of `ros_type`'s definition, in order, nested types resolved to full names (a bare
+/// `Pose` is of the same package, `std_msgs/Header` is `std_msgs/msg/Header`).
+pub fn fields(ros_type: &str) -> Option<Vec<Field<'static>>> {
+    let package = ros_type.split('/').next()?;
+    let mut out = Vec::new();
+    for line in definition(ros_type)?.lines() {
+        let line = line.split('#').next().unwrap_or_default().trim();
+        let mut words = line.split_whitespace();
+        let (Some(ty), Some(name)) = (words.next(), words.next()) else { continue };
+        if name.contains('=') || words.next().is_some_and(|w| w.starts_with('=')) {
+            continue; // a constant, not a member
+        }
+        let (element, repeat) = match ty.split_once('[') {
+            None => (ty, Repeat::One),
+            Some((e, rest)) => {
+                let inside = rest.strip_suffix(']')?;
+                let repeat = match inside.strip_prefix("<=") {
+                    _ if inside.is_empty() => Repeat::Sequence,
+                    Some(n) => Repeat::BoundedSequence(n.parse().ok()?),
+                    None => Repeat::Array(inside.parse().ok()?),
+                };
+                (e, repeat)
+            }
+        };
+        let (element, string_bound) = match element.split_once("<=") {
+            Some((e, n)) => (e, n.parse().ok()?),
+            None => (element, 0),
+        };
+        let element = if PRIMITIVES.contains(&element) {
+            element.to_owned()
+        } else {
+            match element.split_once('/') {
+                Some((p, n)) => format!("{p}/msg/{n}"),
+                None => format!("{package}/msg/{element}"),
+            }
+        };
+        out.push(Field { name, element, string_bound, repeat });
+    }
+    Some(out)
+}
+
+/// Every type `ros_type` uses, directly or not, depth first in the order of first use.
+pub fn dependencies(ros_type: &str) -> Option<Vec<&'static str>> {
+    fn visit(ros_type: &str, out: &mut Vec<&'static str>) -> Option<()> {
+        for f in fields(ros_type)? {
+            if PRIMITIVES.contains(&f.element.as_str()) || out.contains(&f.element.as_str()) {
+                continue;
+            }
+            let (name, _) = DEFINITIONS.iter().find(|(n, _)| *n == f.element)?;
+            out.push(name);
+            visit(name, out)?;
+        }
+        Some(())
+    }
+    let mut out = Vec::new();
+    visit(ros_type, &mut out)?;
+    Some(out)
+}
+
+/// The full `ros2msg` schema text of `ros_type`, as MCAP recordings of ROS 2 carry it: its own
+/// definition, then each dependency's after a separator line and `MSG: package/Name`.
 pub fn msg_schema(ros_type: &str) -> Option<String> {
-    let d = definitions(ros_type);
-    let (_, main) = d.first()?;
-    let mut text = (*main).to_owned();
-    for (name, body) in &d[1..] {
+    let mut text = definition(ros_type)?.to_owned();
+    for name in dependencies(ros_type)? {
         text.push_str("================================================================================\n");
-        text.push_str(&format!("MSG: {name}\n{body}"));
+        text.push_str(&format!("MSG: {}\n{}", name.replacen("/msg/", "/", 1), definition(name)?));
     }
     Some(text)
 }
@@ -101,5 +176,31 @@ mod tests {
         }
         assert!(msg_schema("geometry_msgs/msg/PoseStamped").unwrap().contains("MSG: geometry_msgs/Quaternion"));
         assert_eq!(msg_schema("nope/msg/Nope"), None);
+    }
+
+    #[test]
+    fn fields_resolve_nested_types_and_repeats() {
+        let f = fields("quadexec_msgs/msg/RotorCommand").unwrap();
+        let names: Vec<_> = f.iter().map(|f| (f.name, f.element.as_str(), f.repeat)).collect();
+        assert_eq!(
+            names,
+            [
+                ("header", "std_msgs/msg/Header", Repeat::One),
+                ("cycle", "uint64", Repeat::One),
+                ("rotor_speeds", "float64", Repeat::Array(4)),
+                ("saturated", "bool", Repeat::One),
+            ]
+        );
+        assert_eq!(fields("geometry_msgs/msg/Pose").unwrap()[0].element, "geometry_msgs/msg/Point");
+        assert_eq!(
+            dependencies("geometry_msgs/msg/PoseStamped").unwrap(),
+            [
+                "std_msgs/msg/Header",
+                "builtin_interfaces/msg/Time",
+                "geometry_msgs/msg/Pose",
+                "geometry_msgs/msg/Point",
+                "geometry_msgs/msg/Quaternion"
+            ]
+        );
     }
 }

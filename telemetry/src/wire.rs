@@ -3,25 +3,28 @@
 //! encoded as rmw_zenoh encodes it with Zenoh's serializer: each key a length-prefixed string,
 //! the two numbers little-endian `int64`, the id a length-prefixed 16-byte buffer.
 //!
-//! The type-hash segment is `TypeHashNotSupported`, as rmw_zenoh writes it where no RIHS01 hash
-//! is available; subscribers matching `0/quad0/**` are unaffected.
+//! The hash segment is the type's RIHS01 hash ([`crate::typehash`]), as rmw_zenoh on Jazzy
+//! writes it; `TypeHashNotSupported` (what rmw_zenoh writes when it has none) for a type without
+//! a known definition.
 
-/// The type-hash segment of every key.
-pub const TYPE_HASH: &str = "TypeHashNotSupported";
+/// The hash segment for a type without a known definition.
+pub const NO_TYPE_HASH: &str = "TypeHashNotSupported";
 
 /// The key expression of `topic` (e.g. `plant/pose`) of ROS type `ros_type`.
 pub fn key(domain: u32, namespace: &str, topic: &str, ros_type: &str) -> String {
     let ns = namespace.trim_matches('/');
     let prefix = if ns.is_empty() { format!("{domain}") } else { format!("{domain}/{ns}") };
-    format!("{prefix}/{topic}/{}/{TYPE_HASH}", crate::schema::dds_type(ros_type))
+    let hash = crate::typehash::rihs01(ros_type).unwrap_or_else(|| NO_TYPE_HASH.to_owned());
+    format!("{prefix}/{topic}/{}/{hash}", crate::schema::dds_type(ros_type))
 }
 
-/// Splits a key made by [`key`] into (topic, ROS type); `None` for keys of other layouts.
+/// Splits a key of [`key`]'s layout into (topic, ROS type), whatever its hash segment; `None`
+/// for keys of other layouts.
 pub fn parse_key<'k>(k: &'k str, domain: u32, namespace: &str) -> Option<(&'k str, String)> {
     let ns = namespace.trim_matches('/');
     let prefix = if ns.is_empty() { format!("{domain}/") } else { format!("{domain}/{ns}/") };
     let rest = k.strip_prefix(&prefix)?;
-    let rest = rest.strip_suffix(&format!("/{TYPE_HASH}"))?;
+    let (rest, _hash) = rest.rsplit_once('/')?;
     let (topic, dds) = rest.rsplit_once('/')?;
     let (package, name) = dds.split_once("::msg::dds_::")?;
     Some((topic, format!("{package}/msg/{}", name.strip_suffix('_')?)))
@@ -76,10 +79,18 @@ mod tests {
     #[test]
     fn keys_follow_the_rmw_zenoh_layout_and_parse_back() {
         let k = key(0, "quad0", "plant/pose", "geometry_msgs/msg/PoseStamped");
-        assert_eq!(k, "0/quad0/plant/pose/geometry_msgs::msg::dds_::PoseStamped_/TypeHashNotSupported");
+        assert_eq!(
+            k,
+            "0/quad0/plant/pose/geometry_msgs::msg::dds_::PoseStamped_/\
+             RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
+        );
         assert_eq!(parse_key(&k, 0, "quad0"), Some(("plant/pose", "geometry_msgs/msg/PoseStamped".to_owned())));
         assert_eq!(parse_key(&k, 1, "quad0"), None);
-        assert_eq!(key(3, "/", "events", "quadexec_msgs/msg/RunEvent"), "3/events/quadexec_msgs::msg::dds_::RunEvent_/TypeHashNotSupported");
+        let events = key(3, "/", "events", "quadexec_msgs/msg/RunEvent");
+        assert!(events.starts_with("3/events/quadexec_msgs::msg::dds_::RunEvent_/RIHS01_"), "{events}");
+        assert_eq!(key(0, "q", "x", "nope/msg/Nope"), "0/q/x/nope::msg::dds_::Nope_/TypeHashNotSupported");
+        let unhashed = "0/quad0/events/quadexec_msgs::msg::dds_::RunEvent_/TypeHashNotSupported";
+        assert_eq!(parse_key(unhashed, 0, "quad0"), Some(("events", "quadexec_msgs/msg/RunEvent".to_owned())));
     }
 
     #[test]
