@@ -110,6 +110,10 @@ pub struct RunArgs {
     /// so they see it from the first sample.
     #[arg(long, default_value_t = 0)]
     pub telemetry_wait_peers: usize,
+    /// Serve a Foxglove WebSocket live view of the run on this loopback port, e.g. 8765 (starts
+    /// the bridge too); open `ws://localhost:PORT` in Foxglove.
+    #[arg(long, value_name = "PORT")]
+    pub foxglove: Option<u16>,
 }
 
 #[derive(Debug, Args)]
@@ -261,10 +265,11 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
 
 fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    let telemetry = (args.telemetry || args.record.is_some())
+    let telemetry = (args.telemetry || args.record.is_some() || args.foxglove.is_some())
         .then(|| TelemetryOptions {
             endpoint: args.telemetry_endpoint.clone(),
             record: args.record.clone(),
+            foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
         });
     let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry };

@@ -141,6 +141,17 @@ fn list(r: &mut Reader<'_>, n: usize) -> Result<String, CdrError> {
     Ok(format!("[{}]", v.join(", ")))
 }
 
+/// Whether a `quadexec_msgs/msg/RunEvent` sample is the run's `stopped` event, after which the
+/// tools that follow one run end.
+pub fn is_stop_event(cdr: &[u8]) -> bool {
+    let kind = || -> Result<bool, CdrError> {
+        let mut r = Reader::new(cdr)?;
+        stamp(&mut r)?;
+        Ok(r.string()? == event::name(event::STOPPED))
+    };
+    kind().unwrap_or(false)
+}
+
 /// One readable line for a CDR sample of `ros_type`.
 pub fn describe(ros_type: &str, payload: &[u8]) -> Result<String, CdrError> {
     let mut r = Reader::new(payload)?;
@@ -385,6 +396,10 @@ mod tests {
         want.extend(5u32.to_le_bytes());
         want.extend(b"gone\0");
         assert_eq!(run_event(&mut buf, &e).unwrap(), want.as_slice());
+        assert!(!is_stop_event(&want));
+        let stopped = RunEventMsg::new(0, event::STOPPED, None, "{}");
+        assert!(is_stop_event(run_event(&mut buf, &stopped).unwrap()));
+        assert!(!is_stop_event(&[0, 1]));
     }
 
     #[test]

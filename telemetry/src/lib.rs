@@ -6,12 +6,14 @@
 //! * [`encode`]: bus samples to CDR, and CDR back to readable text.
 //! * [`typehash`]: RIHS01 type hashes, the last segment of every key.
 //! * [`wire`]: rmw_zenoh's key expressions and attachment.
+//! * [`foxglove_ws`]: a Foxglove WebSocket protocol server, for the live view.
 //! * [`zconf`]: Zenoh configuration from Zenoh's own command-line flags.
 //!
 //! Zenoh is compiled into this crate only; no process that runs a real-time task links it.
 
 pub mod cdr;
 pub mod encode;
+pub mod foxglove_ws;
 pub mod schema;
 pub mod typehash;
 pub mod wire;

@@ -97,4 +97,15 @@ impl ZenohArgs {
         }
         Ok(c)
     }
+
+    /// Opens a subscriber-side session and subscribes to `selector`.
+    pub fn subscribe(
+        &self,
+        selector: &str,
+    ) -> Result<(zenoh::Session, zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>), String> {
+        use zenoh::Wait as _;
+        let session = zenoh::open(self.config(Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
+        let subscriber = session.declare_subscriber(selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
+        Ok((session, subscriber))
+    }
 }

@@ -9,7 +9,7 @@ fn run(path: &str, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn every_tool_explains_itself_with_zenoh_flags() {
-    for path in [env!("CARGO_BIN_EXE_bridge"), env!("CARGO_BIN_EXE_echo"), env!("CARGO_BIN_EXE_record"), env!("CARGO_BIN_EXE_top")] {
+    for path in [env!("CARGO_BIN_EXE_bridge"), env!("CARGO_BIN_EXE_echo"), env!("CARGO_BIN_EXE_record"), env!("CARGO_BIN_EXE_top"), env!("CARGO_BIN_EXE_foxglove")] {
         let out = run(path, &["--help"]);
         assert!(out.status.success(), "{path}");
         let help = String::from_utf8_lossy(&out.stdout);
@@ -30,4 +30,7 @@ fn a_bad_run_name_or_file_is_refused_by_name() {
     let out = run(env!("CARGO_BIN_EXE_echo"), &["-c", "/nonexistent.json5"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.json5"));
+    let out = run(env!("CARGO_BIN_EXE_foxglove"), &["--host", "not-an-address", "--duration", "0"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not-an-address"), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -277,14 +277,13 @@ pub fn summary(r: &RunReport) -> String {
     if let Some(t) = &r.telemetry {
         let n = |v: Option<u64>| v.map_or_else(|| "?".to_owned(), |n| n.to_string());
         let _ = write!(out, "  telemetry: {} samples published on Zenoh, {} dropped", n(t.published), n(t.dropped));
-        match &t.record_file {
-            Some(f) => {
-                let _ = writeln!(out, ", {} recorded to {f}", n(t.recorded));
-            }
-            None => {
-                let _ = writeln!(out);
-            }
+        if let Some(f) = &t.record_file {
+            let _ = write!(out, ", {} recorded to {f}", n(t.recorded));
         }
+        if let Some(port) = t.foxglove["port"].as_u64() {
+            let _ = write!(out, ", {} served to Foxglove on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
+        }
+        let _ = writeln!(out);
     }
     match r.cycle_allocations {
         Some(a) => {

@@ -1,5 +1,6 @@
-//! The telemetry processes of `executive run --telemetry` / `--record`: the Zenoh bridge and the
-//! MCAP recorder, started from the binaries beside the executive. They are separate processes, so
+//! The telemetry processes of `executive run --telemetry` / `--record` / `--foxglove`: the Zenoh
+//! bridge, the MCAP recorder and the Foxglove live view, started from the binaries beside the
+//! executive. They are separate processes, so
 //! Zenoh never enters the executive; each prints a ready line, then one JSON line of counts when
 //! the run's `stopped` event has gone through.
 
@@ -17,6 +18,8 @@ pub struct TelemetryOptions {
     /// The loopback endpoint the bridge listens on (and the recorder connects to).
     pub endpoint: String,
     pub record: Option<PathBuf>,
+    /// Port of the Foxglove WebSocket live view.
+    pub foxglove_port: Option<u16>,
     /// Zenoh subscribers (besides the recorder) the bridge waits for before the run starts.
     pub wait_peers: usize,
 }
@@ -29,9 +32,14 @@ pub struct TelemetryCounts {
     pub recorded: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub record_file: Option<String>,
+    /// Samples the Foxglove live view served (to every connected viewer).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forwarded_to_foxglove: Option<u64>,
     /// The processes' own JSON reports.
     pub bridge: serde_json::Value,
     pub recorder: serde_json::Value,
+    #[serde(skip_serializing_if = "serde_json::Value::is_null")]
+    pub foxglove: serde_json::Value,
 }
 
 struct Reporting {
@@ -80,6 +88,7 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
 pub struct Telemetry {
     bridge: Reporting,
     recorder: Option<Reporting>,
+    foxglove: Option<Reporting>,
     record_file: Option<PathBuf>,
 }
 
@@ -90,8 +99,8 @@ impl std::fmt::Debug for Telemetry {
 }
 
 impl Telemetry {
-    /// Starts the recorder (if asked for), then the bridge, and waits until both are ready: with
-    /// a recorder the bridge waits for it to subscribe, so the recording misses nothing.
+    /// Starts the recorder and the Foxglove view (if asked for), then the bridge, and waits until
+    /// all are ready: the bridge waits for them to subscribe, so they miss nothing.
     pub fn start(dir: &Path, run: &str, opts: &TelemetryOptions) -> Result<Self, String> {
         let recorder = match &opts.record {
             Some(file) => Some(start(
@@ -103,7 +112,17 @@ impl Telemetry {
             )?),
             None => None,
         };
-        let peers = opts.wait_peers + usize::from(recorder.is_some());
+        let foxglove = match opts.foxglove_port {
+            Some(port) => Some(start(
+                dir,
+                "foxglove",
+                &["--port".into(), port.to_string(), "--exit-after-run".into(), "-e".into(), opts.endpoint.clone()],
+                "foxglove: ready",
+                Duration::from_secs(10),
+            )?),
+            None => None,
+        };
+        let peers = opts.wait_peers + usize::from(recorder.is_some()) + usize::from(foxglove.is_some());
         let args = vec![
             "--run".to_owned(),
             run.to_owned(),
@@ -113,10 +132,10 @@ impl Telemetry {
             peers.to_string(),
         ];
         let bridge = start(dir, "bridge", &args, "bridge: ready", Duration::from_secs(15))?;
-        Ok(Self { bridge, recorder, record_file: opts.record.clone() })
+        Ok(Self { bridge, recorder, foxglove, record_file: opts.record.clone() })
     }
 
-    /// Waits (bounded) for both processes to end after the run's `stopped` event, and collects
+    /// Waits (bounded) for the processes to end after the run's `stopped` event, and collects
     /// their counts; a process that does not end is stopped and reported as `null`.
     pub fn finish(self, timeout: Duration) -> TelemetryCounts {
         let collect = |mut r: Reporting| -> serde_json::Value {
@@ -147,14 +166,17 @@ impl Telemetry {
             last
         };
         let recorder = self.recorder.map(collect).unwrap_or(serde_json::Value::Null);
+        let foxglove = self.foxglove.map(collect).unwrap_or(serde_json::Value::Null);
         let bridge = collect(self.bridge);
         TelemetryCounts {
             published: bridge["published_total"].as_u64(),
             dropped: bridge["dropped_total"].as_u64(),
             recorded: recorder["recorded_total"].as_u64(),
             record_file: self.record_file.map(|f| f.display().to_string()),
+            forwarded_to_foxglove: foxglove["forwarded_total"].as_u64(),
             bridge,
             recorder,
+            foxglove,
         }
     }
 }

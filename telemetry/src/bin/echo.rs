@@ -26,8 +26,7 @@ fn run(args: &Args) -> Result<(), String> {
         Some(t) => format!("{}/{ns}/{}/*/*", args.domain, t.trim_matches('/')),
         None => format!("{}/{ns}/**", args.domain),
     };
-    let session = zenoh::open(args.zenoh.config(zconf::Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
-    let subscriber = session.declare_subscriber(&selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
+    let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     eprintln!("echo: listening on {selector}");
     let mut seen = 0;
     while let Ok(sample) = subscriber.recv() {

@@ -45,13 +45,10 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     for t in schema::TOPICS {
         let text = schema::msg_schema(t.ros_type).expect("every topic has a schema");
         let schema_id = mcap.add_schema(t.ros_type, "ros2msg", text.as_bytes()).map_err(|e| e.to_string())?;
-        let topic = if ns.is_empty() { format!("/{}", t.name) } else { format!("/{ns}/{}", t.name) };
-        let channel = mcap.add_channel(schema_id, &topic, "cdr", &BTreeMap::new()).map_err(|e| e.to_string())?;
+        let channel = mcap.add_channel(schema_id, &schema::ros_topic(ns, t.name), "cdr", &BTreeMap::new()).map_err(|e| e.to_string())?;
         channels.insert(t.name, (channel, 0));
     }
-    let selector = format!("{}/{ns}/**", args.domain);
-    let session = zenoh::open(args.zenoh.config(zconf::Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
-    let subscriber = session.declare_subscriber(&selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
+    let (session, subscriber) = args.zenoh.subscribe(&format!("{}/{ns}/**", args.domain))?;
     println!("record: ready");
     let _ = std::io::stdout().flush();
     let started = Instant::now();
@@ -73,7 +70,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         };
         mcap.write_to_known_channel(&header, &sample.payload().to_bytes()).map_err(|e| e.to_string())?;
         *count += 1;
-        if topic == "events" && stop_at.is_none() && is_stop_event(&sample.payload().to_bytes()) {
+        if topic == "events" && stop_at.is_none() && telemetry::encode::is_stop_event(&sample.payload().to_bytes()) {
             // Give the samples still in flight a moment to arrive.
             stop_at = Some(Instant::now() + Duration::from_millis(300));
         }
@@ -83,10 +80,6 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let recorded: serde_json::Map<String, serde_json::Value> = channels.iter().map(|(k, (_, n))| ((*k).to_owned(), (*n).into())).collect();
     let total: u64 = channels.values().map(|(_, n)| n).sum();
     Ok(serde_json::json!({ "file": args.out.display().to_string(), "recorded_total": total, "recorded": recorded }))
-}
-
-fn is_stop_event(cdr: &[u8]) -> bool {
-    telemetry::encode::describe("quadexec_msgs/msg/RunEvent", cdr).is_ok_and(|line| line.contains(" kind=stopped "))
 }
 
 fn main() {

@@ -51,8 +51,7 @@ fn parse(cdr: &[u8]) -> Option<(String, Row)> {
 fn run(args: &Args) -> Result<(), String> {
     let ns = args.namespace.trim_matches('/');
     let selector = format!("{}/{ns}/timing/summary/**", args.domain);
-    let session = zenoh::open(args.zenoh.config(zconf::Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
-    let subscriber = session.declare_subscriber(&selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
+    let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     let events = session.declare_subscriber(format!("{}/{ns}/events/**", args.domain)).wait().map_err(|e| e.to_string())?;
     let mut rows: BTreeMap<String, Row> = BTreeMap::new();
     let mut status = String::from("waiting for a run");

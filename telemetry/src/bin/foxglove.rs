@@ -1,0 +1,103 @@
+//! `foxglove [--port 8765]`: a Foxglove WebSocket live view of a run. It subscribes to the run's
+//! telemetry on Zenoh and serves every topic as a channel of the Foxglove WebSocket protocol
+//! ([`telemetry::foxglove_ws`]), with the same topic names, `ros2msg` schemas and CDR messages
+//! as the MCAP recordings, so a layout made on a recording works live. Open Foxglove (or
+//! Lichtblick), "Open connection", Foxglove WebSocket, `ws://localhost:8765`.
+//!
+//! A viewer that falls behind loses its oldest messages (`--backlog` per viewer, counted); the
+//! run and the bridge never wait for it. Serves run after run until SIGINT/SIGTERM,
+//! `--duration`, or (with `--exit-after-run`, as `executive run --foxglove` starts it) the run's
+//! `stopped` event; then prints one JSON line of counts.
+
+use clap::Parser;
+use std::io::Write as _;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use telemetry::{encode, foxglove_ws, schema, wire, zconf};
+use zenoh::Wait;
+
+#[derive(Debug, Parser)]
+#[command(name = "foxglove", about = "Serve a run's telemetry from Zenoh to Foxglove over its WebSocket protocol")]
+struct Args {
+    /// Port of the WebSocket server.
+    #[arg(long, default_value_t = 8765)]
+    port: u16,
+    /// Address the WebSocket server binds; 0.0.0.0 serves other machines too.
+    #[arg(long, default_value = "127.0.0.1")]
+    host: String,
+    /// Messages queued per viewer before its oldest are dropped.
+    #[arg(long, default_value_t = 8192)]
+    backlog: usize,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Stop after the run's `stopped` event.
+    #[arg(long)]
+    exit_after_run: bool,
+    #[arg(long, default_value_t = 0)]
+    domain: u32,
+    #[arg(long, default_value = "quad0")]
+    namespace: String,
+    #[command(flatten)]
+    zenoh: zconf::ZenohArgs,
+}
+
+fn run(args: &Args) -> Result<serde_json::Value, String> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
+    }
+    let channels: Vec<foxglove_ws::Channel> = schema::TOPICS
+        .iter()
+        .map(|t| foxglove_ws::Channel {
+            topic: schema::ros_topic(&args.namespace, t.name),
+            encoding: "cdr".into(),
+            schema_name: t.ros_type.into(),
+            schema: schema::msg_schema(t.ros_type).expect("every topic has a schema"),
+            schema_encoding: "ros2msg".into(),
+        })
+        .collect();
+    let server = foxglove_ws::Server::start(&args.host, args.port, channels, args.backlog)?;
+    let (session, subscriber) = args.zenoh.subscribe(&format!("{}/{}/**", args.domain, args.namespace.trim_matches('/')))?;
+    let mut forwarded = [0u64; schema::TOPICS.len()];
+    let server_port = server.port();
+    eprintln!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
+    println!("foxglove: ready");
+    let _ = std::io::stdout().flush();
+    let mut stop_at = args.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
+    while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
+        let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
+        let Some((topic, _)) = wire::parse_key(sample.key_expr().as_str(), args.domain, &args.namespace) else { continue };
+        let Some(channel) = schema::TOPICS.iter().position(|t| t.name == topic) else { continue };
+        let payload = sample.payload().to_bytes();
+        let log_time = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        server.publish(channel, log_time, &payload);
+        forwarded[channel] += 1;
+        if args.exit_after_run && topic == "events" && encode::is_stop_event(&payload) {
+            // Give the samples still in flight a moment to arrive.
+            stop_at = Some(Instant::now() + Duration::from_millis(300));
+        }
+    }
+    let stats = server.stats();
+    server.stop();
+    let _ = session.close().wait();
+    let per_topic: serde_json::Map<String, serde_json::Value> = schema::TOPICS.iter().zip(forwarded).map(|(t, n)| (t.name.to_owned(), n.into())).collect();
+    Ok(serde_json::json!({
+        "port": server_port,
+        "viewers": stats.clients_served,
+        "dropped_for_slow_viewers": stats.dropped,
+        "forwarded_total": forwarded.iter().sum::<u64>(),
+        "forwarded": per_topic,
+    }))
+}
+
+fn main() {
+    match run(&Args::parse()) {
+        Ok(report) => println!("{report}"),
+        Err(e) => {
+            eprintln!("foxglove: error: {e}");
+            std::process::exit(1);
+        }
+    }
+}

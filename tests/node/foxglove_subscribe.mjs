@@ -1,0 +1,80 @@
+// A Foxglove WebSocket viewer, built from the libraries the Foxglove app itself uses: its protocol
+// client (@foxglove/ws-protocol) and its ROS 2 schema parser and CDR reader (@foxglove/rosmsg,
+// @foxglove/rosmsg2-serialization).
+//
+//   node foxglove_subscribe.mjs ws://127.0.0.1:8765 /quad0/plant/pose,/quad0/events
+//
+// Subscribes to the named channels as soon as they are advertised, prints `subscribed`, decodes
+// every message, and after the run's `stopped` event (or 60 s) prints one JSON line: the
+// advertised channels, per-topic counts, decode errors, whether pose stamps only increased,
+// and the last pose.
+// The three are CommonJS packages: import each whole.
+import wsProtocol from "@foxglove/ws-protocol";
+import rosmsg from "@foxglove/rosmsg";
+import rosmsg2 from "@foxglove/rosmsg2-serialization";
+import WebSocket from "ws";
+
+const { FoxgloveClient } = wsProtocol;
+const { parse } = rosmsg;
+const { MessageReader } = rosmsg2;
+
+const [url, topicList] = process.argv.slice(2);
+const wanted = new Set((topicList ?? "").split(",").filter((t) => t.length > 0));
+const client = new FoxgloveClient({ ws: new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]) });
+
+const channels = [];
+const bySubscription = new Map();
+const counts = {};
+let decodeErrors = 0;
+let lastPose = null;
+let lastStamp = -Infinity;
+let stampsIncrease = true;
+let stopped = false;
+
+const stampOf = (header) => header.stamp.sec + header.stamp.nanosec * 1e-9;
+
+function finish() {
+  console.log(JSON.stringify({ channels, counts, decode_errors: decodeErrors, stamps_increase: stampsIncrease, stopped, last_pose: lastPose }));
+  client.close();
+  process.exit(0);
+}
+
+client.on("advertise", (advertised) => {
+  for (const c of advertised) {
+    channels.push({ topic: c.topic, encoding: c.encoding, schemaName: c.schemaName, schemaEncoding: c.schemaEncoding });
+    if (!wanted.has(c.topic)) continue;
+    const reader = new MessageReader(parse(c.schema, { ros2: true }));
+    bySubscription.set(client.subscribe(c.id), { topic: c.topic, reader });
+    counts[c.topic] = 0;
+  }
+  if (bySubscription.size === wanted.size) console.log("subscribed");
+});
+
+client.on("message", ({ subscriptionId, data }) => {
+  const sub = bySubscription.get(subscriptionId);
+  if (!sub) return;
+  let msg;
+  try {
+    msg = sub.reader.readMessage(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
+  } catch {
+    decodeErrors += 1;
+    return;
+  }
+  counts[sub.topic] += 1;
+  if (sub.topic.endsWith("/plant/pose")) {
+    const t = stampOf(msg.header);
+    stampsIncrease &&= t > lastStamp;
+    lastStamp = t;
+    lastPose = { frame_id: msg.header.frame_id, position: msg.pose.position, orientation: msg.pose.orientation };
+  }
+  if (sub.topic.endsWith("/events") && msg.kind === "stopped") {
+    stopped = true;
+    setTimeout(finish, 500);
+  }
+});
+
+client.on("error", (e) => {
+  console.error(`foxglove_subscribe: ${e.message ?? e}`);
+  process.exit(1);
+});
+setTimeout(finish, 60_000);
