@@ -26,3 +26,7 @@ pub mod wait;
 
 pub use port::{Bus, BusError, RunId};
 pub use topic::Topic;
+
+/// The node role of a run's telemetry bridge (`<run>/telemetry`): the executive waits for it
+/// to pass the `stopped` event on before the event's publisher goes.
+pub const TELEMETRY_ROLE: &str = "telemetry";

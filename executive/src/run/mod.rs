@@ -25,12 +25,12 @@ use bus::port::send;
 use bus::rt::{self, Grant};
 use bus::time::now_ns;
 use bus::wait::Backoff;
-use bus::{Bus, RunId, Topic};
+use bus::{Bus, RunId, TELEMETRY_ROLE, Topic};
 use clocks::{LockstepClock, RealtimeClock};
 use flags::RunFlags;
 use participants::Losses;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tasks::{ExecutiveTasks, MonitorStats, TaskPorts};
 
 /// How time is kept.
@@ -113,11 +113,19 @@ pub struct RunOutcome {
 
 impl RunOutcome {
     /// Publishes the `stopped` event with the final report, then waits for the telemetry
-    /// processes to pass it on and end; returns their counts.
+    /// processes to pass it on and end; returns their counts. A bridge started by hand (no
+    /// `--telemetry`) is waited for too, for at most two seconds, so it sees the event.
     pub fn finish_telemetry(&mut self, report_json: &str) -> Option<telemetry_children::TelemetryCounts> {
         // The publisher must outlive the hand-over: a sample goes with its publisher.
         let _publisher = publish_stopped(self, report_json);
-        self.telemetry.take().map(|t| t.finish(Duration::from_secs(10)))
+        let counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(10)));
+        if counts.is_none() {
+            let deadline = Instant::now() + Duration::from_secs(2);
+            while Instant::now() < deadline && !Bus::live_nodes(&self.run, TELEMETRY_ROLE).is_empty() {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+        counts
     }
 }
 

@@ -183,7 +183,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
     }
     let run = RunId::new(&args.run).map_err(|e| e.to_string())?;
-    let bus = Bus::new(&run, "telemetry").map_err(|e| e.to_string())?;
+    let bus = Bus::new(&run, bus::TELEMETRY_ROLE).map_err(|e| e.to_string())?;
     let inputs = open_inputs(&bus).map_err(|e| e.to_string())?;
     let config = args.zenoh.config(zconf::Side::Bridge)?;
     let session = zenoh::open(config).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
