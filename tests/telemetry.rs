@@ -1,9 +1,12 @@
 //! End-to-end tests of the telemetry path: a real-time run republished on Zenoh by the bridge,
-//! read by the `echo` tool, the recorder and the official Python clients. One at a time.
+//! read by the `echo` tool, the recorder, the official Python clients, and a Foxglove WebSocket
+//! viewer built from the Foxglove app's own libraries. One at a time.
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
 use system_tests::*;
 
 /// A loopback port of its own for each test (and each test process).
@@ -154,4 +157,103 @@ fn a_stalled_bridge_costs_the_run_nothing_and_its_drops_are_counted() {
     assert!(t["dropped"].as_u64().expect("the bridge reported") > 0, "drops were counted: {t}");
     assert!(t["bridge"]["dropped"]["plant/pose"].as_u64().unwrap() > 0);
     assert!(t["bridge"]["dropped"]["timing/task"].as_u64().unwrap() > 0);
+}
+
+/// A loopback port for a Foxglove WebSocket server of its own, per test and test process.
+fn ws_port(test: u16) -> u16 {
+    40_000 + (std::process::id() % 2_000) as u16 * 4 + test
+}
+
+/// `node tests/node/<script> <args>`, stdout piped, with the project's Node packages.
+fn node(script: &str, args: &[&str]) -> Child {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("node").join(script);
+    Command::new("node")
+        .arg(path)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node runs (the Node.js runtime is needed: .ci/run installs it)")
+}
+
+/// The lines a child prints on stdout, as they come.
+fn lines_of(child: &mut Child) -> Receiver<String> {
+    let stdout = child.stdout.take().expect("stdout is piped");
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    rx
+}
+
+/// Waits for the line `want`; panics with `hint` if it does not come within `timeout`.
+fn expect_line(lines: &Receiver<String>, want: &str, timeout: Duration, hint: &str) {
+    let deadline = Instant::now() + timeout;
+    while let Ok(line) = lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+        if line.trim() == want {
+            return;
+        }
+    }
+    panic!("no `{want}` line within {timeout:?}: {hint}");
+}
+
+#[test]
+fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
+    let _machine = exclusive();
+    let ep = endpoint(3);
+    let port = ws_port(0).to_string();
+    let mut view = Command::new(bin("foxglove"))
+        .args(["-e", &ep, "--port", &port, "--exit-after-run"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let view_lines = lines_of(&mut view);
+    expect_line(&view_lines, "foxglove: ready", Duration::from_secs(10), "the foxglove tool did not start");
+    // The viewer uses the Foxglove app's own protocol client and CDR reader.
+    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary"]);
+    let viewer_lines = lines_of(&mut viewer);
+    expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "run `npm ci --prefix tests/node` (.ci/run does)");
+    let out = executive(&[
+        "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("foxglove"),
+        "--telemetry", "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let published = &json(&out)["telemetry"]["bridge"]["published"];
+    let summary: serde_json::Value = serde_json::from_str(&viewer_lines.recv_timeout(Duration::from_secs(30)).expect("the viewer reports")).unwrap();
+    let (viewer_out, _) = wait_for(viewer, Duration::from_secs(10));
+    assert!(viewer_out.status.success(), "{}", String::from_utf8_lossy(&viewer_out.stderr));
+    assert_eq!(summary["stopped"], true, "{summary}");
+    assert_eq!(summary["decode_errors"], 0);
+    assert_eq!(summary["counts"]["/quad0/plant/pose"], published["plant/pose"], "every pose reached the viewer");
+    assert_eq!(summary["counts"]["/quad0/timing/summary"], published["timing/summary"]);
+    assert_eq!(summary["stamps_increase"], true);
+    let channels = summary["channels"].as_array().unwrap();
+    assert_eq!(channels.len(), 9);
+    assert!(channels.iter().all(|c| c["encoding"] == "cdr" && c["schemaEncoding"] == "ros2msg"), "{channels:?}");
+    assert_eq!(summary["last_pose"]["frame_id"], "ned");
+    let z = summary["last_pose"]["position"]["z"].as_f64().unwrap();
+    assert!(z < -0.5, "the vehicle climbed towards −5 m (NED): z = {z}");
+    let (_, _) = wait_for(view, Duration::from_secs(10));
+    let report: serde_json::Value = serde_json::from_str(&view_lines.recv_timeout(Duration::from_secs(1)).expect("the tool reports")).unwrap();
+    assert_eq!(report["viewers"], 1);
+    assert_eq!(report["dropped_for_slow_viewers"], 0);
+    assert_eq!(report["forwarded"]["plant/pose"], published["plant/pose"]);
+}
+
+#[test]
+fn executive_run_foxglove_starts_the_live_view_and_reports_what_it_served() {
+    let _machine = exclusive();
+    let port = ws_port(1).to_string();
+    let out = executive(&[
+        "run", "--mode", "lockstep", "--duration", "2", "--json", "--run", &run_name("foxglove-run"),
+        "--foxglove", &port, "--telemetry-endpoint", &endpoint(4),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let t = &json(&out)["telemetry"];
+    assert_eq!(t["foxglove"]["port"].as_u64(), Some(ws_port(1) as u64));
+    assert!(t["published"].as_u64().unwrap() > 2_000, "{t}");
+    assert_eq!(t["forwarded_to_foxglove"], t["published"], "the view saw everything the bridge published");
 }

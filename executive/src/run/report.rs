@@ -281,7 +281,7 @@ pub fn summary(r: &RunReport) -> String {
             let _ = write!(out, ", {} recorded to {f}", n(t.recorded));
         }
         if let Some(port) = t.foxglove["port"].as_u64() {
-            let _ = write!(out, ", {} served to Foxglove on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
+            let _ = write!(out, ", {} passed to the Foxglove view on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
         }
         let _ = writeln!(out);
     }

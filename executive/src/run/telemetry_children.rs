@@ -32,7 +32,7 @@ pub struct TelemetryCounts {
     pub recorded: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub record_file: Option<String>,
-    /// Samples the Foxglove live view served (to every connected viewer).
+    /// Samples passed to the Foxglove live view (sent on to every viewer subscribed to them).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub forwarded_to_foxglove: Option<u64>,
     /// The processes' own JSON reports.
