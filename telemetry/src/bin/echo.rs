@@ -1,6 +1,9 @@
 //! `echo [TOPIC]`: prints a run's telemetry from Zenoh, one decoded sample per line.
 
 use clap::Parser;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 use telemetry::{encode, wire, zconf};
 use zenoh::Wait;
 
@@ -27,9 +30,16 @@ fn run(args: &Args) -> Result<(), String> {
         None => format!("{}/{ns}/**", args.domain),
     };
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
+    // SIGINT/SIGTERM end it cleanly even where it was started with them ignored (a background
+    // job of a non-interactive shell inherits SIGINT ignored).
+    let stop = Arc::new(AtomicBool::new(false));
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
+    }
     eprintln!("echo: listening on {selector}");
     let mut seen = 0;
-    while let Ok(sample) = subscriber.recv() {
+    while !stop.load(Ordering::Relaxed) {
+        let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
         let key = sample.key_expr().as_str();
         let payload = sample.payload().to_bytes();
         let seq = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes())).map_or(-1, |a| a.0);
