@@ -106,8 +106,8 @@ pub struct RunArgs {
     /// Loopback endpoint the bridge listens on.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     pub telemetry_endpoint: String,
-    /// Start the run only once this many Zenoh subscribers (besides the recorder) are connected,
-    /// so they see it from the first sample.
+    /// Start the run only once this many Zenoh subscribers (besides the recorder and the
+    /// Foxglove view) are connected, so they see it from the first sample.
     #[arg(long, default_value_t = 0)]
     pub telemetry_wait_peers: usize,
     /// Serve a Foxglove WebSocket live view of the run on this loopback port, e.g. 8765 (starts

@@ -65,7 +65,7 @@ const DEFINITIONS: [(&str, &str); 15] = [
 ];
 
 /// The `.msg` text of `ros_type` (`package/msg/Name`).
-pub fn definition(ros_type: &str) -> Option<&'static str> {
+fn definition(ros_type: &str) -> Option<&'static str> {
     DEFINITIONS.iter().find(|(name, _)| *name == ros_type).map(|(_, body)| *body)
 }
 
@@ -90,7 +90,7 @@ pub struct Field<'d> {
 }
 
 /// The primitive types of ROS 2 `.msg` files.
-pub const PRIMITIVES: [&str; 15] = [
+const PRIMITIVES: [&str; 15] = [
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64",
     "string", "wstring",
 ];

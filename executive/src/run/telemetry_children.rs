@@ -1,8 +1,7 @@
 //! The telemetry processes of `executive run --telemetry` / `--record` / `--foxglove`: the Zenoh
 //! bridge, the MCAP recorder and the Foxglove live view, started from the binaries beside the
-//! executive. They are separate processes, so
-//! Zenoh never enters the executive; each prints a ready line, then one JSON line of counts when
-//! the run's `stopped` event has gone through.
+//! executive. They are separate processes, so Zenoh never enters the executive; each prints a
+//! ready line, then one JSON line of counts when the run's `stopped` event has gone through.
 
 use serde::Serialize;
 use std::io::{BufRead, BufReader};
@@ -20,7 +19,8 @@ pub struct TelemetryOptions {
     pub record: Option<PathBuf>,
     /// Port of the Foxglove WebSocket live view.
     pub foxglove_port: Option<u16>,
-    /// Zenoh subscribers (besides the recorder) the bridge waits for before the run starts.
+    /// Zenoh subscribers (besides the recorder and the Foxglove view) the bridge waits for
+    /// before the run starts.
     pub wait_peers: usize,
 }
 
