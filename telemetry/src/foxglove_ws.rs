@@ -41,7 +41,6 @@ struct ClientState {
     subscriptions: HashMap<u32, u32>,
     queue: VecDeque<Vec<u8>>,
     dropped: u64,
-    closed: bool,
 }
 
 #[derive(Debug)]
@@ -229,14 +228,15 @@ impl Server {
                     let _ = std::thread::Builder::new().name("foxglove-client".into()).spawn(move || {
                         let _ = stream.set_nonblocking(false);
                         let _ = stream.set_nodelay(true);
-                        let _ = stream.set_read_timeout(Some(Duration::from_millis(5)));
+                        let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
                         let _ = stream.set_write_timeout(Some(Duration::from_secs(5)));
                         let Some(ws) = handshake(stream) else { return };
+                        // From here on a read only polls for requests between batches of writes.
+                        let _ = ws.get_ref().set_read_timeout(Some(Duration::from_millis(5)));
                         s.served.fetch_add(1, Ordering::Relaxed);
                         let state = Arc::new(Mutex::new(ClientState::default()));
                         lock(&s.clients).push(state.clone());
                         serve_client(&s, ws, &state);
-                        lock(&state).closed = true;
                         lock(&s.clients).retain(|c| !Arc::ptr_eq(c, &state));
                     });
                 }
@@ -255,9 +255,6 @@ impl Server {
         for client in lock(&self.shared.clients).iter() {
             let mut c = lock(client);
             let Some(&subscription) = c.subscriptions.get(&(channel as u32)) else { continue };
-            if c.closed {
-                continue;
-            }
             let mut frame = Vec::with_capacity(13 + payload.len());
             frame.push(1);
             frame.extend_from_slice(&subscription.to_le_bytes());
@@ -313,13 +310,19 @@ mod tests {
             .collect()
     }
 
-    fn connect(port: u16, protocol: &str) -> Result<WebSocket<TcpStream>, String> {
+    /// A client that sends its handshake `delay` after connecting.
+    fn connect_after(port: u16, protocol: &str, delay: Duration) -> Result<WebSocket<TcpStream>, String> {
         use tungstenite::client::IntoClientRequest;
         let mut req = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
         req.headers_mut().insert("sec-websocket-protocol", protocol.parse().unwrap());
         let stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
         stream.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        std::thread::sleep(delay);
         tungstenite::client(req, stream).map(|(ws, _)| ws).map_err(|e| e.to_string())
+    }
+
+    fn connect(port: u16, protocol: &str) -> Result<WebSocket<TcpStream>, String> {
+        connect_after(port, protocol, Duration::ZERO)
     }
 
     fn text(ws: &mut WebSocket<TcpStream>) -> serde_json::Value {
@@ -351,6 +354,14 @@ mod tests {
         assert_eq!(frame.as_ref(), want.as_slice());
         ws.send(Message::text(r#"{"op":"subscribe","subscriptions":[{"id":8,"channelId":9}]}"#)).unwrap();
         assert_eq!(text(&mut ws)["level"], 1, "an unknown channel is reported");
+        server.stop();
+    }
+
+    #[test]
+    fn a_client_slow_to_send_its_handshake_is_still_served() {
+        let server = Server::start("127.0.0.1", 0, channels(), 16).unwrap();
+        let mut ws = connect_after(server.port(), SUBPROTOCOL, Duration::from_millis(200)).unwrap();
+        assert_eq!(text(&mut ws)["op"], "serverInfo");
         server.stop();
     }
 
