@@ -29,13 +29,6 @@ pub fn topic(name: &str) -> Option<&'static TopicInfo> {
     TOPICS.iter().find(|t| t.name == name)
 }
 
-/// The ROS 2 topic name of `topic` under `namespace`, as recordings and the Foxglove view name
-/// their channels: `/quad0/plant/pose`.
-pub fn ros_topic(namespace: &str, topic: &str) -> String {
-    let ns = namespace.trim_matches('/');
-    if ns.is_empty() { format!("/{topic}") } else { format!("/{ns}/{topic}") }
-}
-
 /// The DDS-mangled type name rmw_zenoh puts in key expressions:
 /// `geometry_msgs/msg/PoseStamped` → `geometry_msgs::msg::dds_::PoseStamped_`.
 pub fn dds_type(ros_type: &str) -> String {

@@ -7,6 +7,43 @@
 //! writes it; `TypeHashNotSupported` (what rmw_zenoh writes when it has none) for a type without
 //! a known definition.
 
+/// Where a run's telemetry lives on Zenoh: the first two segments of every key. Every tool takes
+/// it as `--domain N --namespace NAME`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Scope {
+    /// ROS domain id: the first segment of every key.
+    #[arg(long, default_value_t = 0)]
+    pub domain: u32,
+    /// Namespace: the second segment of every key.
+    #[arg(long, default_value = "quad0")]
+    pub namespace: String,
+}
+
+impl Scope {
+    /// The key expression `<domain>/<namespace>/<below>` (e.g. `**`, `events/**`).
+    pub fn selector(&self, below: &str) -> String {
+        let ns = self.namespace.trim_matches('/');
+        if ns.is_empty() { format!("{}/{below}", self.domain) } else { format!("{}/{ns}/{below}", self.domain) }
+    }
+
+    /// [`key`] in this scope.
+    pub fn key(&self, topic: &str, ros_type: &str) -> String {
+        key(self.domain, &self.namespace, topic, ros_type)
+    }
+
+    /// [`parse_key`] in this scope.
+    pub fn parse_key<'k>(&self, k: &'k str) -> Option<(&'k str, String)> {
+        parse_key(k, self.domain, &self.namespace)
+    }
+
+    /// The ROS 2 topic name of `topic` in this namespace, as recordings and the Foxglove view
+    /// name their channels: `/quad0/plant/pose`.
+    pub fn ros_topic(&self, topic: &str) -> String {
+        let ns = self.namespace.trim_matches('/');
+        if ns.is_empty() { format!("/{topic}") } else { format!("/{ns}/{topic}") }
+    }
+}
+
 /// The hash segment for a type without a known definition.
 pub const NO_TYPE_HASH: &str = "TypeHashNotSupported";
 
@@ -89,6 +126,9 @@ mod tests {
         let events = key(3, "/", "events", "quadexec_msgs/msg/RunEvent");
         assert!(events.starts_with("3/events/quadexec_msgs::msg::dds_::RunEvent_/RIHS01_"), "{events}");
         assert_eq!(key(0, "q", "x", "nope/msg/Nope"), "0/q/x/nope::msg::dds_::Nope_/TypeHashNotSupported");
+        let scope = Scope { domain: 2, namespace: "/".into() };
+        assert_eq!(scope.selector("**"), "2/**");
+        assert_eq!(Scope { domain: 0, namespace: "quad0".into() }.selector("events/**"), "0/quad0/events/**");
         let unhashed = "0/quad0/events/quadexec_msgs::msg::dds_::RunEvent_/TypeHashNotSupported";
         assert_eq!(parse_key(unhashed, 0, "quad0"), Some(("events", "quadexec_msgs/msg/RunEvent".to_owned())));
     }

@@ -15,8 +15,7 @@ use bus::port::Sub;
 use bus::{Bus, RunId, Topic};
 use clap::Parser;
 use std::io::Write as _;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use telemetry::{encode, schema, wire, zconf};
 use zenoh::Wait;
@@ -27,12 +26,8 @@ struct Args {
     /// The run to bridge (as given to `executive run --run`).
     #[arg(long)]
     run: String,
-    /// ROS domain id: the first segment of every key.
-    #[arg(long, default_value_t = 0)]
-    domain: u32,
-    /// Namespace: the second segment of every key.
-    #[arg(long, default_value = "quad0")]
-    namespace: String,
+    #[command(flatten)]
+    scope: wire::Scope,
     /// Before reading any sample, wait (up to 10 s) until this many Zenoh peers are connected and
     /// a subscriber matches the plant pose, so recorders and viewers started first miss nothing.
     #[arg(long, default_value_t = 0)]
@@ -178,10 +173,7 @@ fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
-    }
+    let stop = telemetry::stop_on_signals()?;
     let run = RunId::new(&args.run).map_err(|e| e.to_string())?;
     let bus = Bus::new(&run, bus::TELEMETRY_ROLE).map_err(|e| e.to_string())?;
     let inputs = open_inputs(&bus).map_err(|e| e.to_string())?;
@@ -189,7 +181,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let session = zenoh::open(config).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
     let mut outs = Vec::new();
     for t in schema::TOPICS {
-        let key = wire::key(args.domain, &args.namespace, t.name, t.ros_type);
+        let key = args.scope.key(t.name, t.ros_type);
         let publisher = session
             .declare_publisher(key.clone())
             .congestion_control(zenoh::qos::CongestionControl::Block)

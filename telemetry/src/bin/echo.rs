@@ -1,8 +1,7 @@
 //! `echo [TOPIC]`: prints a run's telemetry from Zenoh, one decoded sample per line.
 
 use clap::Parser;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 use telemetry::{encode, wire, zconf};
 use zenoh::Wait;
@@ -12,10 +11,8 @@ use zenoh::Wait;
 struct Args {
     /// Topic below the namespace (e.g. plant/pose, timing/summary); all topics when absent.
     topic: Option<String>,
-    #[arg(long, default_value_t = 0)]
-    domain: u32,
-    #[arg(long, default_value = "quad0")]
-    namespace: String,
+    #[command(flatten)]
+    scope: wire::Scope,
     /// Exit after this many samples.
     #[arg(long)]
     count: Option<u64>,
@@ -24,18 +21,12 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let ns = args.namespace.trim_matches('/');
     let selector = match &args.topic {
-        Some(t) => format!("{}/{ns}/{}/*/*", args.domain, t.trim_matches('/')),
-        None => format!("{}/{ns}/**", args.domain),
+        Some(t) => args.scope.selector(&format!("{}/*/*", t.trim_matches('/'))),
+        None => args.scope.selector("**"),
     };
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
-    // SIGINT/SIGTERM end it cleanly even where it was started with them ignored (a background
-    // job of a non-interactive shell inherits SIGINT ignored).
-    let stop = Arc::new(AtomicBool::new(false));
-    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
-    }
+    let stop = telemetry::stop_on_signals()?;
     eprintln!("echo: listening on {selector}");
     let mut seen = 0;
     while !stop.load(Ordering::Relaxed) {
@@ -43,7 +34,7 @@ fn run(args: &Args) -> Result<(), String> {
         let key = sample.key_expr().as_str();
         let payload = sample.payload().to_bytes();
         let seq = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes())).map_or(-1, |a| a.0);
-        let line = match wire::parse_key(key, args.domain, &args.namespace) {
+        let line = match args.scope.parse_key(key) {
             Some((topic, ros_type)) => match encode::describe(&ros_type, &payload) {
                 Ok(text) => format!("{topic} seq={seq} {text}"),
                 Err(e) => format!("{topic} seq={seq} ({e})"),

@@ -11,8 +11,7 @@
 
 use clap::Parser;
 use std::io::Write as _;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use telemetry::{encode, foxglove_ws, schema, wire, zconf};
 use zenoh::Wait;
@@ -35,23 +34,18 @@ struct Args {
     /// Stop after the run's `stopped` event.
     #[arg(long)]
     exit_after_run: bool,
-    #[arg(long, default_value_t = 0)]
-    domain: u32,
-    #[arg(long, default_value = "quad0")]
-    namespace: String,
+    #[command(flatten)]
+    scope: wire::Scope,
     #[command(flatten)]
     zenoh: zconf::ZenohArgs,
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
-    }
+    let stop = telemetry::stop_on_signals()?;
     let channels: Vec<foxglove_ws::Channel> = schema::TOPICS
         .iter()
         .map(|t| foxglove_ws::Channel {
-            topic: schema::ros_topic(&args.namespace, t.name),
+            topic: args.scope.ros_topic(t.name),
             encoding: "cdr".into(),
             schema_name: t.ros_type.into(),
             schema: schema::msg_schema(t.ros_type).expect("every topic has a schema"),
@@ -59,7 +53,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         })
         .collect();
     let server = foxglove_ws::Server::start(&args.host, args.port, channels, args.backlog)?;
-    let (session, subscriber) = args.zenoh.subscribe(&format!("{}/{}/**", args.domain, args.namespace.trim_matches('/')))?;
+    let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
     let mut forwarded = [0u64; schema::TOPICS.len()];
     let server_port = server.port();
     eprintln!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
@@ -68,7 +62,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let mut stop_at = args.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
     while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
-        let Some((topic, _)) = wire::parse_key(sample.key_expr().as_str(), args.domain, &args.namespace) else { continue };
+        let Some((topic, _)) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
         let Some(channel) = schema::TOPICS.iter().position(|t| t.name == topic) else { continue };
         let payload = sample.payload().to_bytes();
         let log_time = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);

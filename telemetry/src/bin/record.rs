@@ -7,8 +7,7 @@ use clap::Parser;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Write as _};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use telemetry::{schema, wire, zconf};
 use zenoh::Wait;
@@ -21,34 +20,28 @@ struct Args {
     /// Stop after this many seconds (default: at the run's `stopped` event).
     #[arg(long)]
     duration: Option<f64>,
-    #[arg(long, default_value_t = 0)]
-    domain: u32,
-    #[arg(long, default_value = "quad0")]
-    namespace: String,
+    #[command(flatten)]
+    scope: wire::Scope,
     #[command(flatten)]
     zenoh: zconf::ZenohArgs,
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, stop.clone()).map_err(|e| e.to_string())?;
-    }
+    let stop = telemetry::stop_on_signals()?;
     let file = std::fs::File::create(&args.out).map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
     let mut mcap = mcap::WriteOptions::new()
         .compression(None)
         .profile("ros2")
         .create(BufWriter::new(file))
         .map_err(|e| format!("{}: {e}", args.out.display()))?;
-    let ns = args.namespace.trim_matches('/');
     let mut channels: BTreeMap<&'static str, (u16, u64)> = BTreeMap::new();
     for t in schema::TOPICS {
         let text = schema::msg_schema(t.ros_type).expect("every topic has a schema");
         let schema_id = mcap.add_schema(t.ros_type, "ros2msg", text.as_bytes()).map_err(|e| e.to_string())?;
-        let channel = mcap.add_channel(schema_id, &schema::ros_topic(ns, t.name), "cdr", &BTreeMap::new()).map_err(|e| e.to_string())?;
+        let channel = mcap.add_channel(schema_id, &args.scope.ros_topic(t.name), "cdr", &BTreeMap::new()).map_err(|e| e.to_string())?;
         channels.insert(t.name, (channel, 0));
     }
-    let (session, subscriber) = args.zenoh.subscribe(&format!("{}/{ns}/**", args.domain))?;
+    let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
     println!("record: ready");
     let _ = std::io::stdout().flush();
     let started = Instant::now();
@@ -58,7 +51,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
             break;
         }
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
-        let Some((topic, _)) = wire::parse_key(sample.key_expr().as_str(), args.domain, &args.namespace) else { continue };
+        let Some((topic, _)) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
         let Some((channel, count)) = schema::topic(topic).and_then(|t| channels.get_mut(t.name)) else { continue };
         let attachment = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes()));
         let log_time = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);

@@ -10,10 +10,8 @@ use zenoh::Wait;
 #[derive(Debug, Parser)]
 #[command(name = "top", about = "Live view of a run's task timing (rate, last, p99, max, misses)")]
 struct Args {
-    #[arg(long, default_value_t = 0)]
-    domain: u32,
-    #[arg(long, default_value = "quad0")]
-    namespace: String,
+    #[command(flatten)]
+    scope: wire::Scope,
     /// Print this many refreshes and exit (default: until Ctrl-C).
     #[arg(long)]
     iterations: Option<u64>,
@@ -49,10 +47,9 @@ fn parse(cdr: &[u8]) -> Option<(String, Row)> {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let ns = args.namespace.trim_matches('/');
-    let selector = format!("{}/{ns}/timing/summary/**", args.domain);
+    let selector = args.scope.selector("timing/summary/**");
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
-    let events = session.declare_subscriber(format!("{}/{ns}/events/**", args.domain)).wait().map_err(|e| e.to_string())?;
+    let events = session.declare_subscriber(args.scope.selector("events/**")).wait().map_err(|e| e.to_string())?;
     let mut rows: BTreeMap<String, Row> = BTreeMap::new();
     let mut status = String::from("waiting for a run");
     let mut refreshes = 0;
@@ -64,7 +61,7 @@ fn run(args: &Args) -> Result<(), String> {
             }
         }
         while let Ok(Some(e)) = events.try_recv() {
-            if let Some((_, ros_type)) = wire::parse_key(e.key_expr().as_str(), args.domain, &args.namespace)
+            if let Some((_, ros_type)) = args.scope.parse_key(e.key_expr().as_str())
                 && let Ok(line) = telemetry::encode::describe(&ros_type, &e.payload().to_bytes())
             {
                 status = line.chars().take(100).collect();
