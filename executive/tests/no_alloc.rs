@@ -1,5 +1,7 @@
 //! The flight loop allocates nothing per tick: a counting global allocator sees zero
 //! allocations across thousands of ticks once the run has started (every sink attached).
+//! Only the measuring thread's allocations count: the test harness's own threads allocate when
+//! they please (they did, 4 times in one run of 5 s, and failed the test).
 
 use executive::{
     config::{Config, ScenarioKind},
@@ -14,11 +16,21 @@ struct Counting;
 
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 
+thread_local! {
+    static MEASURED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if MEASURED.with(std::cell::Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -27,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -51,10 +63,12 @@ fn flight_ticks_do_not_allocate() {
             flight.step(&mut sinks);
         }
         let before = ALLOCATIONS.load(Ordering::SeqCst);
+        MEASURED.with(|m| m.set(true));
         let mut ticks = 0;
         while flight.step(&mut sinks) {
             ticks += 1;
         }
+        MEASURED.with(|m| m.set(false));
         let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
         assert_eq!(allocated, 0, "{ticks} ticks of {scenario:?} allocated {allocated} times");
         assert_eq!(ticks, 4990);
