@@ -1,5 +1,7 @@
 //! Helpers for the end-to-end tests: the workspace's binaries, one test at a time on the machine,
-//! a fresh run name and folder per test.
+//! a fresh run name and folder per test, and the Python and Node.js clients ([`provision`]).
+
+pub mod provision;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -120,4 +122,38 @@ pub fn signal(pid: u32, signal: &str) {
 /// A number from a JSON value.
 pub fn num(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+/// Pids of the processes named `name` whose command line has `flag` followed by `value`.
+pub fn pids_with(name: &str, flag: &str, value: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmdline.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        let is_name = args.first().is_some_and(|a| Path::new(a).file_name().is_some_and(|f| f == name));
+        if is_name && args.windows(2).any(|w| w[0] == flag && w[1] == value) {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// The iceoryx2 node directories of this user whose name mentions `run` (what a dead node leaves
+/// behind until someone cleans it up).
+pub fn iceoryx_nodes_of(run: &str) -> Vec<String> {
+    // SAFETY: geteuid has no preconditions.
+    #[allow(unsafe_code)]
+    let uid = unsafe { libc::geteuid() };
+    let dir = format!("/tmp/quadexec-{uid}/iceoryx2/nodes");
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        for file in std::fs::read_dir(entry.path()).into_iter().flatten().flatten() {
+            if std::fs::read_to_string(file.path()).is_ok_and(|t| t.contains(run)) {
+                found.push(entry.file_name().to_string_lossy().into_owned());
+                break;
+            }
+        }
+    }
+    found
 }

@@ -196,7 +196,17 @@ fn refused_real_time_settings_degrade_with_a_warning_not_silently() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("warning: executive affinity cpu 64 refused"), "{text}");
-    assert!(stderr(&out).contains("plant: warning: plant: affinity cpu 64 refused"), "{}", stderr(&out));
+    // Plant and disturbance generator warn at the same moment on the same stderr: each line must
+    // come out whole, from one process.
+    let err = stderr(&out);
+    for who in ["plant", "disturbance"] {
+        let want = format!("{who}: warning: affinity cpu 64 refused: ");
+        assert!(err.lines().any(|l| l.starts_with(&want)), "no line starting `{want}`:\n{err}");
+    }
+    for line in err.lines() {
+        let from_one = ["plant: ", "disturbance: ", "executive: "].iter().any(|p| line.starts_with(p));
+        assert!(from_one && line.matches("warning:").count() <= 1, "an interleaved line: {line:?}");
+    }
     let json_out = executive(&["run", "--mode", "realtime", "--duration", "1", "--json", "--run", &run, "--config", config.to_str().unwrap()]);
     let r = json(&json_out);
     let affinity = r["system"]["settings"].as_array().unwrap().iter().find(|s| s["setting"] == "affinity").unwrap().clone();

@@ -29,7 +29,7 @@ fn contiguous(seqs: &[u64]) -> bool {
 
 fn python(script: &str, args: &[&str]) -> Command {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join(script);
-    let mut c = Command::new("python3");
+    let mut c = Command::new(provision::python());
     c.arg(path).args(args);
     c
 }
@@ -87,8 +87,8 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     assert!(last.contains("attitude") && last.contains("position") && last.contains("P99"), "top shows every task:\n{last}");
 
     // The Python MCAP readers decode the recording: same counts.
-    let py = python("read_mcap.py", &[mcap.to_str().unwrap()]).output().expect("python3 runs");
-    assert!(py.status.success(), "pip install -r tests/python/requirements.txt: {}", String::from_utf8_lossy(&py.stderr));
+    let py = python("read_mcap.py", &[mcap.to_str().unwrap()]).output().expect("the test environment's python runs");
+    assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
     let m: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
     assert_eq!(m["counts"]["/quad0/plant/pose"], poses.len() as u64);
     assert_eq!(m["counts"]["/quad0/timing/task"], releases);
@@ -100,7 +100,7 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
 fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
     let _machine = exclusive();
     let ep = endpoint(1);
-    let mut sub = python("subscribe_pose.py", &[&ep]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("python3 runs");
+    let mut sub = python("subscribe_pose.py", &[&ep]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("the test environment's python runs");
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("python"),
         "--telemetry", "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",
@@ -113,7 +113,7 @@ fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let py = sub.wait_with_output().unwrap();
-    assert!(py.status.success(), "pip install -r tests/python/requirements.txt: {}", String::from_utf8_lossy(&py.stderr));
+    assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
     let text = String::from_utf8_lossy(&py.stdout);
     let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
     assert_eq!(summary["stopped"], true);
@@ -167,13 +167,7 @@ fn ws_port(test: u16) -> u16 {
 /// `node tests/node/<script> <args>`, stdout piped, with the project's Node packages.
 fn node(script: &str, args: &[&str]) -> Child {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("node").join(script);
-    Command::new("node")
-        .arg(path)
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node runs (the Node.js runtime is needed: .ci/run installs it)")
+    Command::new(provision::node()).arg(path).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
 }
 
 /// The lines a child prints on stdout, as they come.
@@ -215,7 +209,7 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     // The viewer uses the Foxglove app's own protocol client and CDR reader.
     let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary"]);
     let viewer_lines = lines_of(&mut viewer);
-    expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "run `npm ci --prefix tests/node` (.ci/run does)");
+    expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "the viewer did not subscribe");
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("foxglove"),
         "--telemetry", "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",

@@ -11,11 +11,16 @@
 //!   up after participants that died.
 //! * [`time`]: CLOCK_MONOTONIC stamps and absolute-deadline sleeps, shared by every process.
 //! * [`wait`]: bounded polling for lockstep hand-offs.
+//! * [`diag`]: diagnostic lines written whole, so processes sharing a stderr never interleave.
+//! * [`lifecycle`]: signals, the parent-death signal and the executive watch that end every
+//!   process with its run.
 //! * [`rt`]: real-time set-up (pinning, SCHED_FIFO, mlockall, timer slack, cpu_dma_latency),
 //!   each step reported as granted or refused.
 //!
 //! This crate knows iceoryx2 and nothing of control or dynamics.
 
+pub mod diag;
+pub mod lifecycle;
 pub mod msg;
 pub mod participant;
 pub mod port;

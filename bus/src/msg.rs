@@ -21,6 +21,10 @@ pub struct PlantStateMsg {
     /// Sensor-to-actuator latency of that command: from the plant publishing the state the
     /// command was computed from to the plant taking the command (0 if none).
     pub applied_command_latency_ns: u64,
+    /// The plant's ESCs so far: ticks with the rotors cut for a missing command, and non-finite
+    /// commands refused (see `plant::Esc`).
+    pub esc_timed_out_ticks: u64,
+    pub esc_non_finite_commands: u64,
     pub position: [f64; 3],
     pub velocity: [f64; 3],
     pub attitude: [f64; 4],
@@ -76,6 +80,9 @@ pub struct RotorCommandMsg {
     pub _pad: u32,
 }
 
+/// How often the executive's supervisor sends [`ControlMsg::HEARTBEAT`].
+pub const HEARTBEAT_PERIOD_MS: u64 = 50;
+
 /// What the executive tells its participants.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
 #[repr(C)]
@@ -96,6 +103,9 @@ impl ControlMsg {
     pub const START: u32 = 2;
     /// End of run: participants stop and exit.
     pub const STOP: u32 = 3;
+    /// The executive is alive (sent every [`HEARTBEAT_PERIOD_MS`] while its run is live); a
+    /// participant that hears nothing for the spec's `executive_silence_ms` gives the run up.
+    pub const HEARTBEAT: u32 = 4;
 
     pub fn tick(cycle: u64) -> Self {
         Self { kind: Self::TICK, cycle, ..Default::default() }
@@ -105,6 +115,9 @@ impl ControlMsg {
     }
     pub fn stop() -> Self {
         Self { kind: Self::STOP, ..Default::default() }
+    }
+    pub fn heartbeat() -> Self {
+        Self { kind: Self::HEARTBEAT, ..Default::default() }
     }
 }
 
@@ -193,6 +206,13 @@ pub struct RunSpecMsg {
     pub participant_priority: i32,
     pub participant_cpu: i32,
     pub lock_memory: u32,
+    /// A participant that hears nothing from the executive for this long (ms) stops its rotors,
+    /// leaves the run and exits.
+    pub executive_silence_ms: u32,
+    /// The plant's ESC timeout: a rotor command older than this many ticks (or non-finite) sets
+    /// the rotors to zero, as an ESC does when its signal stops.
+    pub command_timeout_ticks: u32,
+    pub _pad: u32,
 }
 
 /// The reference the position task flew at one of its releases (NED).
@@ -276,6 +296,8 @@ pub mod event {
     pub const FAULT: u32 = 4;
     /// The run ended; the text is the final report as JSON.
     pub const STOPPED: u32 = 5;
+    /// The failsafe tripped: cause, cycle and actions.
+    pub const FAILSAFE: u32 = 6;
 
     pub fn name(kind: u32) -> &'static str {
         match kind {
@@ -284,6 +306,7 @@ pub mod event {
             LOST => "lost",
             FAULT => "fault",
             STOPPED => "stopped",
+            FAILSAFE => "failsafe",
             _ => "unknown",
         }
     }
@@ -341,7 +364,7 @@ mod tests {
     #[test]
     fn payload_sizes_are_what_the_layout_says() {
         // No implicit padding: the size is the sum of the fields.
-        assert_eq!(size_of::<PlantStateMsg>(), 5 * 8 + 17 * 8);
+        assert_eq!(size_of::<PlantStateMsg>(), 7 * 8 + 17 * 8);
         assert_eq!(size_of::<DisturbanceMsg>(), 3 * 8 + 3 * 8);
         assert_eq!(size_of::<AttitudeSetpointMsg>(), 3 * 8 + 4 * 8 + 6 * 8);
         assert_eq!(size_of::<RotorCommandMsg>(), 4 * 8 + 4 * 8 + 8);

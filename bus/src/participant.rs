@@ -5,6 +5,7 @@ use crate::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
 use crate::port::{Bus, BusError, Pub, RunId, Sub, latest, send};
 use crate::rt;
 use crate::topic::Topic;
+use crate::lifecycle::ExecutiveWatch;
 use crate::wait::Backoff;
 use std::time::Duration;
 
@@ -17,8 +18,10 @@ pub enum ParticipantError {
     NoSpec { run: String, waited: Duration },
     #[error("the executive did not release us within {0:?}")]
     NotReleased(Duration),
-    #[error("the executive went quiet: no control message for {0:?}")]
+    #[error("the executive went quiet: no word from it for {0:?}; rotors stopped, leaving the run")]
     ExecutiveQuiet(Duration),
+    #[error("stopped by a signal")]
+    Signalled,
     #[error("protocol: {0}")]
     Protocol(String),
 }
@@ -89,7 +92,9 @@ impl Joined {
         let mut backoff = Backoff::new(timeout);
         let mut next_announce = 0;
         loop {
-            if let Some(first) = self.control.receive().ok().flatten() {
+            if let Some(first) = self.control.receive().ok().flatten()
+                && first.kind != ControlMsg::HEARTBEAT
+            {
                 return Ok(*first);
             }
             let now = crate::time::now_ns();
@@ -103,6 +108,29 @@ impl Joined {
         }
     }
 
+    /// Drains the control queue; returns the last message other than a heartbeat (STOP, a
+    /// TICK), if any, and notes in `watch` that the executive was heard.
+    #[inline]
+    pub fn poll_control(&self, watch: &mut ExecutiveWatch) -> Option<ControlMsg> {
+        let mut order = None;
+        let mut heard = false;
+        while let Ok(Some(c)) = self.control.receive() {
+            heard = true;
+            if c.kind != ControlMsg::HEARTBEAT {
+                order = Some(*c);
+            }
+        }
+        if heard {
+            watch.heard(crate::time::now_ns());
+        }
+        order
+    }
+
+    /// A watch of the executive with the spec's silence bound, started now.
+    pub fn executive_watch(&self) -> ExecutiveWatch {
+        ExecutiveWatch::new(self.spec.executive_silence_ms)
+    }
+
     pub fn role(&self) -> Role {
         self.role
     }
@@ -112,7 +140,7 @@ impl Joined {
         self.grants
             .iter()
             .filter(|g| !g.granted)
-            .map(|g| format!("{}: {} {} refused: {}", self.role.name(), g.setting, g.requested, g.detail))
+            .map(|g| format!("{} {} refused: {}", g.setting, g.requested, g.detail))
             .collect()
     }
 }

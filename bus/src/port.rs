@@ -1,9 +1,11 @@
 //! Opening the run's node and ports with the project's quality of service, and cleaning up after
 //! participants that died.
 //!
-//! All processes of all runs share one iceoryx2 root (`/tmp/quadexec/iceoryx2/`) and shared-memory
-//! prefix (`qx_`), and keep apart by service name (`quadexec/<run>/…`). Sharing the root is what
-//! lets any process see, and clean up, the nodes a killed process left behind.
+//! All processes of one user share one iceoryx2 root (`/tmp/quadexec-<uid>/iceoryx2/`) and
+//! shared-memory prefix (`qx<uid>_`), and runs keep apart by service name (`quadexec/<run>/…`).
+//! Sharing the root is what lets any process see, and clean up, the nodes a killed process left
+//! behind; keeping it per user is what keeps a root run's files (mode 0750) from blocking a normal
+//! user's run.
 
 use crate::topic::Topic;
 use iceoryx2::node::NodeView;
@@ -57,11 +59,14 @@ fn iox(what: impl Into<String>) -> impl FnOnce(&dyn Debug) -> BusError {
     move |e| BusError::Iceoryx { what, detail: format!("{e:?}") }
 }
 
-/// The iceoryx2 configuration every process of the project uses.
+/// The iceoryx2 configuration every process of the project uses (see the module header).
 pub fn iceoryx_config() -> Config {
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    #[allow(unsafe_code)]
+    let uid = unsafe { libc::geteuid() };
     let mut c = Config::default();
-    c.global.set_root_path(&Path::new(b"/tmp/quadexec/iceoryx2/").expect("valid path"));
-    c.global.prefix = FileName::new(b"qx_").expect("valid prefix");
+    c.global.set_root_path(&Path::new(format!("/tmp/quadexec-{uid}/iceoryx2/").as_bytes()).expect("valid path"));
+    c.global.prefix = FileName::new(format!("qx{uid}_").as_bytes()).expect("valid prefix");
     c
 }
 
@@ -162,6 +167,22 @@ impl Bus {
             CallbackProgression::Continue
         });
         pids
+    }
+
+    /// Roles and process ids of every live node of `run`.
+    pub fn live_nodes_of_run(run: &RunId) -> Vec<(String, u32)> {
+        let prefix = format!("{run}/");
+        let mut nodes = Vec::new();
+        let _ = Node::<ipc::Service>::list(&iceoryx_config(), |state| {
+            if let NodeState::Alive(view) = state
+                && let Some(d) = view.details()
+                && let Some(role) = d.name().as_str().strip_prefix(&prefix)
+            {
+                nodes.push((role.to_owned(), d.process_id().value() as u32));
+            }
+            CallbackProgression::Continue
+        });
+        nodes
     }
 
     /// Removes the resources of every dead node (of any run), and returns the names of those that

@@ -73,13 +73,43 @@ pub fn current_policy() -> (&'static str, i32) {
     (name, param.sched_priority)
 }
 
-/// Locks current and future pages in RAM and pre-faults `stack_bytes` of stack, so the cycle
-/// never takes a page fault.
-pub fn lock_memory(stack_bytes: usize) -> Grant {
-    // SAFETY: mlockall has no memory-safety preconditions.
+/// Whether this process may lock all its memory: CAP_IPC_LOCK, or no RLIMIT_MEMLOCK bound.
+/// Without either, `mlockall(MCL_FUTURE)` can succeed and then make a later mapping (a thread's
+/// stack, a shared-memory segment) fail once the locked total passes the limit, and the process
+/// dies of it. The lock is refused up front instead, with the limit as the reason.
+fn may_lock_all() -> Result<(), String> {
+    const CAP_IPC_LOCK: u32 = 14;
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let effective = status
+        .lines()
+        .find_map(|l| l.strip_prefix("CapEff:"))
+        .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
+        .unwrap_or(0);
+    if effective & (1 << CAP_IPC_LOCK) != 0 {
+        return Ok(());
+    }
+    let mut limit = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: `limit` is a valid out-pointer for the call.
     #[allow(unsafe_code)]
-    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-    let result = os_error(rc);
+    let rc = unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut limit) };
+    if rc == 0 && limit.rlim_cur == libc::RLIM_INFINITY {
+        return Ok(());
+    }
+    Err(format!(
+        "no CAP_IPC_LOCK and RLIMIT_MEMLOCK is {} KiB: locking all memory would make later allocations fail (raise it with `ulimit -l unlimited`)",
+        limit.rlim_cur / 1024
+    ))
+}
+
+/// Locks current and future pages in RAM and pre-faults `stack_bytes` of stack, so the cycle
+/// never takes a page fault. Refused, not attempted, where the memory-lock limit would bite.
+pub fn lock_memory(stack_bytes: usize) -> Grant {
+    let result = may_lock_all().and_then(|()| {
+        // SAFETY: mlockall has no memory-safety preconditions.
+        #[allow(unsafe_code)]
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        os_error(rc)
+    });
     if result.is_ok() {
         prefault_stack(stack_bytes);
     }

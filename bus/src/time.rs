@@ -67,3 +67,26 @@ mod tests {
         assert!(now_ns() - t < 50_000_000, "returned within 50 ms even on a loaded machine");
     }
 }
+
+/// A duration given on a command line in seconds, checked: finite, not negative, and within
+/// what `Duration` holds. The error names the option and the value.
+pub fn checked_seconds(option: &str, seconds: f64) -> Result<std::time::Duration, String> {
+    if !seconds.is_finite() || seconds < 0.0 {
+        return Err(format!("{option} must be a finite number of seconds, 0 or more (got {seconds})"));
+    }
+    std::time::Duration::try_from_secs_f64(seconds).map_err(|_| format!("{option} is too long (got {seconds} s)"))
+}
+
+#[cfg(test)]
+mod checked_tests {
+    use super::checked_seconds;
+
+    #[test]
+    fn bad_durations_are_refused_by_name_and_value() {
+        assert_eq!(checked_seconds("--wait", 1.5).unwrap(), std::time::Duration::from_millis(1500));
+        for bad in [f64::INFINITY, f64::NAN, -1.0, 1e20] {
+            let e = checked_seconds("--wait", bad).unwrap_err();
+            assert!(e.contains("--wait") && e.contains(&bad.to_string()), "{e}");
+        }
+    }
+}

@@ -114,6 +114,11 @@ pub struct RunArgs {
     /// the bridge too); open `ws://localhost:PORT` in Foxglove.
     #[arg(long, value_name = "PORT")]
     pub foxglove: Option<u16>,
+    /// Inject a fault (repeatable): nan-state, nan-command, drop-commands, freeze-plant,
+    /// freeze-disturbance (for DURATION s, or to the end), kill-plant, kill-disturbance,
+    /// kill-bridge, at SECONDS of run time.
+    #[arg(long = "fault", value_name = "KIND@SECONDS[:DURATION]")]
+    pub faults: Vec<crate::run::faults::FaultSpec>,
 }
 
 #[derive(Debug, Args)]
@@ -265,6 +270,9 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
 
 fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
+    for f in &args.faults {
+        crate::run::faults::Fault::of(f, plan.tick_s, plan.scenario.ticks).map_err(CliError::Input)?;
+    }
     let telemetry = (args.telemetry || args.record.is_some() || args.foxglove.is_some())
         .then(|| TelemetryOptions {
             endpoint: args.telemetry_endpoint.clone(),
@@ -272,9 +280,9 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
         });
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry };
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults: args.faults.clone() };
     if !args.json {
-        eprintln!(
+        bus::diag!(
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
             args.mode.name(),
             plan.duration_s(),
@@ -307,7 +315,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
 fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     let config = load_config(args.config.as_deref())?;
     let started = std::time::Instant::now();
-    let report = reproduce(&config, args.out.as_deref(), |step| eprintln!("reproduce: {step} ...")).map_err(|e| match e {
+    let report = reproduce(&config, args.out.as_deref(), |step| bus::diag!("reproduce: {step} ...")).map_err(|e| match e {
         ReproduceError::Config(c) => CliError::Input(c.to_string()),
         other => CliError::Failed(other.to_string()),
     })?;
@@ -316,9 +324,9 @@ fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     } else {
         print!("{}", tables(&report));
     }
-    eprintln!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len(), started.elapsed().as_secs_f64());
+    bus::diag!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len(), started.elapsed().as_secs_f64());
     if let Some(dir) = &args.out {
-        eprintln!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
+        bus::diag!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
     }
     Ok(0)
 }
@@ -339,7 +347,7 @@ fn run_replay(args: ReplayArgs) -> Result<i32, CliError> {
         ReplayError::Input { .. } => CliError::Input(e.to_string()),
         ReplayError::Io { .. } => CliError::Failed(e.to_string()),
     })?;
-    eprintln!("plant-replay: wrote {rows} states to {}", args.out.display());
+    bus::diag!("plant-replay: wrote {rows} states to {}", args.out.display());
     Ok(0)
 }
 

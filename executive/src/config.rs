@@ -26,6 +26,7 @@ pub struct Config {
     pub disturbance: DisturbanceConfig,
     pub realtime: RealtimeConfig,
     pub lockstep: LockstepConfig,
+    pub failsafe: FailsafeConfig,
 }
 
 /// Table 1, plus the rotor limits the paper leaves out.
@@ -133,6 +134,53 @@ impl Default for RealtimeConfig {
             release_offset_us: 500,
             overrun_policy: crate::dispatch::OverrunPolicy::Skip,
             plant_silence_ms: 250,
+        }
+    }
+}
+
+/// The failsafe of `executive run` ([`crate::failsafe`]): what trips it and how it acts, and the
+/// participants' own guards.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FailsafeConfig {
+    /// Off: the checks still run and count, but never act.
+    pub enabled: bool,
+    /// Real time: a state older than this many attitude periods trips it.
+    pub stale_state_periods: u32,
+    /// A tilt beyond this (degrees from level) cuts the rotors at once.
+    pub max_tilt_deg: f64,
+    /// Up/down deadline-miss counter (real time): each missed or skipped release adds `miss_up`,
+    /// each on-time one takes `miss_down` away; reaching `miss_trip` trips it.
+    pub miss_up: u32,
+    pub miss_down: u32,
+    pub miss_trip: u32,
+    /// Actions, in increasing severity: hold the last good command this long (ms), then ramp the
+    /// thrust to zero over `descent_ms`, then rotors off.
+    pub hold_ms: u32,
+    pub descent_ms: u32,
+    /// A participant that hears nothing from the executive for this long leaves the run (ms).
+    pub executive_silence_ms: u32,
+    /// The plant's ESCs cut the rotors when no command came for this long (ms).
+    pub command_timeout_ms: u32,
+    /// Real time: a disturbance generator that publishes nothing for this many hold periods is
+    /// lost.
+    pub disturbance_silence_periods: u32,
+}
+
+impl Default for FailsafeConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            stale_state_periods: 20,
+            max_tilt_deg: 60.0,
+            miss_up: 2,
+            miss_down: 1,
+            miss_trip: 100,
+            hold_ms: 100,
+            descent_ms: 2000,
+            executive_silence_ms: 500,
+            command_timeout_ms: 50,
+            disturbance_silence_periods: 5,
         }
     }
 }

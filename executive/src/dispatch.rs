@@ -10,7 +10,7 @@ use serde::Serialize;
 /// Why a run ends before its last frame. Plain data, so stopping allocates nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
-    /// Ctrl-C or SIGTERM.
+    /// Ctrl-C, SIGTERM or SIGHUP.
     Signal,
     /// A participant died, exited or fell silent; `cycle` is the frame that noticed.
     ParticipantLost { participant: &'static str, reason: LostReason, cycle: u64 },

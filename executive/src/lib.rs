@@ -7,6 +7,7 @@ pub mod cli;
 pub mod config;
 pub mod cycle_alloc;
 pub mod dispatch;
+pub mod failsafe;
 pub mod flight;
 pub mod jitter;
 pub mod plan;

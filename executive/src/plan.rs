@@ -7,6 +7,7 @@ use crate::config::{BoundaryKind, Config, ControllerKind, NtsmcAxisConfig, Scena
 use controllers::{
     AttitudeController, AxisGains, Extraction, Mixer, NtsmcAxis, PositionController, PositionLaw, Reference, SmcAxis,
 };
+use crate::failsafe::FailsafeLimits;
 use crate::schedule::{ScheduleTable, TaskSpec};
 use plant::{Airframe, Vec3};
 
@@ -70,6 +71,8 @@ pub struct Plan {
     pub smc_lambda: [f64; 3],
     /// The static schedule of the position and attitude tasks.
     pub schedule: ScheduleTable,
+    /// The failsafe's limits in attitude cycles.
+    pub failsafe: FailsafeLimits,
 }
 
 fn positive(key: &str, v: f64) -> Result<f64, ConfigError> {
@@ -331,6 +334,33 @@ impl Plan {
             .and_then(|n| u32::try_from(n).ok())
             .ok_or_else(|| invalid("disturbance.hold_s", hold, format!("must be a whole multiple of the attitude period ({tick_s} s)")))?;
 
+        let f = &config.failsafe;
+        let tilt = positive("failsafe.max_tilt_deg", f.max_tilt_deg)?;
+        if tilt > 180.0 {
+            return Err(invalid("failsafe.max_tilt_deg", tilt, "must be at most 180"));
+        }
+        let cycles_of_ms = |ms: u32| (u64::from(ms) * 1000).div_ceil(u64::from(s.attitude_period_us));
+        if f.descent_ms == 0 {
+            return Err(invalid("failsafe.descent_ms", 0, "must be a positive number of milliseconds"));
+        }
+        for (key, v) in [("failsafe.executive_silence_ms", f.executive_silence_ms), ("failsafe.command_timeout_ms", f.command_timeout_ms)] {
+            if v == 0 {
+                return Err(invalid(key, v, "must be a positive number of milliseconds"));
+            }
+        }
+        if f.miss_trip > 0 && f.miss_up == 0 {
+            return Err(invalid("failsafe.miss_up", 0, "must be positive when failsafe.miss_trip is (0 turns the counter off)"));
+        }
+        let failsafe = FailsafeLimits {
+            enabled: f.enabled,
+            stale_cycles: u64::from(f.stale_state_periods),
+            min_cos_tilt: tilt.to_radians().cos(),
+            miss_up: f.miss_up,
+            miss_down: f.miss_down,
+            miss_trip: f.miss_trip,
+            hold_cycles: cycles_of_ms(f.hold_ms),
+            descent_cycles: cycles_of_ms(f.descent_ms),
+        };
         Ok(Self {
             airframe,
             integration_step_s: step,
@@ -344,6 +374,7 @@ impl Plan {
             disturbance: DisturbancePlan { enabled: d.enabled, amplitude, hold_ticks, seed: d.seed },
             smc_lambda,
             schedule,
+            failsafe,
             config,
         })
     }

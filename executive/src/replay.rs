@@ -60,6 +60,9 @@ pub fn replay(plan: &Plan, input: impl BufRead, origin: &str, mut output: impl W
             if t <= t_prev {
                 return Err(bad(n, format!("`t` = {t} does not increase (previous row: {t_prev})")));
             }
+            if t - t_prev > MAX_GAP_S {
+                return Err(bad(n, format!("`t` = {t} is {:.3} s after the previous row: more than {MAX_GAP_S} s of held command", t - t_prev)));
+            }
             plant.step(&prev, &Vec3::zeros(), t - t_prev);
             let state = plant.state().to_array();
             let mut row = t.to_string();
@@ -72,9 +75,15 @@ pub fn replay(plan: &Plan, input: impl BufRead, origin: &str, mut output: impl W
         }
         held = Some((t, command));
     }
+    if rows == 0 {
+        return Err(bad(1, "no rows to replay: give at least two rows (the command holds from one row's `t` to the next)".into()));
+    }
     output.flush().map_err(io)?;
     Ok(rows)
 }
+
+/// Longest step between two rows: a command held longer is a gap in the recording, not a replay.
+const MAX_GAP_S: f64 = 1.0;
 
 #[cfg(test)]
 mod tests {
@@ -113,5 +122,11 @@ mod tests {
         assert!(e.contains("line 3") && e.contains("`om2`"), "{e}");
         let e = run("t,om1,om2,om3,om4\n0,1,2,3,4\n0,1,2,3,4\n").unwrap_err().to_string();
         assert!(e.contains("does not increase"), "{e}");
+        for no_rows in ["t,om1,om2,om3,om4\n", "t,om1,om2,om3,om4\n0,1,2,3,4\n"] {
+            let e = run(no_rows).unwrap_err().to_string();
+            assert!(e.contains("no rows to replay"), "{e}");
+        }
+        let e = run("t,om1,om2,om3,om4\n0,1,2,3,4\n0.5,1,2,3,4\n2.5,1,2,3,4\n").unwrap_err().to_string();
+        assert!(e.contains("line 4") && e.contains("2.000 s after"), "{e}");
     }
 }

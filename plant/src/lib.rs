@@ -11,12 +11,14 @@
 pub mod airframe;
 pub mod disturbance;
 pub mod dynamics;
+pub mod esc;
 pub mod quadrotor;
 pub mod state;
 
 pub use airframe::Airframe;
 pub use disturbance::{DisturbanceModel, Xoshiro256StarStar};
 pub use dynamics::rotor_wrench;
+pub use esc::Esc;
 pub use quadrotor::Quadrotor;
 pub use state::PlantState;
 

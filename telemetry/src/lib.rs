@@ -19,13 +19,12 @@ pub mod typehash;
 pub mod wire;
 pub mod zconf;
 
-/// A flag that SIGINT and SIGTERM raise, for the tools' loops to poll. Handlers are installed
-/// explicitly, so the tools stop cleanly even where they were started with SIGINT ignored (a
-/// background job of a non-interactive shell inherits it so).
-pub fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>, String> {
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, stop.clone()).map_err(|e| format!("cannot handle signals: {e}"))?;
-    }
-    Ok(stop)
+pub use bus::lifecycle::stop_on_signals;
+
+/// Prints a tool's closing line (its JSON report) on stdout. A reader that went away (the
+/// executive that started the tool died) is no error: the work is done, the line has nowhere to go.
+pub fn print_line(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}").and_then(|()| out.flush());
 }

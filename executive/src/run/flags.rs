@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 
 #[derive(Debug, Default)]
 pub struct RunFlags {
-    /// Set by SIGINT or SIGTERM.
+    /// Set by SIGINT, SIGTERM or SIGHUP.
     pub signal: Arc<AtomicBool>,
     /// Role of a lost participant (0: none), and how it was found.
     lost_role: AtomicU32,
@@ -20,8 +20,9 @@ pub struct RunFlags {
 }
 
 impl RunFlags {
-    pub fn new() -> Arc<Self> {
-        Arc::new(Self::default())
+    /// Flags whose stop signal is `signal` (raised by the process's signal handlers).
+    pub fn new(signal: Arc<AtomicBool>) -> Arc<Self> {
+        Arc::new(Self { signal, ..Self::default() })
     }
 
     /// Records the first participant found lost (later ones are ignored).

@@ -7,6 +7,7 @@
 //! (the cycle; pinned and SCHED_FIFO in real time).
 
 pub mod clocks;
+pub mod faults;
 pub mod flags;
 pub mod participants;
 pub mod report;
@@ -15,6 +16,7 @@ pub mod telemetry_children;
 
 use crate::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
 use crate::dispatch::{Clock, DispatchSummary, Stop, TimingSink, dispatch};
+use crate::failsafe::{Cause, Failsafe};
 use crate::telemetry_out::TimingPublisher;
 use crate::flight::FlightSink;
 use crate::plan::Plan;
@@ -31,7 +33,7 @@ use flags::RunFlags;
 use participants::Losses;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tasks::{ExecutiveTasks, MonitorStats, TaskPorts};
+use tasks::{ExecutiveTasks, MissFeed, MonitorStats, TaskPorts, Watch};
 
 /// How time is kept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -64,6 +66,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Start the Zenoh bridge (and the recorder) beside the run.
     pub telemetry: Option<telemetry_children::TelemetryOptions>,
+    /// Faults to inject (`--fault`).
+    pub faults: Vec<faults::FaultSpec>,
 }
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
@@ -95,6 +99,9 @@ pub struct DispatchOutcome {
     pub events_sent: u64,
     /// Telemetry records that could not be sent.
     pub telemetry_send_failures: u64,
+    /// The failsafe at the end of the run, and the faults injected.
+    pub failsafe: Failsafe,
+    pub faults: Vec<faults::Fault>,
 }
 
 /// The result of a run, for the report.
@@ -118,7 +125,7 @@ impl RunOutcome {
     pub fn finish_telemetry(&mut self, report_json: &str) -> Option<telemetry_children::TelemetryCounts> {
         // The publisher must outlive the hand-over: a sample goes with its publisher.
         let _publisher = publish_stopped(self, report_json);
-        let counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(10)));
+        let counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(5)));
         if counts.is_none() {
             let deadline = Instant::now() + Duration::from_secs(2);
             while Instant::now() < deadline && !Bus::live_nodes(&self.run, TELEMETRY_ROLE).is_empty() {
@@ -157,6 +164,9 @@ fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
         participant_priority: r.participant_priority,
         participant_cpu: r.participant_cpu,
         lock_memory: u32::from(r.lock_memory),
+        executive_silence_ms: plan.config.failsafe.executive_silence_ms,
+        command_timeout_ticks: (plan.config.failsafe.command_timeout_ms * 1000).div_ceil(plan.config.schedule.attitude_period_us),
+        _pad: 0,
     }
 }
 
@@ -226,7 +236,7 @@ pub fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
     (grants, dma)
 }
 
-fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> Result<DispatchOutcome, String> {
+fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fault_list: Vec<faults::Fault>, bridge_pid: u32) -> Result<DispatchOutcome, String> {
     let bus = Bus::new(&run, "executive").map_err(|e| e.to_string())?;
     let err = |e: bus::BusError| e.to_string();
     let control = bus.publisher::<ControlMsg>(Topic::Control).map_err(err)?;
@@ -273,8 +283,21 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
     let ticks = plan.scenario.ticks;
     let sinks: Sinks = (TrajectoryDigest::default(), (FlightMetrics::new(&plan), Trace::for_plan(&plan)));
     let r = &plan.config.realtime;
-    let silence_ns = if mode == Mode::Realtime { u64::from(r.plant_silence_ms) * 1_000_000 } else { 0 };
-    let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), silence_ns);
+    let watch = match mode {
+        Mode::Realtime => Watch {
+            plant_silence_ns: u64::from(r.plant_silence_ms) * 1_000_000,
+            disturbance_silence_ns: u64::from(plan.config.failsafe.disturbance_silence_periods)
+                * plan.disturbance.hold_ticks as u64
+                * u64::from(plan.config.schedule.attitude_period_us)
+                * 1000,
+            count_misses: true,
+        },
+        Mode::Lockstep => Watch::default(),
+    };
+    let pid_of = |role: Role| joined.iter().find(|j| j.role == role as u32).map_or(0, |j| j.pid);
+    let targets = faults::FaultTargets { plant: pid_of(Role::Plant), disturbance: pid_of(Role::Disturbance), bridge: bridge_pid };
+    let misses = MissFeed::default();
+    let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), watch, faults::Faults::new(fault_list.clone(), targets), misses.clone());
     let mut timing = TimingStats::new(plan.schedule.tasks().len());
     let mut releases = vec![0u64; plan.schedule.tasks().len()];
     let started = now_ns();
@@ -291,7 +314,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
                 timeout: Duration::from_millis(u64::from(plan.config.lockstep.hand_off_timeout_ms)),
                 flags: flags.clone(),
             };
-            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, &mut publisher), &mut releases, ticks);
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, misses)), &mut releases, ticks);
+            tasks.end_faults();
             stop_participants(&clock.control);
             outcome
         }
@@ -306,7 +330,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
                 spin_ns: u64::from(r.spin_us) * 1000,
                 flags: flags.clone(),
             };
-            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, &mut publisher), &mut releases, ticks);
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, misses)), &mut releases, ticks);
+            tasks.end_faults();
             stop_participants(&control);
             outcome
         }
@@ -315,12 +340,21 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
     if let Some(Stop::ParticipantLost { participant, reason, cycle }) = stop {
         let role = [Role::Plant, Role::Disturbance].into_iter().find(|r| r.name() == participant);
         event(event::LOST, role, &format!("the {participant} was lost at cycle {cycle}: {reason}"));
+        tasks.failsafe.raise(Cause::ParticipantLost, cycle);
+    }
+    for f in &fault_list {
+        event(event::FAULT, None, &format!("fault {} injected over cycles {}..{}", f.kind.name(), f.from_cycle, f.until_cycle));
+    }
+    if let Some(trip) = tasks.failsafe.trip() {
+        let action = tasks.failsafe.worst_action().unwrap_or(trip.action);
+        event(event::FAILSAFE, None, &format!("failsafe: {} at cycle {}: {}, ended in {}", trip.cause.name(), trip.cycle, trip.action.name(), action.name()));
     }
     let cycle_allocations = match (allocations_before, cycle_allocations()) {
         (Some(before), Some(after)) => Some(after.since(before)),
         _ => None,
     };
     let events_sent = event_seq;
+    let failsafe = tasks.failsafe.clone();
     let ((digest, (metrics, trace)), monitor) = tasks.into_sink();
     Ok(DispatchOutcome {
         digest,
@@ -339,6 +373,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>) -> 
         cycle_allocations,
         events_sent,
         telemetry_send_failures: publisher.send_failures,
+        failsafe,
+        faults: fault_list,
     })
 }
 
@@ -387,10 +423,18 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     if let Some(pid) = Bus::live_nodes(&run, "executive").first() {
         return Err(RunError(format!("run `{run}` is already in progress (executive pid {pid}): choose another --run name")));
     }
-    let flags = RunFlags::new();
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, flags.signal.clone()).map_err(|e| RunError(format!("cannot handle signals: {e}")))?;
+    // A participant or bridge of an earlier run of this name may still be alive (started by
+    // hand, or frozen): two runs must never share a name, so refuse while any node of it lives.
+    if let Some((role, pid)) = Bus::live_nodes_of_run(&run).into_iter().find(|(role, _)| role != "cleanup") {
+        return Err(RunError(format!("run `{run}` still has a live `{role}` node (pid {pid}): choose another --run name, or stop it")));
     }
+    let fault_list = opts
+        .faults
+        .iter()
+        .map(|f| faults::Fault::of(f, plan.tick_s, plan.scenario.ticks))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(RunError)?;
+    let flags = RunFlags::new(bus::lifecycle::stop_on_signals().map_err(RunError)?);
     let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
     let telemetry = match &opts.telemetry {
         Some(t) => {
@@ -412,12 +456,13 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
             .spawn(move || participants::supervise(run, children, flags))
             .map_err(|e| RunError(format!("cannot start the supervisor: {e}")))?
     };
+    let bridge_pid = telemetry.as_ref().map_or(0, telemetry_children::Telemetry::bridge_pid);
     let dispatcher = {
         let (plan, run, flags, mode) = (plan.clone(), run.clone(), flags.clone(), opts.mode);
         std::thread::Builder::new()
             .name("dispatcher".into())
             .stack_size(8 << 20)
-            .spawn(move || dispatcher_main(plan, run, mode, flags))
+            .spawn(move || dispatcher_main(plan, run, mode, flags, fault_list, bridge_pid))
             .map_err(|e| RunError(format!("cannot start the dispatcher: {e}")))?
     };
     let (tick_s, ticks) = (plan.tick_s, plan.scenario.ticks);
@@ -426,14 +471,18 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         std::thread::sleep(Duration::from_millis(50));
         if opts.progress && std::time::Instant::now() >= next_report {
             let frame = flags.frame.load(std::sync::atomic::Ordering::Relaxed);
-            eprintln!("executive: {:.1} of {:.1} s flown", frame as f64 * tick_s, ticks as f64 * tick_s);
+            bus::diag!("executive: {:.1} of {:.1} s flown", frame as f64 * tick_s, ticks as f64 * tick_s);
             next_report += Duration::from_secs(5);
         }
     }
     let dispatched = dispatcher.join().unwrap_or_else(|_| Err("the dispatcher panicked".into()));
     flags.over.store(true, std::sync::atomic::Ordering::SeqCst);
     let (mut children, mut losses) = supervisor.join().unwrap_or_default();
-    participants::stop(&mut children, Duration::from_secs(2));
+    let lost: Vec<Role> = match dispatched.as_ref().ok().and_then(|d| d.stop) {
+        Some(Stop::ParticipantLost { participant, .. }) => [Role::Plant, Role::Disturbance].into_iter().filter(|r| r.name() == participant).collect(),
+        _ => Vec::new(),
+    };
+    participants::stop(&mut children, Duration::from_secs(2), &lost);
     if let Ok(bus) = Bus::new(&run, "cleanup") {
         losses.cleaned.extend(bus.clean_up_dead_nodes());
     }

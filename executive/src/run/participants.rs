@@ -5,13 +5,16 @@
 //! The supervisor is outside the real-time path: it polls the children every 5 ms and the
 //! iceoryx2 node list every 20 ms, and reports a loss through [`RunFlags`], which the
 //! dispatcher reads with one atomic load per frame. It also removes the shared-memory resources
-//! a killed participant left behind, so the next run starts cleanly.
+//! a killed participant left behind, so the next run starts cleanly, and sends the heartbeat
+//! that participants started by hand watch. Children get SIGTERM from the kernel if the
+//! executive dies (`PR_SET_PDEATHSIG`), so none outlives it.
 
 use super::flags::RunFlags;
 use crate::dispatch::LostReason;
-use bus::msg::Role;
+use bus::msg::{ControlMsg, HEARTBEAT_PERIOD_MS, Role};
+use bus::port::send;
 use bus::time::now_ns;
-use bus::{Bus, RunId};
+use bus::{Bus, RunId, Topic};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -66,12 +69,15 @@ pub fn spawn(run: &RunId, dir: &Path, join_timeout: Duration) -> Result<Vec<Chil
                 path.display()
             ));
         }
-        let child = Command::new(&path)
+        let mut command = Command::new(&path);
+        command
             .args(["--run", run.as_str(), "--wait", &format!("{}", join_timeout.as_secs_f64())])
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
-            .process_group(0)
+            .process_group(0);
+        bus::lifecycle::die_with_parent(&mut command);
+        let child = command
             .spawn()
             .map_err(|e| format!("cannot start {}: {e}", path.display()));
         match child {
@@ -98,8 +104,17 @@ fn kill_all(children: &mut [ChildParticipant]) {
 pub fn supervise(run: RunId, mut children: Vec<ChildParticipant>, flags: Arc<RunFlags>) -> (Vec<ChildParticipant>, Losses) {
     let mut losses = Losses::default();
     let bus = Bus::new(&run, "supervisor").ok();
+    // The heartbeat participants watch (bus::lifecycle::ExecutiveWatch): from this thread, not
+    // the dispatcher, so it says "the executive process lives", and it costs the cycle nothing.
+    let heartbeat = bus.as_ref().and_then(|b| b.publisher::<ControlMsg>(Topic::Control).ok());
+    let beat_every = HEARTBEAT_PERIOD_MS / 5;
     let mut tick = 0u64;
     while !flags.over.load(Ordering::SeqCst) {
+        if tick % beat_every == 0
+            && let Some(h) = &heartbeat
+        {
+            send(h, ControlMsg::heartbeat());
+        }
         for c in children.iter_mut().filter(|c| c.status.is_none()) {
             if let Ok(Some(status)) = c.child.try_wait() {
                 c.status = Some(status);
@@ -132,7 +147,12 @@ pub fn supervise(run: RunId, mut children: Vec<ChildParticipant>, flags: Arc<Run
 }
 
 /// After the executive sent STOP: waits for the children to exit, then SIGTERM, then SIGKILL.
-pub fn stop(children: &mut [ChildParticipant], grace: Duration) {
+/// A child already found lost (dead, hung or frozen) is killed at once: it will not answer.
+pub fn stop(children: &mut [ChildParticipant], grace: Duration, lost: &[Role]) {
+    for c in children.iter_mut().filter(|c| c.status.is_none() && lost.contains(&c.role)) {
+        let _ = c.child.kill();
+        c.status = c.child.wait().ok();
+    }
     let deadline = now_ns() + grace.as_nanos() as u64;
     let reap = |children: &mut [ChildParticipant]| {
         for c in children.iter_mut().filter(|c| c.status.is_none()) {

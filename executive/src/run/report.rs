@@ -97,6 +97,50 @@ pub struct Aborted {
     pub at_s: f64,
 }
 
+/// The failsafe of the run (`failsafe` in `--json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailsafeReport {
+    pub triggered: bool,
+    pub cause: Option<&'static str>,
+    /// The attitude cycle it tripped at, and that cycle's run time (s).
+    pub cycle: Option<u64>,
+    pub t_s: Option<f64>,
+    /// The first action, and the most severe one reached by the end of the run.
+    pub action: Option<&'static str>,
+    pub final_action: Option<&'static str>,
+    /// Commands the failsafe shaped; commands sent with a non-finite value (always 0).
+    pub commands_shaped: u64,
+    pub non_finite_commands_sent: u64,
+    /// The plant's ESCs: ticks with the rotors cut for want of a command, and non-finite
+    /// commands they refused.
+    pub esc_timed_out_ticks: u64,
+    pub esc_non_finite_commands: u64,
+    /// Trips a disabled failsafe saw and did not act on.
+    pub would_have_tripped: u64,
+    /// The faults injected (`--fault`).
+    pub faults: Vec<super::faults::Fault>,
+}
+
+impl FailsafeReport {
+    fn of(plan: &Plan, d: &super::DispatchOutcome) -> Self {
+        let trip = d.failsafe.trip();
+        Self {
+            triggered: trip.is_some(),
+            cause: trip.map(|t| t.cause.name()),
+            cycle: trip.map(|t| t.cycle),
+            t_s: trip.map(|t| t.cycle as f64 * plan.tick_s),
+            action: trip.map(|t| t.action.name()),
+            final_action: d.failsafe.worst_action().or(trip.map(|t| t.action)).map(crate::failsafe::Action::name),
+            commands_shaped: d.monitor.failsafe_commands,
+            non_finite_commands_sent: d.monitor.non_finite_commands_sent,
+            esc_timed_out_ticks: d.monitor.esc_timed_out_ticks,
+            esc_non_finite_commands: d.monitor.esc_non_finite_commands,
+            would_have_tripped: d.failsafe.would_have_tripped,
+            faults: d.faults.clone(),
+        }
+    }
+}
+
 /// The `run --json` object.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {
@@ -107,6 +151,7 @@ pub struct RunReport {
     /// Run time actually flown (s): `duration_s` unless aborted.
     pub flown_s: f64,
     pub aborted: Option<Aborted>,
+    pub failsafe: FailsafeReport,
     pub timing: Timing,
     pub system: System,
     /// Wall-clock time of the cycle (s) and its speed relative to real time.
@@ -139,7 +184,7 @@ impl RunReport {
         let flown_cycles = d.monitor.newest_cycle.unwrap_or(0);
         let flown_s = flown_cycles as f64 * plan.tick_s;
         let aborted = d.stop.map(|stop| match stop {
-            Stop::Signal => Aborted { reason: "signal", participant: None, detail: "interrupted (SIGINT or SIGTERM)".into(), at_s: flown_s },
+            Stop::Signal => Aborted { reason: "signal", participant: None, detail: "interrupted (SIGINT, SIGTERM or SIGHUP)".into(), at_s: flown_s },
             Stop::ParticipantLost { participant, reason, cycle } => {
                 let status = o.exits.iter().find(|(r, _)| r.name() == participant).map(|(_, s)| s.clone());
                 let how = o
@@ -181,6 +226,7 @@ impl RunReport {
             run: o.run.to_string(),
             flown_s,
             aborted,
+            failsafe: FailsafeReport::of(plan, d),
             timing: Timing {
                 attitude: TaskTiming::of(&t[crate::plan::ATTITUDE_TASK]),
                 position: TaskTiming::of(&t[crate::plan::POSITION_TASK]),
@@ -199,9 +245,11 @@ impl RunReport {
         }
     }
 
-    /// The exit code this run maps to: 0 done, 3 participant lost, 130 interrupted.
+    /// The exit code this run maps to: 0 done, 3 participant lost, 4 ended in failsafe,
+    /// 130 interrupted.
     pub fn exit_code(&self) -> i32 {
         match &self.aborted {
+            None if self.failsafe.triggered => 4,
             None => 0,
             Some(a) if a.reason == "signal" => 130,
             Some(_) => 3,
@@ -238,6 +286,27 @@ pub fn summary(r: &RunReport) -> String {
     );
     if let Some(a) = &r.aborted {
         let _ = writeln!(out, "  ABORTED at t = {:.3} s: {}", a.at_s, a.detail);
+    }
+    let f = &r.failsafe;
+    if let (Some(cause), Some(t), Some(cycle)) = (f.cause, f.t_s, f.cycle) {
+        let _ = writeln!(
+            out,
+            "  FAILSAFE at t = {t:.3} s (cycle {cycle}): {cause}; {}, ended in {}; {} commands shaped, {} non-finite sent",
+            f.action.unwrap_or("?"),
+            f.final_action.unwrap_or("?"),
+            f.commands_shaped,
+            f.non_finite_commands_sent
+        );
+    }
+    if f.esc_timed_out_ticks > 0 || f.esc_non_finite_commands > 0 {
+        let _ = writeln!(
+            out,
+            "  plant ESCs: rotors cut on {} ticks for want of a command, {} non-finite commands refused",
+            f.esc_timed_out_ticks, f.esc_non_finite_commands
+        );
+    }
+    for fault in &f.faults {
+        let _ = writeln!(out, "  fault injected: {} over cycles {}..{}", fault.kind.name(), fault.from_cycle, fault.until_cycle);
     }
     let _ = writeln!(out, "  timing (µs)             min       avg       p50       p99     p99.9       max");
     for (name, t) in [("position", &r.timing.position), ("attitude", &r.timing.attitude)] {
@@ -284,6 +353,9 @@ pub fn summary(r: &RunReport) -> String {
             let _ = write!(out, ", {} passed to the Foxglove view on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
         }
         let _ = writeln!(out);
+        for w in &t.warnings {
+            let _ = writeln!(out, "  warning: telemetry process {w}; the flight went on without it");
+        }
     }
     match r.cycle_allocations {
         Some(a) => {

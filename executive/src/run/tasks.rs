@@ -5,10 +5,16 @@
 //! setpoint and publishes the rotor command. Both delegate to the same pure cores as the
 //! in-process loop ([`PositionCore`], [`AttitudeCore`]), fed the same values, so a lockstep run
 //! reproduces it bit for bit. The monitor runs after the tasks of each frame (it is not a task):
-//! it drains every new state into the flight sinks and watches the plant's liveness.
+//! it drains every new state into the flight sinks and watches the participants' liveness.
+//!
+//! Between the attitude core and the rotors sits the [`Failsafe`]: every command sent passes
+//! through it, so a NaN never reaches a rotor. Injected faults ([`Faults`]) act here too, on the
+//! tasks' inputs and outputs, at exact cycles.
 
+use super::faults::{FaultKind, Faults};
 use super::flags::RunFlags;
-use crate::dispatch::{LostReason, Stop, TaskSet};
+use crate::dispatch::{LostReason, ReleaseRecord, Stop, TaskSet, TimingSink, flags as release_flags};
+use crate::failsafe::{Cause, Failsafe};
 use crate::flight::{AttitudeCore, Control, FlightSink, PositionCore, Sample};
 use crate::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
 use crate::schedule::TaskId;
@@ -19,6 +25,8 @@ use bus::time::now_ns;
 use controllers::{AttitudeSetpoint, PositionOutput};
 use nalgebra::{Quaternion, UnitQuaternion};
 use plant::{PlantState, Vec3, Vec4};
+use std::cell::Cell;
+use std::rc::Rc;
 use std::sync::Arc;
 
 /// The plant state carried by a sample, bit for bit (the quaternion is not renormalised).
@@ -64,6 +72,45 @@ pub struct MonitorStats {
     /// Setpoints and rotor commands sent (their sequence numbers).
     pub position_outputs: u64,
     pub commands: u64,
+    /// Commands sent with a non-finite value: the failsafe makes this 0, and the tests hold it.
+    pub non_finite_commands_sent: u64,
+    /// Commands the failsafe shaped (hold, descent, rotors off) instead of the attitude core.
+    pub failsafe_commands: u64,
+    /// The plant's ESC counts, from its newest state.
+    pub esc_timed_out_ticks: u64,
+    pub esc_non_finite_commands: u64,
+}
+
+/// Misses and on-time releases since the attitude task last looked, from the timing sink to
+/// the failsafe's up/down counter (both on the dispatcher thread).
+#[derive(Debug, Clone, Default)]
+pub struct MissFeed(Rc<Cell<(u32, u32)>>);
+
+impl MissFeed {
+    fn take(&self) -> (u32, u32) {
+        self.0.replace((0, 0))
+    }
+}
+
+impl TimingSink for MissFeed {
+    #[inline]
+    fn record(&mut self, r: &ReleaseRecord) {
+        let (missed, on_time) = self.0.get();
+        let late = r.flags & (release_flags::DEADLINE_MISS | release_flags::SKIPPED) != 0;
+        self.0.set(if late { (missed.saturating_add(1), on_time) } else { (missed, on_time.saturating_add(1)) });
+    }
+}
+
+/// What the tasks watch besides the plant, and how (real time only; zeros in lockstep).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Watch {
+    /// A plant that publishes nothing new for this long is lost (ns).
+    pub plant_silence_ns: u64,
+    /// The same for the disturbance generator.
+    pub disturbance_silence_ns: u64,
+    /// Feed release timing to the failsafe's miss counter (never in lockstep, where wall time
+    /// must not change the flight).
+    pub count_misses: bool,
 }
 
 #[derive(Debug)]
@@ -73,45 +120,75 @@ pub struct ExecutiveTasks<S: FlightSink> {
     ports: TaskPorts,
     sink: S,
     flags: Arc<RunFlags>,
-    /// Real time: how long the plant may stay silent (0 in lockstep, where the clock watches).
-    silence_ns: u64,
+    watch: Watch,
+    pub failsafe: Failsafe,
+    faults: Faults,
+    misses: MissFeed,
     position_input: Option<PlantStateMsg>,
     attitude_input: Option<PlantStateMsg>,
     last_position: Option<(u64, PositionOutput)>,
     last_command: Option<(u64, [f64; 4], bool, AttitudeSetpoint)>,
     disturbance: Vec3,
     last_new_state_ns: u64,
+    last_disturbance_ns: u64,
     pub stats: MonitorStats,
 }
 
+/// A copy of `m` with NaN in its position, as a corrupt sensor sample would carry.
+fn corrupted(mut m: PlantStateMsg) -> PlantStateMsg {
+    m.position[0] = f64::NAN;
+    m
+}
+
+fn flight_values(m: &PlantStateMsg) -> [f64; 9] {
+    let (p, v, w) = (m.position, m.velocity, m.body_rates);
+    [p[0], p[1], p[2], v[0], v[1], v[2], w[0], w[1], w[2]]
+}
+
 impl<S: FlightSink> ExecutiveTasks<S> {
-    pub fn new(plan: &Plan, ports: TaskPorts, sink: S, flags: Arc<RunFlags>, silence_ns: u64) -> Self {
+    pub fn new(plan: &Plan, ports: TaskPorts, sink: S, flags: Arc<RunFlags>, watch: Watch, faults: Faults, misses: MissFeed) -> Self {
+        let hover = plan.airframe.hover_rotor_speed();
+        let now = now_ns();
         Self {
             position: PositionCore::new(plan),
             attitude: AttitudeCore::new(plan),
             ports,
             sink,
             flags,
-            silence_ns,
+            watch,
+            failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
+            faults,
+            misses,
             position_input: None,
             attitude_input: None,
             last_position: None,
             last_command: None,
             disturbance: Vec3::zeros(),
-            last_new_state_ns: now_ns(),
+            last_new_state_ns: now,
+            last_disturbance_ns: now,
             stats: MonitorStats::default(),
         }
+    }
+
+    /// Resumes what a freeze fault still holds stopped; call once the cycle is over.
+    pub fn end_faults(&mut self) {
+        self.faults.resume_all();
     }
 
     pub fn into_sink(self) -> (S, MonitorStats) {
         (self.sink, self.stats)
     }
 
-    fn run_position(&mut self) {
+    fn run_position(&mut self, frame: u64) {
         if let Some(s) = latest(&self.ports.position_state) {
-            self.position_input = Some(s);
+            self.position_input = Some(if self.faults.active(FaultKind::NanState, frame) { corrupted(s) } else { s });
         }
         let Some(input) = self.position_input else { return };
+        // A state that cannot be flown on leaves the last setpoint in force; the attitude task's
+        // failsafe check reports it.
+        if !flight_values(&input).iter().chain(&input.attitude).all(|v| v.is_finite()) {
+            return;
+        }
         let state = plant_state(&input);
         let reference = self.position.reference_at(input.cycle);
         let out = self.position.step(&state, &reference);
@@ -145,16 +222,40 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         self.last_position = Some((input.cycle, out));
     }
 
-    fn run_attitude(&mut self) {
+    fn run_attitude(&mut self, frame: u64) {
+        self.faults.at_frame(frame);
         match latest(&self.ports.attitude_state) {
-            Some(s) => self.attitude_input = Some(s),
+            Some(s) => self.attitude_input = Some(if self.faults.active(FaultKind::NanState, frame) { corrupted(s) } else { s }),
             None => self.stats.stale_inputs += 1,
         }
         if let Some(sp) = latest(&self.ports.setpoint_in) {
             self.attitude.set_setpoint(AttitudeSetpoint { thrust: sp.thrust, roll: sp.roll, pitch: sp.pitch, yaw: sp.yaw });
         }
+        if self.watch.count_misses {
+            let (missed, on_time) = self.misses.take();
+            for _ in 0..missed {
+                self.failsafe.note_release(true, frame);
+            }
+            for _ in 0..on_time {
+                self.failsafe.note_release(false, frame);
+            }
+        }
         let Some(input) = self.attitude_input else { return };
-        let mix = self.attitude.step(&plant_state(&input));
+        let flyable = self.failsafe.check_state(frame, input.cycle, &flight_values(&input), input.attitude);
+        let mut mix = flyable.then(|| self.attitude.step(&plant_state(&input)));
+        if let Some(m) = &mut mix
+            && self.faults.active(FaultKind::NanCommand, frame)
+        {
+            m.rotor_speeds = [f64::NAN; 4];
+        }
+        let rotor_speeds = self.failsafe.command(frame, mix.map(|m| m.rotor_speeds));
+        let saturated = mix.is_some_and(|m| m.saturated);
+        if self.failsafe.trip().is_some() {
+            self.stats.failsafe_commands += 1;
+        }
+        if !rotor_speeds.iter().all(|w| w.is_finite()) {
+            self.stats.non_finite_commands_sent += 1;
+        }
         let published_ns = now_ns();
         self.stats.state_to_command.record(published_ns.saturating_sub(input.published_ns));
         let msg = RotorCommandMsg {
@@ -162,23 +263,27 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             cycle: input.cycle,
             state_published_ns: input.published_ns,
             published_ns,
-            rotor_speeds: mix.rotor_speeds,
-            saturated: u32::from(mix.saturated),
+            rotor_speeds,
+            saturated: u32::from(saturated),
             _pad: 0,
         };
-        self.stats.commands += 1;
-        if !send(&self.ports.command_out, msg) {
-            self.stats.send_failures += 1;
+        if !self.faults.active(FaultKind::DropCommands, frame) {
+            self.stats.commands += 1;
+            if !send(&self.ports.command_out, msg) {
+                self.stats.send_failures += 1;
+            }
         }
-        self.last_command = Some((input.cycle, mix.rotor_speeds, mix.saturated, *self.attitude.setpoint()));
+        self.last_command = Some((input.cycle, rotor_speeds, saturated, *self.attitude.setpoint()));
     }
 
     /// Drains new states into the flight sinks; the final call after the last frame picks up the
     /// last state.
     pub fn monitor(&mut self, frame: u64) -> Result<(), Stop> {
         self.flags.frame.store(frame, std::sync::atomic::Ordering::Relaxed);
+        let now = now_ns();
         if let Some(d) = latest(&self.ports.monitor_disturbance) {
             self.disturbance = Vec3::from(d.acceleration);
+            self.last_disturbance_ns = now;
         }
         let mut got_new = false;
         while let Ok(Some(sample)) = self.ports.monitor_state.receive() {
@@ -189,6 +294,11 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             if m.applied_command_cycle != NO_CYCLE {
                 self.stats.sensor_to_actuator.record(m.applied_command_latency_ns);
             }
+            if m.esc_timed_out_ticks > self.stats.esc_timed_out_ticks {
+                self.failsafe.raise(Cause::CommandTimeout, frame);
+            }
+            self.stats.esc_timed_out_ticks = m.esc_timed_out_ticks;
+            self.stats.esc_non_finite_commands = m.esc_non_finite_commands;
             let control = self.last_command.filter(|c| c.0 == m.cycle).map(|(_, rotor_command, saturated, setpoint)| Control {
                 position: self.last_position.filter(|p| p.0 == m.cycle).map(|p| p.1),
                 setpoint,
@@ -201,12 +311,17 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             let t = self.position.time_of(m.cycle);
             self.sink.record(&Sample { tick: m.cycle, t, state: &state, reference: &reference, control: control.as_ref() });
         }
-        let now = now_ns();
         if got_new {
             self.last_new_state_ns = now;
-        } else if self.silence_ns > 0 && now - self.last_new_state_ns > self.silence_ns {
-            let for_ms = ((now - self.last_new_state_ns) / 1_000_000) as u32;
-            return Err(Stop::ParticipantLost { participant: "plant", reason: LostReason::Silent { for_ms }, cycle: frame });
+        }
+        let silent_for = |since: u64| ((now.saturating_sub(since)) / 1_000_000) as u32;
+        if self.watch.plant_silence_ns > 0 && now.saturating_sub(self.last_new_state_ns) > self.watch.plant_silence_ns {
+            let reason = LostReason::Silent { for_ms: silent_for(self.last_new_state_ns) };
+            return Err(Stop::ParticipantLost { participant: "plant", reason, cycle: frame });
+        }
+        if self.watch.disturbance_silence_ns > 0 && now.saturating_sub(self.last_disturbance_ns) > self.watch.disturbance_silence_ns {
+            let reason = LostReason::Silent { for_ms: silent_for(self.last_disturbance_ns) };
+            return Err(Stop::ParticipantLost { participant: "disturbance", reason, cycle: frame });
         }
         self.flags.check(frame)
     }
@@ -214,10 +329,10 @@ impl<S: FlightSink> ExecutiveTasks<S> {
 
 impl<S: FlightSink> TaskSet for ExecutiveTasks<S> {
     #[inline]
-    fn run(&mut self, task: TaskId, _frame: u64) {
+    fn run(&mut self, task: TaskId, frame: u64) {
         match task {
-            POSITION_TASK => self.run_position(),
-            ATTITUDE_TASK => self.run_attitude(),
+            POSITION_TASK => self.run_position(frame),
+            ATTITUDE_TASK => self.run_attitude(frame),
             _ => {}
         }
     }

@@ -40,6 +40,8 @@ pub struct TelemetryCounts {
     pub recorder: serde_json::Value,
     #[serde(skip_serializing_if = "serde_json::Value::is_null")]
     pub foxglove: serde_json::Value,
+    /// Telemetry processes that died or failed, by name and how: the flight went on without them.
+    pub warnings: Vec<String>,
 }
 
 struct Reporting {
@@ -53,12 +55,10 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
     if !path.is_file() {
         return Err(format!("the `{name}` binary is not beside the executive ({}): build the workspace", path.display()));
     }
-    let mut child = Command::new(&path)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .process_group(0)
+    let mut command = Command::new(&path);
+    command.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit()).process_group(0);
+    bus::lifecycle::die_with_parent(&mut command);
+    let mut child = command
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
     let stdout = child.stdout.take().expect("stdout is piped");
@@ -137,9 +137,15 @@ impl Telemetry {
 
     /// Waits (bounded) for the processes to end after the run's `stopped` event, and collects
     /// their counts; a process that does not end is stopped and reported as `null`.
+    pub fn bridge_pid(&self) -> u32 {
+        self.bridge.child.id()
+    }
+
     pub fn finish(self, timeout: Duration) -> TelemetryCounts {
+        let warnings = std::cell::RefCell::new(Vec::new());
+        // One deadline for all: a frozen process costs the run `timeout` once, not once each.
+        let deadline = Instant::now() + timeout;
         let collect = |mut r: Reporting| -> serde_json::Value {
-            let deadline = Instant::now() + timeout;
             let mut last = serde_json::Value::Null;
             loop {
                 match r.lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
@@ -150,7 +156,7 @@ impl Telemetry {
                     }
                     Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
                     Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                        eprintln!("executive: warning: `{}` did not end within {timeout:?}; stopping it", r.name);
+                        bus::diag!("executive: warning: `{}` did not end within {timeout:?}; stopping it", r.name);
                         // SAFETY: kill(2) on our own child, not yet reaped.
                         #[allow(unsafe_code)]
                         unsafe {
@@ -162,12 +168,28 @@ impl Telemetry {
                     }
                 }
             }
-            let _ = r.child.wait();
+            if let Ok(status) = r.child.wait()
+                && !status.success()
+            {
+                warnings.borrow_mut().push(format!("`{}` {}", r.name, super::participants::describe(&status)));
+            }
             last
         };
+        // A bridge that died sends no `stopped` event: the processes downstream of it are told to
+        // stop at once (the recorder still closes its file) rather than waited for.
+        let mut bridge_child = self.bridge;
+        if matches!(bridge_child.child.try_wait(), Ok(Some(status)) if !status.success()) {
+            for r in self.recorder.iter().chain(&self.foxglove) {
+                // SAFETY: kill(2) on our own child, not yet reaped.
+                #[allow(unsafe_code)]
+                unsafe {
+                    libc::kill(r.child.id() as libc::pid_t, libc::SIGINT);
+                }
+            }
+        }
         let recorder = self.recorder.map(collect).unwrap_or(serde_json::Value::Null);
         let foxglove = self.foxglove.map(collect).unwrap_or(serde_json::Value::Null);
-        let bridge = collect(self.bridge);
+        let bridge = collect(bridge_child);
         TelemetryCounts {
             published: bridge["published_total"].as_u64(),
             dropped: bridge["dropped_total"].as_u64(),
@@ -177,6 +199,7 @@ impl Telemetry {
             bridge,
             recorder,
             foxglove,
+            warnings: warnings.into_inner(),
         }
     }
 }

@@ -9,12 +9,14 @@
 use bus::msg::{ControlMsg, DisturbanceMsg, Role, mode};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, send};
+use bus::lifecycle::ExecutiveWatch;
 use bus::time::{now_ns, sleep_until_ns};
 use bus::{RunId, Topic};
 use clap::Parser;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use plant::DisturbanceModel;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 #[derive(Debug, Parser)]
@@ -43,51 +45,71 @@ impl Generator {
     }
 }
 
-/// How long the generator waits for the executive in lockstep before giving up.
-const QUIET: Duration = Duration::from_secs(10);
+fn silent(watch: &ExecutiveWatch) -> ParticipantError {
+    ParticipantError::ExecutiveQuiet(Duration::from_millis(watch.bound_ms()))
+}
 
-fn lockstep(joined: &Joined, wake: &Listener<ipc::Service>, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
+fn lockstep(joined: &Joined, wake: &Listener<ipc::Service>, generator: &mut Generator, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
     let mut pending = Some(first);
-    let mut quiet_since = now_ns();
+    let mut watch = joined.executive_watch();
     loop {
         while let Some(c) = pending.take().or_else(|| joined.control.receive().ok().flatten().map(|s| *s)) {
-            quiet_since = now_ns();
+            watch.heard(now_ns());
             match c.kind {
                 ControlMsg::STOP => return Ok(()),
                 ControlMsg::TICK if c.cycle % generator.hold_ticks == 0 => generator.publish(c.cycle),
                 _ => {}
             }
         }
-        if now_ns() - quiet_since > QUIET.as_nanos() as u64 {
-            return Err(ParticipantError::ExecutiveQuiet(QUIET));
+        if stop.load(Ordering::Relaxed) {
+            return Err(ParticipantError::Signalled);
         }
-        let _ = wake.timed_wait(|_| {}, Duration::from_millis(50));
+        if watch.silent(now_ns()) {
+            return Err(silent(&watch));
+        }
+        let _ = wake.timed_wait(|_| {}, Duration::from_millis(20));
     }
 }
 
-fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
+fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
     if first.kind != ControlMsg::START {
         return if first.kind == ControlMsg::STOP { Ok(()) } else { Err(ParticipantError::Protocol("real time must begin with START".into())) };
     }
+    let mut watch = joined.executive_watch();
     let period = generator.hold_ticks * joined.spec.tick_ns;
+    // Woken at least every 10 ms between draws, so a stop or a silent executive is noticed soon.
+    let nap = period.min(10_000_000);
     let ticks = joined.spec.ticks + 10_000;
     let mut k = 0;
+    let mut now = first.epoch_ns;
     while k * generator.hold_ticks <= ticks {
-        sleep_until_ns(first.epoch_ns + k * period);
-        if bus::port::latest(&joined.control).is_some_and(|c| c.kind == ControlMsg::STOP) {
+        let next_draw = first.epoch_ns + k * period;
+        now = (now + nap).min(next_draw);
+        sleep_until_ns(now);
+        if joined.poll_control(&mut watch).is_some_and(|c| c.kind == ControlMsg::STOP) {
             return Ok(());
         }
-        generator.publish(k * generator.hold_ticks);
-        k += 1;
+        if stop.load(Ordering::Relaxed) {
+            return Err(ParticipantError::Signalled);
+        }
+        if watch.silent(now_ns()) {
+            return Err(silent(&watch));
+        }
+        if now >= next_draw {
+            generator.publish(k * generator.hold_ticks);
+            k += 1;
+        }
     }
-    Err(ParticipantError::ExecutiveQuiet(QUIET))
+    Err(silent(&watch))
 }
 
 fn run(args: &Args) -> Result<(), ParticipantError> {
+    let stop = bus::lifecycle::stop_on_signals().map_err(ParticipantError::Protocol)?;
     let run = RunId::new(&args.run)?;
-    let joined = join(&run, Role::Disturbance, Duration::from_secs_f64(args.wait.max(0.0)))?;
+    let wait = bus::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
+    let joined = join(&run, Role::Disturbance, wait)?;
     for warning in joined.refusals() {
-        eprintln!("disturbance: warning: {warning}");
+        bus::diag!("disturbance: warning: {warning}");
     }
     let spec = joined.spec;
     let mut generator = Generator {
@@ -98,17 +120,26 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
     };
     // Listening before announcing, so the executive's notifier is connected before the cycle.
     let wake = joined.bus.listener(Topic::DisturbanceWake)?;
-    let first = joined.announce_until_released(Duration::from_secs_f64(args.wait.max(0.0)))?;
-    match spec.mode {
-        mode::LOCKSTEP => lockstep(&joined, &wake, &mut generator, first),
-        _ => realtime(&joined, &mut generator, first),
-    }
+    let first = joined.announce_until_released(wait)?;
+    let result = match spec.mode {
+        mode::LOCKSTEP => lockstep(&joined, &wake, &mut generator, first, &stop),
+        _ => realtime(&joined, &mut generator, first, &stop),
+    };
+    joined.bus.clean_up_dead_nodes();
+    result
 }
 
 fn main() {
     let args = Args::parse();
-    if let Err(e) = run(&args) {
-        eprintln!("disturbance: error: {e}");
-        std::process::exit(1);
+    match run(&args) {
+        Ok(()) => {}
+        Err(ParticipantError::Signalled) => {
+            bus::diag!("disturbance: stopped by a signal, leaving the run");
+            std::process::exit(130);
+        }
+        Err(e) => {
+            bus::diag!("disturbance: error: {e}");
+            std::process::exit(1);
+        }
     }
 }

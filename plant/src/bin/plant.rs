@@ -5,16 +5,24 @@
 //! Real time: from the run's epoch the plant runs its own absolute 1 kHz clock, like hardware:
 //! at each tick it takes the newest rotor command, publishes the state, and integrates one tick.
 //!
+//! Both modes pass every command through the ESCs ([`Esc`]): a non-finite command, or none for
+//! the spec's timeout, cuts the rotors. The plant leaves the run on STOP, on SIGINT/SIGTERM/SIGHUP
+//! (the executive's death sends SIGTERM to a plant it started), or when the executive has been
+//! silent past the spec's bound (a plant started by hand), and removes what dead nodes of its run
+//! left behind on the way out.
+//!
 //! Started by `executive run`, or by hand (`plant --run NAME`) for a plant on another terminal.
 
 use bus::msg::{ControlMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, Role, RotorCommandMsg, RunSpecMsg, mode};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, Sub, latest, send};
 use bus::time::{now_ns, sleep_until_ns};
+use bus::lifecycle::ExecutiveWatch;
 use bus::wait::Backoff;
 use bus::{RunId, Topic};
 use clap::Parser;
-use plant::{Airframe, PlantState, Quadrotor, Vec3};
+use plant::{Airframe, Esc, PlantState, Quadrotor, Vec3};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 #[derive(Debug, Parser)]
@@ -72,7 +80,7 @@ fn airframe(spec: &RunSpecMsg) -> Airframe {
     }
 }
 
-fn message(state: &PlantState, cycle: u64, tick_ns: u64, command: Option<(u64, u64)>) -> PlantStateMsg {
+fn message(state: &PlantState, cycle: u64, tick_ns: u64, command: Option<(u64, u64)>, esc: &Esc) -> PlantStateMsg {
     let q = state.attitude.coords;
     let (applied_command_cycle, applied_command_latency_ns) = command.unwrap_or((NO_CYCLE, 0));
     PlantStateMsg {
@@ -81,6 +89,8 @@ fn message(state: &PlantState, cycle: u64, tick_ns: u64, command: Option<(u64, u
         published_ns: now_ns(),
         applied_command_cycle,
         applied_command_latency_ns,
+        esc_timed_out_ticks: esc.timed_out_ticks,
+        esc_non_finite_commands: esc.non_finite_commands,
         position: state.position.into(),
         velocity: state.velocity.into(),
         attitude: [q.x, q.y, q.z, q.w],
@@ -95,24 +105,33 @@ struct Ports {
     disturbance: Sub<DisturbanceMsg>,
 }
 
-/// How long the plant waits for the executive in lockstep before giving up.
-const QUIET: Duration = Duration::from_secs(10);
+fn silent(watch: &ExecutiveWatch) -> ParticipantError {
+    ParticipantError::ExecutiveQuiet(Duration::from_millis(watch.bound_ms()))
+}
 
-fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg) -> Result<(), ParticipantError> {
+fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
     let dt = joined.spec.tick_ns as f64 * 1e-9;
     let mut held = HeldDisturbance::new();
+    let mut esc = Esc::new([quad.airframe().hover_rotor_speed(); 4], u64::from(joined.spec.command_timeout_ticks));
+    let mut watch = joined.executive_watch();
     let mut pending = Some(first);
     loop {
         let control = match pending.take() {
             Some(c) => c,
             None => {
-                let mut backoff = Backoff::new(QUIET);
+                let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
                 loop {
                     if let Ok(Some(c)) = joined.control.receive() {
-                        break *c;
+                        watch.heard(now_ns());
+                        if c.kind != ControlMsg::HEARTBEAT {
+                            break *c;
+                        }
                     }
-                    if !backoff.pause() {
-                        return Err(ParticipantError::ExecutiveQuiet(QUIET));
+                    if stop.load(Ordering::Relaxed) {
+                        return Err(ParticipantError::Signalled);
+                    }
+                    if !backoff.pause() && watch.silent(now_ns()) {
+                        return Err(silent(&watch));
                     }
                 }
             }
@@ -120,57 +139,67 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
         match control.kind {
             ControlMsg::STOP => return Ok(()),
             ControlMsg::TICK if control.cycle == 0 => {
-                send(&ports.state, message(quad.state(), 0, joined.spec.tick_ns, None));
+                send(&ports.state, message(quad.state(), 0, joined.spec.tick_ns, None, &esc));
             }
             ControlMsg::TICK => {
                 let n = control.cycle;
-                // The command for n − 1 was sent before tick n, so it is already queued.
-                let command = latest(&ports.command)
-                    .filter(|c| c.cycle == n - 1)
-                    .ok_or_else(|| ParticipantError::Protocol(format!("tick {n} without the rotor command for cycle {}", n - 1)))?;
+                // The command for n − 1, if the executive sent one, was sent before tick n, so it
+                // is already queued; without it the ESCs hold the last one until they time out.
+                let command = latest(&ports.command).filter(|c| c.cycle == n - 1);
+                if let Some(c) = &command {
+                    esc.receive(n, c.rotor_speeds);
+                }
                 held.take_all(&ports.disturbance);
-                quad.step(&command.rotor_speeds, &held.at(n - 1), dt);
-                let latency = now_ns().saturating_sub(command.state_published_ns);
-                send(&ports.state, message(quad.state(), n, joined.spec.tick_ns, Some((command.cycle, latency))));
+                quad.step(&esc.output(n), &held.at(n - 1), dt);
+                let applied = command.map(|c| (c.cycle, now_ns().saturating_sub(c.state_published_ns)));
+                send(&ports.state, message(quad.state(), n, joined.spec.tick_ns, applied, &esc));
             }
             other => return Err(ParticipantError::Protocol(format!("unexpected control message {other} in lockstep"))),
         }
     }
 }
 
-fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg) -> Result<(), ParticipantError> {
+fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
     if first.kind != ControlMsg::START {
         return if first.kind == ControlMsg::STOP { Ok(()) } else { Err(ParticipantError::Protocol("real time must begin with START".into())) };
     }
     let spec = &joined.spec;
     let dt = spec.tick_ns as f64 * 1e-9;
-    let hover = quad.airframe().hover_rotor_speed();
-    let mut command = [hover; 4];
+    let mut esc = Esc::new([quad.airframe().hover_rotor_speed(); 4], u64::from(spec.command_timeout_ticks));
+    let mut watch = joined.executive_watch();
     let mut held = HeldDisturbance::new();
     // Runs a little past the planned end, until the executive says stop.
     let last = spec.ticks + 10 * 1000;
     for k in 0..=last {
         sleep_until_ns(first.epoch_ns + k * spec.tick_ns);
-        if latest(&joined.control).is_some_and(|c| c.kind == ControlMsg::STOP) {
+        if joined.poll_control(&mut watch).is_some_and(|c| c.kind == ControlMsg::STOP) {
             return Ok(());
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Err(ParticipantError::Signalled);
+        }
+        if watch.silent(now_ns()) {
+            return Err(silent(&watch));
         }
         let mut applied = None;
         if let Some(c) = latest(&ports.command) {
-            command = c.rotor_speeds;
+            esc.receive(k, c.rotor_speeds);
             applied = Some((c.cycle, now_ns().saturating_sub(c.state_published_ns)));
         }
         held.take_all(&ports.disturbance);
-        send(&ports.state, message(quad.state(), k, spec.tick_ns, applied));
-        quad.step(&command, &held.newest(), dt);
+        send(&ports.state, message(quad.state(), k, spec.tick_ns, applied, &esc));
+        quad.step(&esc.output(k), &held.newest(), dt);
     }
-    Err(ParticipantError::ExecutiveQuiet(Duration::from_secs(10)))
+    Err(silent(&watch))
 }
 
 fn run(args: &Args) -> Result<(), ParticipantError> {
+    let stop = bus::lifecycle::stop_on_signals().map_err(ParticipantError::Protocol)?;
     let run = RunId::new(&args.run)?;
-    let joined = join(&run, Role::Plant, Duration::from_secs_f64(args.wait.max(0.0)))?;
+    let wait = bus::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
+    let joined = join(&run, Role::Plant, wait)?;
     for warning in joined.refusals() {
-        eprintln!("plant: warning: {warning}");
+        bus::diag!("plant: warning: {warning}");
     }
     let spec = joined.spec;
     let airframe = airframe(&spec);
@@ -181,17 +210,27 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
         command: joined.bus.subscriber(Topic::RotorCommand)?,
         disturbance: joined.bus.subscriber(Topic::Disturbance)?,
     };
-    let first = joined.announce_until_released(Duration::from_secs_f64(args.wait.max(0.0)))?;
-    match spec.mode {
-        mode::LOCKSTEP => lockstep(&joined, &ports, &mut quad, first),
-        _ => realtime(&joined, &ports, &mut quad, first),
-    }
+    let first = joined.announce_until_released(wait)?;
+    let result = match spec.mode {
+        mode::LOCKSTEP => lockstep(&joined, &ports, &mut quad, first, &stop),
+        _ => realtime(&joined, &ports, &mut quad, first, &stop),
+    };
+    // A killed executive leaves its node behind: whoever leaves last cleans up.
+    joined.bus.clean_up_dead_nodes();
+    result
 }
 
 fn main() {
     let args = Args::parse();
-    if let Err(e) = run(&args) {
-        eprintln!("plant: error: {e}");
-        std::process::exit(1);
+    match run(&args) {
+        Ok(()) => {}
+        Err(ParticipantError::Signalled) => {
+            bus::diag!("plant: stopped by a signal, leaving the run");
+            std::process::exit(130);
+        }
+        Err(e) => {
+            bus::diag!("plant: error: {e}");
+            std::process::exit(1);
+        }
     }
 }

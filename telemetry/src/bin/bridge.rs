@@ -5,16 +5,19 @@
 //! queues, so if it is slow, stalls or dies the run does not notice; the oldest samples are then
 //! dropped. Every topic carries a source sequence number, so every drop is counted (here, from
 //! the gaps) and visible downstream (in the attachment's sequence numbers). It ends after the
-//! run's `stopped` event (or on SIGINT/SIGTERM) and prints one JSON line of counts on stdout.
+//! run's `stopped` event, on SIGINT/SIGTERM/SIGHUP, or when the executive's heartbeat stops (it
+//! died or froze): then it passes on a `stopped` event of its own, `{"executive_lost": ...}`, so
+//! recorders and viewers downstream end too. It prints one JSON line of counts on stdout.
 
+use bus::lifecycle::ExecutiveWatch;
 use bus::msg::{
-    AttitudeSetpointMsg, DisturbanceMsg, EVENT_TEXT, PlantStateMsg, ReferenceMsg, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
+    AttitudeSetpointMsg, ControlMsg, DisturbanceMsg, EVENT_TEXT, PlantStateMsg, ReferenceMsg, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
     TimingSummaryMsg, event,
 };
 use bus::port::Sub;
+use bus::time::now_ns;
 use bus::{Bus, RunId, Topic};
 use clap::Parser;
-use std::io::Write as _;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use telemetry::{encode, schema, wire, zconf};
@@ -32,6 +35,10 @@ struct Args {
     /// a subscriber matches the plant pose, so recorders and viewers started first miss nothing.
     #[arg(long, default_value_t = 0)]
     wait_for_peers: usize,
+    /// End the run's telemetry when the executive has been silent this long (ms): it died, or
+    /// is frozen.
+    #[arg(long, default_value_t = 1000)]
+    executive_silence_ms: u32,
     #[command(flatten)]
     zenoh: zconf::ZenohArgs,
 }
@@ -177,6 +184,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let run = RunId::new(&args.run).map_err(|e| e.to_string())?;
     let bus = Bus::new(&run, bus::TELEMETRY_ROLE).map_err(|e| e.to_string())?;
     let inputs = open_inputs(&bus).map_err(|e| e.to_string())?;
+    let control = bus.subscriber::<ControlMsg>(Topic::Control).map_err(|e| e.to_string())?;
     let config = args.zenoh.config(zconf::Side::Bridge)?;
     let session = zenoh::open(config).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
     let mut outs = Vec::new();
@@ -206,12 +214,27 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         // Declarations travel just behind the connections: give the last ones a moment.
         std::thread::sleep(Duration::from_millis(200));
     }
-    println!("bridge: ready");
-    let _ = std::io::stdout().flush();
+    telemetry::print_line("bridge: ready");
     let mut buf = vec![0u8; EVENT_TEXT + 1024];
+    // Watched from the first word heard: a bridge may be started before its run.
+    let mut watch: Option<ExecutiveWatch> = None;
+    let mut executive_lost = false;
     loop {
         let (moved, stopped) = pump(&mut bridge, &inputs, &mut buf);
         if stopped || stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if bus::port::latest(&control).is_some() {
+            watch.get_or_insert_with(|| ExecutiveWatch::new(args.executive_silence_ms)).heard(now_ns());
+        }
+        if watch.is_some_and(|w| w.silent(now_ns())) {
+            let events = Bridge::index("events");
+            let seq = bridge.outs[events].counts.last_seq.map_or(0, |s| s + 1);
+            let text = format!(r#"{{"executive_lost":"no heartbeat for {} ms: the executive died or is frozen"}}"#, args.executive_silence_ms);
+            let event = RunEventMsg::new(seq, event::STOPPED, None, &text);
+            bridge.put(events, encode::run_event(&mut buf, &event), seq, event.published_ns);
+            bus::diag!("bridge: warning: the executive of run `{run}` went silent; ending its telemetry");
+            executive_lost = true;
             break;
         }
         if moved == 0 {
@@ -229,6 +252,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         "published_total": total(&published),
         "dropped_total": total(&dropped),
         "encode_or_send_failures": bridge.failures,
+        "executive_lost": executive_lost,
         "published": published,
         "dropped": dropped,
     });
@@ -240,9 +264,9 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
 fn main() {
     let args = Args::parse();
     match run(&args) {
-        Ok(report) => println!("{report}"),
+        Ok(report) => telemetry::print_line(&report.to_string()),
         Err(e) => {
-            eprintln!("bridge: error: {e}");
+            bus::diag!("bridge: error: {e}");
             std::process::exit(1);
         }
     }

@@ -27,7 +27,7 @@ fn run(args: &Args) -> Result<(), String> {
     };
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     let stop = telemetry::stop_on_signals()?;
-    eprintln!("echo: listening on {selector}");
+    bus::diag!("echo: listening on {selector}");
     let mut seen = 0;
     while !stop.load(Ordering::Relaxed) {
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
@@ -53,7 +53,7 @@ fn run(args: &Args) -> Result<(), String> {
 
 fn main() {
     if let Err(e) = run(&Args::parse()) {
-        eprintln!("echo: error: {e}");
+        bus::diag!("echo: error: {e}");
         std::process::exit(1);
     }
 }

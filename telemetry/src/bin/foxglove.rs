@@ -10,7 +10,6 @@
 //! `stopped` event; then prints one JSON line of counts.
 
 use clap::Parser;
-use std::io::Write as _;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use telemetry::{encode, foxglove_ws, schema, wire, zconf};
@@ -56,10 +55,10 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
     let mut forwarded = [0u64; schema::TOPICS.len()];
     let server_port = server.port();
-    eprintln!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
-    println!("foxglove: ready");
-    let _ = std::io::stdout().flush();
-    let mut stop_at = args.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
+    bus::diag!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
+    telemetry::print_line("foxglove: ready");
+    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    let mut stop_at = limit.and_then(|d| Instant::now().checked_add(d));
     while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
         let Some((topic, _)) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
@@ -88,9 +87,9 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
 
 fn main() {
     match run(&Args::parse()) {
-        Ok(report) => println!("{report}"),
+        Ok(report) => telemetry::print_line(&report.to_string()),
         Err(e) => {
-            eprintln!("foxglove: error: {e}");
+            bus::diag!("foxglove: error: {e}");
             std::process::exit(1);
         }
     }

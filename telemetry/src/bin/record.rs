@@ -5,7 +5,7 @@
 
 use clap::Parser;
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Write as _};
+use std::io::BufWriter;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -42,10 +42,10 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         channels.insert(t.name, (channel, 0));
     }
     let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
-    println!("record: ready");
-    let _ = std::io::stdout().flush();
+    telemetry::print_line("record: ready");
     let started = Instant::now();
-    let mut stop_at: Option<Instant> = args.duration.map(|d| started + Duration::from_secs_f64(d.max(0.0)));
+    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    let mut stop_at: Option<Instant> = limit.and_then(|d| started.checked_add(d));
     loop {
         if stop.load(Ordering::Relaxed) || stop_at.is_some_and(|t| Instant::now() >= t) {
             break;
@@ -77,9 +77,9 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
 
 fn main() {
     match run(&Args::parse()) {
-        Ok(report) => println!("{report}"),
+        Ok(report) => telemetry::print_line(&report.to_string()),
         Err(e) => {
-            eprintln!("record: error: {e}");
+            bus::diag!("record: error: {e}");
             std::process::exit(1);
         }
     }

@@ -101,7 +101,7 @@ fn run(args: &Args) -> Result<(), String> {
 
 fn main() {
     if let Err(e) = run(&Args::parse()) {
-        eprintln!("top: error: {e}");
+        bus::diag!("top: error: {e}");
         std::process::exit(1);
     }
 }

@@ -1,0 +1,332 @@
+//! When things go wrong: injected faults trip the failsafe with the right cause at the right
+//! cycle; every process of a run is killed and frozen in turn (the kill matrix); a normal user
+//! runs the executive; two runs share the machine. One at a time (see [`system_tests::exclusive`]).
+
+use serde_json::Value;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use system_tests::*;
+
+fn run_json(args: &[&str]) -> (Option<i32>, Value, String) {
+    let out = executive(args);
+    let report = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+    (out.status.code(), report, stderr(&out))
+}
+
+/// `executive run --json --run NAME ARGS`.
+fn run(name: &str, args: &[&str]) -> (Option<i32>, Value, String) {
+    let mut all = vec!["run", "--json", "--run", name];
+    all.extend_from_slice(args);
+    run_json(&all)
+}
+
+#[test]
+fn each_data_fault_trips_the_failsafe_at_its_cycle_the_same_way_every_time_in_lockstep() {
+    let _machine = exclusive();
+    // ESC timeout 50 ms = 50 ticks: the plant cuts at tick 1000 + 51 (the last command was the
+    // one for cycle 999, taken at tick 1000), and its state of that tick reports it.
+    for (fault, cause, cycle) in [("nan-state@1:0.01", "non_finite_state", 1000), ("nan-command@1", "non_finite_command", 1000), ("drop-commands@1", "command_timeout", 1051)] {
+        let dir = temp_dir(&format!("fault-{cause}"));
+        let mut digests = Vec::new();
+        for attempt in 0..2 {
+            let name = run_name(&format!("f{attempt}-{cause}"));
+            let (code, r, err) = run(&name, &["--mode", "lockstep", "--duration", "3", "--fault", fault, "--out", dir.to_str().unwrap()]);
+            assert_eq!(code, Some(4), "{fault}: a run that ended in failsafe exits 4: {err}");
+            let f = &r["failsafe"];
+            assert_eq!(f["triggered"], true, "{fault}");
+            assert_eq!(f["cause"], cause, "{fault}");
+            assert_eq!(f["cycle"], cycle, "{fault}");
+            assert_eq!(f["non_finite_commands_sent"], 0, "{fault}: no NaN left the executive");
+            assert_eq!(f["esc_non_finite_commands"], 0, "{fault}: and none reached the plant's ESCs");
+            assert_eq!(r["aborted"], Value::Null);
+            let written: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+            assert_eq!(written["failsafe"], r["failsafe"], "{fault}: the report is written");
+            digests.push(r["trajectory_digest"].clone());
+        }
+        assert_eq!(digests[0], digests[1], "{fault}: the same fault at the same cycle, the same flight");
+    }
+    let (_, clean, _) = run(&run_name("f-clean"), &["--mode", "lockstep", "--duration", "3"]);
+    assert_eq!(clean["failsafe"]["triggered"], false);
+    assert_eq!(clean["failsafe"]["commands_shaped"], 0);
+}
+
+#[test]
+fn process_faults_in_real_time_are_caught_and_named() {
+    let _machine = exclusive();
+    // (fault, exit code, failsafe cause, lost participant, latest cycle it may be noticed at).
+    let cases: [(&str, i32, &str, Option<&str>, u64); 5] = [
+        ("nan-state@1:0.01", 4, "non_finite_state", None, 1000),
+        // 20 attitude periods stale.
+        ("freeze-plant@1:0.1", 4, "stale_state", None, 1000 + 21 + 50),
+        // Dead processes: the supervisor polls every 5 ms.
+        ("kill-plant@1", 3, "participant_lost", Some("plant"), 1000 + 100),
+        ("kill-disturbance@1", 3, "participant_lost", Some("disturbance"), 1000 + 100),
+        // Silent for 5 hold periods of 100 ms.
+        ("freeze-disturbance@1:1", 3, "participant_lost", Some("disturbance"), 1000 + 500 + 100),
+    ];
+    for (fault, exit, cause, lost, by_cycle) in cases {
+        let name = run_name(&format!("rt-{}", fault.split('@').next().unwrap()));
+        let (code, r, err) = run(&name, &["--duration", "3", "--fault", fault]);
+        assert_eq!(code, Some(exit), "{fault}: {err}");
+        let f = &r["failsafe"];
+        assert_eq!(f["cause"], cause, "{fault}: {f}");
+        let cycle = f["cycle"].as_u64().unwrap();
+        assert!((1000..=by_cycle).contains(&cycle), "{fault}: noticed at cycle {cycle}, bound {by_cycle}");
+        assert_eq!(f["non_finite_commands_sent"], 0, "{fault}");
+        if let Some(who) = lost {
+            assert_eq!(r["aborted"]["participant"], who, "{fault}");
+        }
+        assert!(pids_of("plant", &name).is_empty() && pids_of("disturbance", &name).is_empty(), "{fault}: nothing left");
+    }
+}
+
+/// A real-time run with a recorder, and its processes.
+struct Bench {
+    name: String,
+    mcap: std::path::PathBuf,
+    executive: Child,
+}
+
+impl Bench {
+    fn start(test: &str, endpoint: &str) -> Self {
+        let name = run_name(test);
+        let mcap = temp_dir(test).join("run.mcap");
+        let executive = spawn_executive(&[
+            "run", "--duration", "30", "--json", "--run", &name, "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", endpoint,
+        ]);
+        await_process("plant", &name, Duration::from_secs(20));
+        await_process("disturbance", &name, Duration::from_secs(20));
+        Self { name, mcap, executive }
+    }
+
+    fn pid(&self, who: &str) -> u32 {
+        match who {
+            "executive" => self.executive.id(),
+            "recorder" => *pids_with("record", "--out", self.mcap.to_str().unwrap()).first().expect("the recorder runs"),
+            "bridge" => *pids_of("bridge", &self.name).first().expect("the bridge runs"),
+            other => *pids_of(other, &self.name).first().unwrap_or_else(|| panic!("{other} runs")),
+        }
+    }
+
+    /// Every process of the run still alive.
+    fn alive(&self) -> Vec<String> {
+        let mut alive: Vec<String> = ["plant", "disturbance", "bridge"].iter().filter(|n| !pids_of(n, &self.name).is_empty()).map(|n| n.to_string()).collect();
+        if !pids_with("record", "--out", self.mcap.to_str().unwrap()).is_empty() {
+            alive.push("record".into());
+        }
+        alive
+    }
+}
+
+fn wait_until(timeout: Duration, mut done: impl FnMut() -> bool) -> Option<Duration> {
+    let started = Instant::now();
+    while started.elapsed() < timeout {
+        if done() {
+            return Some(started.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    None
+}
+
+fn mcap_opens(file: &std::path::Path) -> Result<Value, String> {
+    let out = Command::new(provision::python())
+        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("read_mcap.py"))
+        .arg(file)
+        .output()
+        .map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())
+}
+
+/// One cell of the kill matrix: `signal` to `who` at a time in 1.0–2.0 s; returns how long until
+/// the run noticed (the executive's exit, or the children's leaving for the executive itself).
+fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
+    let endpoint = format!("tcp/127.0.0.1:{}", 24_000 + (std::process::id() % 1_000) as u16 * 12 + cell);
+    let mut bench = Bench::start(&format!("km-{who}-{signal_name}"), &endpoint);
+    let at_ms = 1000 + u64::from(std::process::id() * 7919 + u32::from(cell) * 104_729) % 1000;
+    std::thread::sleep(Duration::from_millis(at_ms));
+    let target = bench.pid(who);
+    let sent = Instant::now();
+    signal(target, signal_name);
+    let cell_name = format!("{signal_name} {who} at {at_ms} ms");
+    let detected = if who == "executive" {
+        // The run's own processes must see it: parent-death signal (SIGKILL) or the heartbeat
+        // going silent (SIGSTOP), and leave.
+        let left = wait_until(Duration::from_secs(3), || bench.alive().is_empty());
+        let took = left.unwrap_or_else(|| panic!("{cell_name}: still alive after 3 s: {:?}", bench.alive()));
+        if signal_name == "STOP" {
+            signal(target, "KILL");
+        }
+        let _ = bench.executive.wait();
+        took
+    } else {
+        let stop_early = matches!(who, "plant" | "disturbance");
+        if !stop_early {
+            // Telemetry may die or freeze: the flight goes on. End it now, as a user would.
+            std::thread::sleep(Duration::from_millis(500));
+            signal(bench.executive.id(), "INT");
+        }
+        let (out, _) = wait_for(std::mem::replace(&mut bench.executive, Command::new("true").spawn().unwrap()), Duration::from_secs(20));
+        let took = sent.elapsed();
+        let r = json(&out);
+        if stop_early {
+            assert_eq!(out.status.code(), Some(3), "{cell_name}: {}", stderr(&out));
+            assert_eq!(r["aborted"]["participant"], who, "{cell_name}: named");
+        } else {
+            assert_eq!(out.status.code(), Some(130), "{cell_name}: the flight went on until the user's Ctrl-C: {}", stderr(&out));
+            let warned = r["telemetry"]["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains(if who == "recorder" { "record" } else { "bridge" }));
+            assert!(warned, "{cell_name}: the dead or frozen telemetry process is named: {}", r["telemetry"]);
+        }
+        took
+    };
+    // Nothing of the run outlives it by more than 2 s (a frozen process too: it is killed).
+    let gone = wait_until(Duration::from_secs(2), || bench.alive().is_empty());
+    assert!(gone.is_some(), "{cell_name}: left behind: {:?}", bench.alive());
+    // No iceoryx2 node of the run is left: a node dies with its process, and whoever leaves
+    // last (or the next run) removes what a killed one left.
+    let stale = wait_until(Duration::from_secs(2), || iceoryx_nodes_of(&bench.name).is_empty());
+    assert!(stale.is_some() || who == "executive", "{cell_name}: stale nodes {:?}", iceoryx_nodes_of(&bench.name));
+    // The next run of the same name works, and cleans up anything a killed executive left.
+    let (code, again, err) = run(&bench.name, &["--mode", "lockstep", "--duration", "1"]);
+    assert_eq!(code, Some(0), "{cell_name}: the next run of the same name: {err}");
+    assert_eq!(again["aborted"], Value::Null);
+    assert!(iceoryx_nodes_of(&bench.name).is_empty(), "{cell_name}: stale nodes after the next run: {:?}", iceoryx_nodes_of(&bench.name));
+    if who != "recorder" {
+        let m = mcap_opens(&bench.mcap).unwrap_or_else(|e| panic!("{cell_name}: the MCAP file does not open: {e}"));
+        assert!(m["counts"]["/quad0/plant/pose"].as_u64().unwrap_or(0) > 0, "{cell_name}: {m}");
+    }
+    detected
+}
+
+#[test]
+fn kill_matrix_every_process_killed_or_frozen_is_noticed_and_nothing_is_left_behind() {
+    let _machine = exclusive();
+    let reps: usize = std::env::var("QUADEXEC_KILL_MATRIX_REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+    // Bounds on noticing: a dead participant within 0.5 s (supervisor, every 5 ms), a frozen one
+    // within 1 s (real time: 250 ms of silence); the executive's children within 1.5 s (SIGKILL:
+    // at once; SIGSTOP: 500 ms without a heartbeat, 1 s for the bridge).
+    let cells = [
+        ("executive", "KILL", 1.5),
+        ("executive", "STOP", 2.5),
+        ("plant", "KILL", 0.5),
+        ("plant", "STOP", 1.0),
+        ("disturbance", "KILL", 0.5),
+        ("disturbance", "STOP", 1.0),
+        ("bridge", "KILL", 8.0),
+        ("bridge", "STOP", 8.0),
+        ("recorder", "KILL", 8.0),
+        ("recorder", "STOP", 8.0),
+    ];
+    let mut table = String::from("cell                 p50 ms   max ms   reps\n");
+    for (i, (who, sig, bound_s)) in cells.iter().enumerate() {
+        let mut times: Vec<f64> = (0..reps).map(|r| kill_cell(who, sig, (i * reps + r) as u16 % 12).as_secs_f64() * 1e3).collect();
+        times.sort_by(f64::total_cmp);
+        let (p50, max) = (times[times.len() / 2], times[times.len() - 1]);
+        assert!(max <= bound_s * 1e3, "SIG{sig} {who}: noticed after {max:.0} ms, bound {bound_s} s");
+        table.push_str(&format!("SIG{sig:<5} {who:<12} {p50:>7.0} {max:>8.0} {reps:>6}\n"));
+    }
+    eprintln!("{table}");
+}
+
+#[test]
+fn a_normal_user_runs_real_time_and_lockstep() {
+    let _machine = exclusive();
+    let dir = temp_dir("unprivileged");
+    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o777)).unwrap();
+    let as_nobody = |args: &[&str]| {
+        let out = Command::new("setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
+            .arg(bin("executive"))
+            .args(args)
+            .current_dir(&dir)
+            .stdin(Stdio::null())
+            .output()
+            .expect("setpriv runs (util-linux)");
+        (out.status.code(), serde_json::from_slice::<Value>(&out.stdout).unwrap_or(Value::Null), stderr(&out))
+    };
+    let (code, r, err) = as_nobody(&["run", "--duration", "2", "--json", "--run", &run_name("nobody-rt")]);
+    assert_eq!(code, Some(0), "a real-time run as nobody: {err}");
+    assert!(r["timing"]["attitude"]["releases"].as_u64().unwrap() >= 1990);
+    let refused: Vec<&str> = r["system"]["settings"].as_array().unwrap().iter().filter(|s| s["granted"] == false).map(|s| s["setting"].as_str().unwrap()).collect();
+    assert!(refused.contains(&"sched_fifo") && refused.contains(&"mlockall"), "refusals are reported: {refused:?}");
+    assert!(err.contains("plant: warning: mlockall"), "{err}");
+    let args = ["--duration", "2", "--scenario", "helix", "--disturbance"];
+    let (code, r, err) = as_nobody(&[&["run", "--mode", "lockstep", "--json", "--run", &run_name("nobody-ls")][..], &args].concat());
+    assert_eq!(code, Some(0), "a lockstep run as nobody: {err}");
+    let sim = executive(&[&["sim", "--json"][..], &args].concat());
+    assert_eq!(r["trajectory_digest"], json(&sim)["trajectory_digest"]);
+}
+
+#[test]
+fn two_runs_at_once_never_cross() {
+    let _machine = exclusive();
+    let (a, b) = (run_name("cross-a"), run_name("cross-b"));
+    let long = ["--scenario", "helix", "--disturbance", "--duration", "600"];
+    let run_a = spawn_executive(&["run", "--duration", "30", "--json", "--run", &a]);
+    let run_b = spawn_executive(&[&["run", "--mode", "lockstep", "--json", "--run", &b][..], &long].concat());
+    let plant_a = await_process("plant", &a, Duration::from_secs(20));
+    await_process("plant", &b, Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(500));
+    signal(plant_a, "KILL");
+    let (out_a, _) = wait_for(run_a, Duration::from_secs(10));
+    assert_eq!(out_a.status.code(), Some(3), "{}", stderr(&out_a));
+    let (out_b, _) = wait_for(run_b, Duration::from_secs(120));
+    assert_eq!(out_b.status.code(), Some(0), "killing run A's plant left run B alone: {}", stderr(&out_b));
+    let sim = executive(&[&["sim", "--json"][..], &long].concat());
+    assert_eq!(json(&out_b)["trajectory_digest"], json(&sim)["trajectory_digest"], "run B flew its own flight");
+}
+
+#[test]
+fn a_run_name_with_any_live_node_is_refused() {
+    let _machine = exclusive();
+    let name = run_name("taken");
+    // A plant started by hand, waiting for its executive, holds a node of the run.
+    let mut plant = Command::new(bin("plant")).args(["--run", &name, "--wait", "20"]).stderr(Stdio::null()).spawn().unwrap();
+    assert!(wait_until(Duration::from_secs(5), || iceoryx_nodes_of(&name).len() == 1).is_some());
+    let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "1"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("live `plant` node") && err.contains(&plant.id().to_string()), "{err}");
+    plant.kill().unwrap();
+    plant.wait().unwrap();
+}
+
+#[test]
+fn a_participant_started_by_hand_leaves_when_its_executive_dies() {
+    let _machine = exclusive();
+    let name = run_name("orphan");
+    let executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
+    let start = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
+    let (plant, disturbance) = (start("plant"), start("disturbance"));
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(executive.id(), "KILL");
+    for (who, child) in [("plant", plant), ("disturbance", disturbance)] {
+        let (out, took) = wait_for(child, Duration::from_secs(3));
+        assert_eq!(out.status.code(), Some(1), "{who}");
+        assert!(stderr(&out).contains("the executive went quiet"), "{who}: {}", stderr(&out));
+        assert!(took < Duration::from_secs(2), "{who} left {took:?} after the kill (bound: 500 ms of silence)");
+    }
+    let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "1"]);
+    assert_eq!(code, Some(0), "the name is free again: {err}");
+}
+
+#[test]
+fn bad_durations_and_fault_specs_are_refused_with_the_value() {
+    let _machine = exclusive();
+    for (bin_name, args, says) in [
+        ("plant", vec!["--run", "x", "--wait", "inf"], "--wait must be a finite number"),
+        ("disturbance", vec!["--run", "x", "--wait", "1e20"], "--wait is too long"),
+        ("record", vec!["--out", "/dev/null", "--duration", "inf"], "--duration must be a finite number"),
+    ] {
+        let out = Command::new(bin(bin_name)).args(&args).output().unwrap();
+        assert!(out.status.code().is_some_and(|c| c != 0 && c < 100), "{bin_name}: no panic, an error exit");
+        assert!(stderr(&out).contains(says), "{bin_name}: {}", stderr(&out));
+    }
+    for (fault, says) in [("boom@1", "unknown fault `boom`"), ("nan-state@20", "after the run's end")] {
+        let (code, _, err) = run(&run_name("badfault"), &["--mode", "lockstep", "--duration", "3", "--fault", fault]);
+        assert_eq!(code, Some(2), "{fault}: bad input");
+        assert!(err.contains(says), "{fault}: {err}");
+    }
+}
