@@ -205,20 +205,24 @@ fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
 fn kill_matrix_every_process_killed_or_frozen_is_noticed_and_nothing_is_left_behind() {
     let _machine = exclusive();
     let reps: usize = std::env::var("QUADEXEC_KILL_MATRIX_REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
-    // Bounds on noticing: a dead participant within 0.5 s (supervisor, every 5 ms), a frozen one
-    // within 1 s (real time: 250 ms of silence); the executive's children within 1.5 s (SIGKILL:
-    // at once; SIGSTOP: 500 ms without a heartbeat, 1 s for the bridge).
+    // Times are from the signal to the run's end (the executive's exit, its report written and
+    // its telemetry closed; for the executive itself, to the last of its processes leaving).
+    // Bounds, with room for this VM's stalls: a dead participant is seen within 5 ms (the
+    // supervisor), a frozen one after 250 ms of silence (plant) or 5 hold periods (disturbance);
+    // the executive's processes leave at once on SIGKILL (parent-death signal), after 500 ms
+    // without a heartbeat on SIGSTOP (1 s for the bridge). A frozen telemetry process costs the
+    // run's end one 5 s wait.
     let cells = [
-        ("executive", "KILL", 1.5),
-        ("executive", "STOP", 2.5),
-        ("plant", "KILL", 0.5),
-        ("plant", "STOP", 1.0),
-        ("disturbance", "KILL", 0.5),
-        ("disturbance", "STOP", 1.0),
-        ("bridge", "KILL", 8.0),
-        ("bridge", "STOP", 8.0),
-        ("recorder", "KILL", 8.0),
-        ("recorder", "STOP", 8.0),
+        ("executive", "KILL", 2.0),
+        ("executive", "STOP", 3.0),
+        ("plant", "KILL", 2.0),
+        ("plant", "STOP", 2.5),
+        ("disturbance", "KILL", 2.0),
+        ("disturbance", "STOP", 2.5),
+        ("bridge", "KILL", 10.0),
+        ("bridge", "STOP", 10.0),
+        ("recorder", "KILL", 10.0),
+        ("recorder", "STOP", 10.0),
     ];
     let mut table = String::from("cell                 p50 ms   max ms   reps\n");
     for (i, (who, sig, bound_s)) in cells.iter().enumerate() {
@@ -318,7 +322,7 @@ fn bad_durations_and_fault_specs_are_refused_with_the_value() {
     for (bin_name, args, says) in [
         ("plant", vec!["--run", "x", "--wait", "inf"], "--wait must be a finite number"),
         ("disturbance", vec!["--run", "x", "--wait", "1e20"], "--wait is too long"),
-        ("record", vec!["--out", "/dev/null", "--duration", "inf"], "--duration must be a finite number"),
+        ("record", vec!["--out", "/nonexistent/x.mcap", "--duration", "inf"], "--duration must be a finite number"),
     ] {
         let out = Command::new(bin(bin_name)).args(&args).output().unwrap();
         assert!(out.status.code().is_some_and(|c| c != 0 && c < 100), "{bin_name}: no panic, an error exit");

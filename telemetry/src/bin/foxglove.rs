@@ -40,6 +40,7 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
+    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
     let stop = telemetry::stop_on_signals()?;
     let channels: Vec<foxglove_ws::Channel> = schema::TOPICS
         .iter()
@@ -57,7 +58,6 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let server_port = server.port();
     bus::diag!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
     telemetry::print_line("foxglove: ready");
-    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
     let mut stop_at = limit.and_then(|d| Instant::now().checked_add(d));
     while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };

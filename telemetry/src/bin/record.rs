@@ -27,6 +27,7 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
+    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
     let stop = telemetry::stop_on_signals()?;
     let file = std::fs::File::create(&args.out).map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
     let mut mcap = mcap::WriteOptions::new()
@@ -44,7 +45,6 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
     telemetry::print_line("record: ready");
     let started = Instant::now();
-    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
     let mut stop_at: Option<Instant> = limit.and_then(|d| started.checked_add(d));
     loop {
         if stop.load(Ordering::Relaxed) || stop_at.is_some_and(|t| Instant::now() >= t) {
