@@ -304,7 +304,7 @@ fn a_participant_started_by_hand_leaves_when_its_executive_dies() {
     let executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
     let start = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
     let (plant, disturbance) = (start("plant"), start("disturbance"));
-    std::thread::sleep(Duration::from_millis(1500));
+    std::thread::sleep(Duration::from_millis(2000));
     signal(executive.id(), "KILL");
     for (who, child) in [("plant", plant), ("disturbance", disturbance)] {
         let (out, took) = wait_for(child, Duration::from_secs(3));

@@ -91,11 +91,19 @@ impl Joined {
     pub fn announce_until_released(&self, timeout: Duration) -> Result<ControlMsg, ParticipantError> {
         let mut backoff = Backoff::new(timeout);
         let mut next_announce = 0;
+        // An executive that heartbeats and then falls silent before releasing us has died.
+        let mut watch: Option<ExecutiveWatch> = None;
         loop {
-            if let Some(first) = self.control.receive().ok().flatten()
-                && first.kind != ControlMsg::HEARTBEAT
+            if let Some(first) = self.control.receive().ok().flatten() {
+                if first.kind != ControlMsg::HEARTBEAT {
+                    return Ok(*first);
+                }
+                watch.get_or_insert_with(|| self.executive_watch()).heard(crate::time::now_ns());
+            }
+            if let Some(w) = &watch
+                && w.silent(crate::time::now_ns())
             {
-                return Ok(*first);
+                return Err(ParticipantError::ExecutiveQuiet(Duration::from_millis(w.bound_ms())));
             }
             let now = crate::time::now_ns();
             if now >= next_announce {
