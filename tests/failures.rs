@@ -78,6 +78,15 @@ fn process_faults_in_real_time_are_caught_and_named() {
         }
         assert!(pids_of("plant", &name).is_empty() && pids_of("disturbance", &name).is_empty(), "{fault}: nothing left");
     }
+    // A killed bridge costs the flight nothing; the summary names it.
+    let endpoint = format!("tcp/127.0.0.1:{}", 36_000 + (std::process::id() % 2_000) as u16);
+    let name = run_name("rt-kill-bridge");
+    let (code, r, err) = run(&name, &["--duration", "3", "--telemetry", "--telemetry-endpoint", &endpoint, "--fault", "kill-bridge@1"]);
+    assert_eq!(code, Some(0), "kill-bridge: {err}");
+    assert_eq!(r["failsafe"]["triggered"], false);
+    let warnings = r["telemetry"]["warnings"].as_array().unwrap();
+    assert!(warnings.iter().any(|w| w.as_str().unwrap().contains("`bridge` killed by SIGKILL")), "{warnings:?}");
+    assert!(pids_of("bridge", &name).is_empty());
 }
 
 /// A real-time run with a recorder, and its processes.
