@@ -1,5 +1,7 @@
 //! What every participant does to join a run: open its node, wait for the run's spec, apply the
-//! real-time settings the spec asks for, and announce itself until the executive releases it.
+//! real-time settings the spec asks for, and announce itself until the executive releases it;
+//! then, once per tick, read the executive's orders and decide whether to stay (a signal, or an
+//! executive silent past the spec's bound, ends its part).
 
 use crate::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
 use crate::port::{Bus, BusError, Pub, RunId, Sub, latest, send};
@@ -7,6 +9,8 @@ use crate::rt;
 use crate::topic::Topic;
 use crate::lifecycle::ExecutiveWatch;
 use crate::wait::Backoff;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// Failures of a participant.
@@ -36,11 +40,22 @@ pub struct Joined {
     role: Role,
     announce: Pub<JoinMsg>,
     join: JoinMsg,
+    /// Raised by SIGINT, SIGTERM or SIGHUP (the executive's death sends a child SIGTERM).
+    stop: Arc<AtomicBool>,
 }
 
-/// Opens `role`'s node in `run` and waits up to `timeout` for the run spec; applies the spec's
-/// real-time settings (real-time runs only).
+impl ParticipantError {
+    /// The executive fell silent past `watch`'s bound.
+    pub fn quiet(watch: &ExecutiveWatch) -> Self {
+        Self::ExecutiveQuiet(Duration::from_millis(watch.bound_ms()))
+    }
+}
+
+/// Handles SIGINT, SIGTERM and SIGHUP, opens `role`'s node in `run` and waits up to `timeout`
+/// for the run spec; applies the spec's real-time settings (real-time runs only). From here on a
+/// signal ends the participant's wait or loop with [`ParticipantError::Signalled`].
 pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, ParticipantError> {
+    let stop = crate::lifecycle::stop_on_signals().map_err(ParticipantError::Protocol)?;
     let bus = Bus::new(run, role.name())?;
     let spec_sub = bus.subscriber::<RunSpecMsg>(Topic::RunSpec)?;
     let control = bus.subscriber::<ControlMsg>(Topic::Control)?;
@@ -49,6 +64,9 @@ pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, Partic
     let spec = loop {
         if let Some(spec) = latest(&spec_sub) {
             break spec;
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Err(ParticipantError::Signalled);
         }
         if !backoff.pause() {
             return Err(ParticipantError::NoSpec { run: run.to_string(), waited: backoff.waited() });
@@ -82,7 +100,7 @@ pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, Partic
         }
         grants.push(rt::set_timer_slack(1));
     }
-    Ok(Joined { bus, spec, control, grants, role, announce, join })
+    Ok(Joined { bus, spec, control, grants, role, announce, join, stop })
 }
 
 impl Joined {
@@ -100,10 +118,10 @@ impl Joined {
                 }
                 watch.get_or_insert_with(|| self.executive_watch()).heard(crate::time::now_ns());
             }
-            if let Some(w) = &watch
-                && w.silent(crate::time::now_ns())
-            {
-                return Err(ParticipantError::ExecutiveQuiet(Duration::from_millis(w.bound_ms())));
+            if let Some(w) = &watch {
+                self.still_in_run(w)?;
+            } else if self.stop.load(Ordering::Relaxed) {
+                return Err(ParticipantError::Signalled);
             }
             let now = crate::time::now_ns();
             if now >= next_announce {
@@ -116,10 +134,24 @@ impl Joined {
         }
     }
 
-    /// Drains the control queue; returns the last message other than a heartbeat (STOP, a
-    /// TICK), if any, and notes in `watch` that the executive was heard.
+    /// Whether to stay: not if a signal came, nor if the executive has been silent past
+    /// `watch`'s bound.
     #[inline]
-    pub fn poll_control(&self, watch: &mut ExecutiveWatch) -> Option<ControlMsg> {
+    pub fn still_in_run(&self, watch: &ExecutiveWatch) -> Result<(), ParticipantError> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Err(ParticipantError::Signalled);
+        }
+        if watch.silent(crate::time::now_ns()) {
+            return Err(ParticipantError::quiet(watch));
+        }
+        Ok(())
+    }
+
+    /// Once per tick: drains the control queue and returns the executive's last order other than
+    /// a heartbeat (STOP, a TICK), if any, noting in `watch` that it was heard; then
+    /// [`Joined::still_in_run`].
+    #[inline]
+    pub fn next_order(&self, watch: &mut ExecutiveWatch) -> Result<Option<ControlMsg>, ParticipantError> {
         let mut order = None;
         let mut heard = false;
         while let Ok(Some(c)) = self.control.receive() {
@@ -131,7 +163,8 @@ impl Joined {
         if heard {
             watch.heard(crate::time::now_ns());
         }
-        order
+        self.still_in_run(watch)?;
+        Ok(order)
     }
 
     /// A watch of the executive with the spec's silence bound, started now.
@@ -150,5 +183,22 @@ impl Joined {
             .filter(|g| !g.granted)
             .map(|g| format!("{} {} refused: {}", g.setting, g.requested, g.detail))
             .collect()
+    }
+}
+
+/// Ends a participant's process: 0 when it left on STOP, 130 on a signal, 1 on an error, each
+/// with its line on stderr.
+pub fn exit(role: Role, result: Result<(), ParticipantError>) -> ! {
+    let name = role.name();
+    match result {
+        Ok(()) => std::process::exit(0),
+        Err(ParticipantError::Signalled) => {
+            crate::diag!("{name}: stopped by a signal, leaving the run");
+            std::process::exit(130)
+        }
+        Err(e) => {
+            crate::diag!("{name}: error: {e}");
+            std::process::exit(1)
+        }
     }
 }

@@ -9,14 +9,12 @@
 use bus::msg::{ControlMsg, DisturbanceMsg, Role, mode};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, send};
-use bus::lifecycle::ExecutiveWatch;
 use bus::time::{now_ns, sleep_until_ns};
 use bus::{RunId, Topic};
 use clap::Parser;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use plant::DisturbanceModel;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 #[derive(Debug, Parser)]
@@ -45,11 +43,7 @@ impl Generator {
     }
 }
 
-fn silent(watch: &ExecutiveWatch) -> ParticipantError {
-    ParticipantError::ExecutiveQuiet(Duration::from_millis(watch.bound_ms()))
-}
-
-fn lockstep(joined: &Joined, wake: &Listener<ipc::Service>, generator: &mut Generator, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
+fn lockstep(joined: &Joined, wake: &Listener<ipc::Service>, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
     let mut pending = Some(first);
     let mut watch = joined.executive_watch();
     loop {
@@ -61,17 +55,12 @@ fn lockstep(joined: &Joined, wake: &Listener<ipc::Service>, generator: &mut Gene
                 _ => {}
             }
         }
-        if stop.load(Ordering::Relaxed) {
-            return Err(ParticipantError::Signalled);
-        }
-        if watch.silent(now_ns()) {
-            return Err(silent(&watch));
-        }
+        joined.still_in_run(&watch)?;
         let _ = wake.timed_wait(|_| {}, Duration::from_millis(20));
     }
 }
 
-fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
+fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Result<(), ParticipantError> {
     if first.kind != ControlMsg::START {
         return if first.kind == ControlMsg::STOP { Ok(()) } else { Err(ParticipantError::Protocol("real time must begin with START".into())) };
     }
@@ -86,25 +75,18 @@ fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg, stop:
         let next_draw = first.epoch_ns + k * period;
         now = (now + nap).min(next_draw);
         sleep_until_ns(now);
-        if joined.poll_control(&mut watch).is_some_and(|c| c.kind == ControlMsg::STOP) {
+        if joined.next_order(&mut watch)?.is_some_and(|c| c.kind == ControlMsg::STOP) {
             return Ok(());
-        }
-        if stop.load(Ordering::Relaxed) {
-            return Err(ParticipantError::Signalled);
-        }
-        if watch.silent(now_ns()) {
-            return Err(silent(&watch));
         }
         if now >= next_draw {
             generator.publish(k * generator.hold_ticks);
             k += 1;
         }
     }
-    Err(silent(&watch))
+    Err(ParticipantError::quiet(&watch))
 }
 
 fn run(args: &Args) -> Result<(), ParticipantError> {
-    let stop = bus::lifecycle::stop_on_signals().map_err(ParticipantError::Protocol)?;
     let run = RunId::new(&args.run)?;
     let wait = bus::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
     let joined = join(&run, Role::Disturbance, wait)?;
@@ -122,24 +104,13 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
     let wake = joined.bus.listener(Topic::DisturbanceWake)?;
     let first = joined.announce_until_released(wait)?;
     let result = match spec.mode {
-        mode::LOCKSTEP => lockstep(&joined, &wake, &mut generator, first, &stop),
-        _ => realtime(&joined, &mut generator, first, &stop),
+        mode::LOCKSTEP => lockstep(&joined, &wake, &mut generator, first),
+        _ => realtime(&joined, &mut generator, first),
     };
     joined.bus.clean_up_dead_nodes();
     result
 }
 
 fn main() {
-    let args = Args::parse();
-    match run(&args) {
-        Ok(()) => {}
-        Err(ParticipantError::Signalled) => {
-            bus::diag!("disturbance: stopped by a signal, leaving the run");
-            std::process::exit(130);
-        }
-        Err(e) => {
-            bus::diag!("disturbance: error: {e}");
-            std::process::exit(1);
-        }
-    }
+    bus::participant::exit(Role::Disturbance, run(&Args::parse()));
 }

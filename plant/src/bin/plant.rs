@@ -17,12 +17,10 @@ use bus::msg::{ControlMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, Role, RotorC
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, Sub, latest, send};
 use bus::time::{now_ns, sleep_until_ns};
-use bus::lifecycle::ExecutiveWatch;
 use bus::wait::Backoff;
 use bus::{RunId, Topic};
 use clap::Parser;
 use plant::{Airframe, Esc, PlantState, Quadrotor, Vec3};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 #[derive(Debug, Parser)]
@@ -105,11 +103,7 @@ struct Ports {
     disturbance: Sub<DisturbanceMsg>,
 }
 
-fn silent(watch: &ExecutiveWatch) -> ParticipantError {
-    ParticipantError::ExecutiveQuiet(Duration::from_millis(watch.bound_ms()))
-}
-
-fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
+fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg) -> Result<(), ParticipantError> {
     let dt = joined.spec.tick_ns as f64 * 1e-9;
     let mut held = HeldDisturbance::new();
     let mut esc = Esc::new([quad.airframe().hover_rotor_speed(); 4], u64::from(joined.spec.command_timeout_ticks));
@@ -119,20 +113,13 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
         let control = match pending.take() {
             Some(c) => c,
             None => {
+                // The executive sends tick n + 1 only after state n: one order at most is queued.
                 let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
                 loop {
-                    if let Ok(Some(c)) = joined.control.receive() {
-                        watch.heard(now_ns());
-                        if c.kind != ControlMsg::HEARTBEAT {
-                            break *c;
-                        }
+                    if let Some(c) = joined.next_order(&mut watch)? {
+                        break c;
                     }
-                    if stop.load(Ordering::Relaxed) {
-                        return Err(ParticipantError::Signalled);
-                    }
-                    if !backoff.pause() && watch.silent(now_ns()) {
-                        return Err(silent(&watch));
-                    }
+                    backoff.pause();
                 }
             }
         };
@@ -159,7 +146,7 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
     }
 }
 
-fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg, stop: &AtomicBool) -> Result<(), ParticipantError> {
+fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg) -> Result<(), ParticipantError> {
     if first.kind != ControlMsg::START {
         return if first.kind == ControlMsg::STOP { Ok(()) } else { Err(ParticipantError::Protocol("real time must begin with START".into())) };
     }
@@ -172,14 +159,8 @@ fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
     let last = spec.ticks + 10 * 1000;
     for k in 0..=last {
         sleep_until_ns(first.epoch_ns + k * spec.tick_ns);
-        if joined.poll_control(&mut watch).is_some_and(|c| c.kind == ControlMsg::STOP) {
+        if joined.next_order(&mut watch)?.is_some_and(|c| c.kind == ControlMsg::STOP) {
             return Ok(());
-        }
-        if stop.load(Ordering::Relaxed) {
-            return Err(ParticipantError::Signalled);
-        }
-        if watch.silent(now_ns()) {
-            return Err(silent(&watch));
         }
         let mut applied = None;
         if let Some(c) = latest(&ports.command) {
@@ -190,11 +171,10 @@ fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
         send(&ports.state, message(quad.state(), k, spec.tick_ns, applied, &esc));
         quad.step(&esc.output(k), &held.newest(), dt);
     }
-    Err(silent(&watch))
+    Err(ParticipantError::quiet(&watch))
 }
 
 fn run(args: &Args) -> Result<(), ParticipantError> {
-    let stop = bus::lifecycle::stop_on_signals().map_err(ParticipantError::Protocol)?;
     let run = RunId::new(&args.run)?;
     let wait = bus::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
     let joined = join(&run, Role::Plant, wait)?;
@@ -212,8 +192,8 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
     };
     let first = joined.announce_until_released(wait)?;
     let result = match spec.mode {
-        mode::LOCKSTEP => lockstep(&joined, &ports, &mut quad, first, &stop),
-        _ => realtime(&joined, &ports, &mut quad, first, &stop),
+        mode::LOCKSTEP => lockstep(&joined, &ports, &mut quad, first),
+        _ => realtime(&joined, &ports, &mut quad, first),
     };
     // A killed executive leaves its node behind: whoever leaves last cleans up.
     joined.bus.clean_up_dead_nodes();
@@ -221,16 +201,5 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
 }
 
 fn main() {
-    let args = Args::parse();
-    match run(&args) {
-        Ok(()) => {}
-        Err(ParticipantError::Signalled) => {
-            bus::diag!("plant: stopped by a signal, leaving the run");
-            std::process::exit(130);
-        }
-        Err(e) => {
-            bus::diag!("plant: error: {e}");
-            std::process::exit(1);
-        }
-    }
+    bus::participant::exit(Role::Plant, run(&Args::parse()));
 }
