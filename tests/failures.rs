@@ -293,17 +293,23 @@ fn two_runs_at_once_never_cross() {
 }
 
 #[test]
-fn a_run_name_with_any_live_node_is_refused() {
+fn a_run_name_with_a_live_node_is_refused_unless_it_waits_for_an_attach_run() {
     let _machine = exclusive();
     let name = run_name("taken");
     // A plant started by hand, waiting for its executive, holds a node of the run.
-    let mut plant = Command::new(bin("plant")).args(["--run", &name, "--wait", "20"]).stderr(Stdio::null()).spawn().unwrap();
+    let plant = Command::new(bin("plant")).args(["--run", &name, "--wait", "20"]).stderr(Stdio::null()).spawn().unwrap();
     assert!(wait_until(Duration::from_secs(5), || iceoryx_nodes_of(&name).len() == 1).is_some());
     let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "1"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("live `plant` node") && err.contains(&plant.id().to_string()), "{err}");
-    plant.kill().unwrap();
-    plant.wait().unwrap();
+    // An --attach run is what a participant started first waits for: it is taken, not refused.
+    let disturbance = Command::new(bin("disturbance")).args(["--run", &name, "--wait", "20"]).stderr(Stdio::null()).spawn().unwrap();
+    let (code, r, err) = run(&name, &["--mode", "lockstep", "--attach", "--duration", "1"]);
+    assert_eq!(code, Some(0), "participants started before an --attach run join it: {err}");
+    assert_eq!(r["aborted"], Value::Null);
+    for (who, mut child) in [("plant", plant), ("disturbance", disturbance)] {
+        assert!(child.wait().unwrap().success(), "{who} left on STOP");
+    }
 }
 
 #[test]
@@ -341,5 +347,20 @@ fn bad_durations_and_fault_specs_are_refused_with_the_value() {
         let (code, _, err) = run(&run_name("badfault"), &["--mode", "lockstep", "--duration", "3", "--fault", fault]);
         assert_eq!(code, Some(2), "{fault}: bad input");
         assert!(err.contains(says), "{fault}: {err}");
+    }
+}
+
+#[test]
+fn a_participant_waiting_to_join_leaves_on_sigterm_at_once() {
+    let _machine = exclusive();
+    // The parent-death signal is SIGTERM: a participant still waiting for its run must heed it,
+    // not wait out its --wait.
+    for who in ["plant", "disturbance"] {
+        let child = Command::new(bin(who)).args(["--run", &run_name("waiting"), "--wait", "30"]).stderr(Stdio::piped()).spawn().unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        signal(child.id(), "TERM");
+        let (out, took) = wait_for(child, Duration::from_secs(3));
+        assert_eq!(out.status.code(), Some(130), "{who}: {}", stderr(&out));
+        assert!(took < Duration::from_secs(1), "{who} took {took:?}");
     }
 }

@@ -137,6 +137,11 @@ impl Role {
         }
     }
 
+    /// The role whose [`Role::name`] is `name`.
+    pub fn named(name: &str) -> Option<Self> {
+        [Self::Plant, Self::Disturbance].into_iter().find(|r| r.name() == name)
+    }
+
     pub fn from_u32(v: u32) -> Option<Self> {
         match v {
             1 => Some(Self::Plant),

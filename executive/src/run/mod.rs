@@ -338,8 +338,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     };
     let wall_ns = now_ns() - started;
     if let Some(Stop::ParticipantLost { participant, reason, cycle }) = stop {
-        let role = [Role::Plant, Role::Disturbance].into_iter().find(|r| r.name() == participant);
-        event(event::LOST, role, &format!("the {participant} was lost at cycle {cycle}: {reason}"));
+        event(event::LOST, Role::named(participant), &format!("the {participant} was lost at cycle {cycle}: {reason}"));
         tasks.failsafe.raise(Cause::ParticipantLost, cycle);
     }
     for f in &fault_list {
@@ -423,9 +422,11 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     if let Some(pid) = Bus::live_nodes(&run, "executive").first() {
         return Err(RunError(format!("run `{run}` is already in progress (executive pid {pid}): choose another --run name")));
     }
-    // A participant or bridge of an earlier run of this name may still be alive (started by
-    // hand, or frozen): two runs must never share a name, so refuse while any node of it lives.
-    if let Some((role, pid)) = Bus::live_nodes_of_run(&run).into_iter().find(|(role, _)| role != "cleanup") {
+    // Two runs must never share a name: refuse while a node of another run of this name lives
+    // (a participant left over, frozen, or another executive's). Those that may rightly wait for
+    // this run are let be: a bridge started by hand, and with --attach the participants.
+    let may_wait = |role: &str| role == TELEMETRY_ROLE || (opts.attach && Role::named(role).is_some());
+    if let Some((role, pid)) = Bus::live_nodes_of_run(&run).into_iter().find(|(role, _)| !may_wait(role)) {
         return Err(RunError(format!("run `{run}` still has a live `{role}` node (pid {pid}): choose another --run name, or stop it")));
     }
     let fault_list = opts
@@ -479,7 +480,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     flags.over.store(true, std::sync::atomic::Ordering::SeqCst);
     let (mut children, mut losses) = supervisor.join().unwrap_or_default();
     let lost: Vec<Role> = match dispatched.as_ref().ok().and_then(|d| d.stop) {
-        Some(Stop::ParticipantLost { participant, .. }) => [Role::Plant, Role::Disturbance].into_iter().filter(|r| r.name() == participant).collect(),
+        Some(Stop::ParticipantLost { participant, .. }) => Role::named(participant).into_iter().collect(),
         _ => Vec::new(),
     };
     participants::stop(&mut children, Duration::from_secs(2), &lost);

@@ -127,12 +127,7 @@ pub fn supervise(run: RunId, mut children: Vec<ChildParticipant>, flags: Arc<Run
         {
             for name in bus.clean_up_dead_nodes() {
                 losses.cleaned.push(name.clone());
-                let role = match name.as_str() {
-                    "plant" => Some(Role::Plant),
-                    "disturbance" => Some(Role::Disturbance),
-                    _ => None,
-                };
-                if let Some(role) = role
+                if let Some(role) = Role::named(&name)
                     && !losses.lost.iter().any(|l| l.0 == role)
                 {
                     flags.set_lost(role, LostReason::NodeDead);
