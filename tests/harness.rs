@@ -87,18 +87,7 @@ pub fn stderr(out: &Output) -> String {
 
 /// Pids of the processes whose command line has `--run <run>` and whose name is `name`.
 pub fn pids_of(name: &str, run: &str) -> Vec<u32> {
-    let mut pids = Vec::new();
-    for entry in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
-        let args: Vec<String> = cmdline.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
-        let is_name = args.first().is_some_and(|a| Path::new(a).file_name().is_some_and(|f| f == name));
-        let has_run = args.windows(2).any(|w| w[0] == "--run" && w[1] == run);
-        if is_name && has_run {
-            pids.push(pid);
-        }
-    }
-    pids
+    pids_with(name, "--run", run)
 }
 
 /// Waits until `name` of run `run` is running; returns its pid.

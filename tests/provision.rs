@@ -103,13 +103,18 @@ fn python_env() -> Result<PathBuf, String> {
     Ok(python)
 }
 
+/// The path `set_up` gives, set up once per test process; a failure fails the test with it.
+fn once(cell: &'static OnceLock<Result<PathBuf, String>>, set_up: fn() -> Result<PathBuf, String>, what: &str) -> &'static Path {
+    match cell.get_or_init(set_up) {
+        Ok(p) => p,
+        Err(e) => panic!("{what} could not be set up: {e}"),
+    }
+}
+
 /// The venv's Python with the project's test clients installed, set up on first use.
 pub fn python() -> &'static Path {
     static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    match PYTHON.get_or_init(python_env) {
-        Ok(p) => p,
-        Err(e) => panic!("the Python test clients could not be set up: {e}"),
-    }
+    once(&PYTHON, python_env, "the Python test clients")
 }
 
 fn which(program: &str) -> Option<PathBuf> {
@@ -164,8 +169,5 @@ fn node_env() -> Result<PathBuf, String> {
 /// A Node.js runtime with `tests/node`'s packages installed, set up on first use.
 pub fn node() -> &'static Path {
     static NODE: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    match NODE.get_or_init(node_env) {
-        Ok(p) => p,
-        Err(e) => panic!("the Node.js test client could not be set up: {e}"),
-    }
+    once(&NODE, node_env, "the Node.js test client")
 }

@@ -270,9 +270,12 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
 
 fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    for f in &args.faults {
-        crate::run::faults::Fault::of(f, plan.tick_s, plan.scenario.ticks).map_err(CliError::Input)?;
-    }
+    let faults = args
+        .faults
+        .iter()
+        .map(|f| crate::run::faults::Fault::of(f, plan.tick_s, plan.scenario.ticks))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(CliError::Input)?;
     let telemetry = (args.telemetry || args.record.is_some() || args.foxglove.is_some())
         .then(|| TelemetryOptions {
             endpoint: args.telemetry_endpoint.clone(),
@@ -280,7 +283,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
         });
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults: args.faults.clone() };
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults };
     if !args.json {
         bus::diag!(
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",

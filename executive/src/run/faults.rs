@@ -198,10 +198,6 @@ impl Faults {
         }
         self.ended = self.begun;
     }
-
-    pub fn list(&self) -> &[Fault] {
-        &self.faults
-    }
 }
 
 #[cfg(test)]

@@ -66,8 +66,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Start the Zenoh bridge (and the recorder) beside the run.
     pub telemetry: Option<telemetry_children::TelemetryOptions>,
-    /// Faults to inject (`--fault`).
-    pub faults: Vec<faults::FaultSpec>,
+    /// Faults to inject (`--fault`), on the plan's cycles.
+    pub faults: Vec<faults::Fault>,
 }
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
@@ -429,12 +429,6 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     if let Some((role, pid)) = Bus::live_nodes_of_run(&run).into_iter().find(|(role, _)| !may_wait(role)) {
         return Err(RunError(format!("run `{run}` still has a live `{role}` node (pid {pid}): choose another --run name, or stop it")));
     }
-    let fault_list = opts
-        .faults
-        .iter()
-        .map(|f| faults::Fault::of(f, plan.tick_s, plan.scenario.ticks))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(RunError)?;
     let flags = RunFlags::new(bus::lifecycle::stop_on_signals().map_err(RunError)?);
     let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
     let telemetry = match &opts.telemetry {
@@ -459,7 +453,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     };
     let bridge_pid = telemetry.as_ref().map_or(0, telemetry_children::Telemetry::bridge_pid);
     let dispatcher = {
-        let (plan, run, flags, mode) = (plan.clone(), run.clone(), flags.clone(), opts.mode);
+        let (plan, run, flags, mode, fault_list) = (plan.clone(), run.clone(), flags.clone(), opts.mode, opts.faults.clone());
         std::thread::Builder::new()
             .name("dispatcher".into())
             .stack_size(8 << 20)
