@@ -244,15 +244,42 @@ fn kill_matrix_every_process_killed_or_frozen_is_noticed_and_nothing_is_left_beh
     eprintln!("{table}");
 }
 
+/// A folder under the system's temporary directory that any user may read and enter, removed
+/// when dropped.
+struct WorldReadable(std::path::PathBuf);
+
+impl WorldReadable {
+    fn with_binaries(names: &[&str]) -> Self {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("quadexec-nobody-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        for name in names {
+            std::fs::copy(bin(name), dir.join(name)).unwrap();
+            std::fs::set_permissions(dir.join(name), std::fs::Permissions::from_mode(0o755)).unwrap();
+        }
+        Self(dir)
+    }
+}
+
+impl Drop for WorldReadable {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 #[test]
 fn a_normal_user_runs_real_time_and_lockstep() {
     let _machine = exclusive();
-    let dir = temp_dir("unprivileged");
-    std::fs::set_permissions(&dir, std::os::unix::fs::PermissionsExt::from_mode(0o777)).unwrap();
+    // The build folder may be out of a normal user's reach (a clone under a 0700 `mktemp -d`, as
+    // CI's may be): the run's three binaries go to a world-readable folder of their own.
+    let dir = WorldReadable::with_binaries(&["executive", "plant", "disturbance"]);
+    let dir = dir.0.as_path();
     let as_nobody = |args: &[&str]| {
         let out = Command::new("setpriv")
             .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
-            .arg(bin("executive"))
+            .arg(dir.join("executive"))
             .args(args)
             .current_dir(&dir)
             .stdin(Stdio::null())
