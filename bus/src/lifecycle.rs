@@ -4,6 +4,7 @@
 //!   process's loop polls; nothing runs in the handler.
 //! * [`die_with_parent`]: a child started by the executive gets SIGTERM from the kernel when the
 //!   executive dies, however it dies (`PR_SET_PDEATHSIG`), and handles it like any stop.
+//! * [`signal`]: a signal to a process of the run, for stopping children and injecting faults.
 //! * [`ExecutiveWatch`]: a participant started by hand has no parent to lose; it watches the
 //!   executive's control messages instead (the executive heartbeats while a run is live).
 
@@ -41,6 +42,19 @@ pub fn die_with_parent(cmd: &mut Command) -> &mut Command {
             }
             Ok(())
         })
+    }
+}
+
+/// Sends `sig` to process `pid` (0: nothing is sent). The caller names a process of its own run
+/// (a child not yet reaped, or a participant's announced pid); a process already gone is no
+/// error.
+pub fn signal(pid: u32, sig: libc::c_int) {
+    if pid != 0 {
+        // SAFETY: kill(2) takes no memory; a stale pid is the only risk, excluded by the caller.
+        #[allow(unsafe_code)]
+        unsafe {
+            libc::kill(pid as libc::pid_t, sig);
+        }
     }
 }
 

@@ -6,6 +6,7 @@
 //! and outputs; process faults signal a process of the run (one `kill(2)` at the fault's first and
 //! last frame, the only system calls this adds to the cycle, and only in runs that ask for it).
 
+use bus::lifecycle::signal;
 use std::fmt;
 use std::str::FromStr;
 
@@ -130,16 +131,6 @@ pub struct Faults {
     /// Bit i: fault i has begun; has ended (a skipped frame delays neither, it never loses one).
     begun: u32,
     ended: u32,
-}
-
-fn signal(pid: u32, sig: libc::c_int) {
-    if pid != 0 {
-        // SAFETY: kill(2) with a pid of this run's processes; no memory is involved.
-        #[allow(unsafe_code)]
-        unsafe {
-            libc::kill(pid as libc::pid_t, sig);
-        }
-    }
 }
 
 impl Faults {

@@ -161,11 +161,7 @@ pub fn stop(children: &mut [ChildParticipant], grace: Duration, lost: &[Role]) {
         std::thread::sleep(Duration::from_millis(5));
     }
     for c in children.iter_mut().filter(|c| c.status.is_none()) {
-        // SAFETY: kill(2) on our own child's pid, which has not been reaped yet.
-        #[allow(unsafe_code)]
-        unsafe {
-            libc::kill(c.child.id() as libc::pid_t, libc::SIGTERM);
-        }
+        bus::lifecycle::signal(c.child.id(), libc::SIGTERM);
     }
     let deadline = now_ns() + 1_000_000_000;
     while !reap(children) && now_ns() < deadline {

@@ -135,12 +135,13 @@ impl Telemetry {
         Ok(Self { bridge, recorder, foxglove, record_file: opts.record.clone() })
     }
 
-    /// Waits (bounded) for the processes to end after the run's `stopped` event, and collects
-    /// their counts; a process that does not end is stopped and reported as `null`.
     pub fn bridge_pid(&self) -> u32 {
         self.bridge.child.id()
     }
 
+    /// Waits (bounded) for the processes to end after the run's `stopped` event, and collects
+    /// their counts; a process that does not end is stopped and reported as `null`, and one that
+    /// died or was stopped is named in `warnings`.
     pub fn finish(self, timeout: Duration) -> TelemetryCounts {
         let warnings = std::cell::RefCell::new(Vec::new());
         // One deadline for all: a frozen process costs the run `timeout` once, not once each.
@@ -157,11 +158,7 @@ impl Telemetry {
                     Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
                     Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                         bus::diag!("executive: warning: `{}` did not end within {timeout:?}; stopping it", r.name);
-                        // SAFETY: kill(2) on our own child, not yet reaped.
-                        #[allow(unsafe_code)]
-                        unsafe {
-                            libc::kill(r.child.id() as libc::pid_t, libc::SIGINT);
-                        }
+                        bus::lifecycle::signal(r.child.id(), libc::SIGINT);
                         std::thread::sleep(Duration::from_millis(500));
                         let _ = r.child.kill();
                         break;
@@ -180,11 +177,7 @@ impl Telemetry {
         let mut bridge_child = self.bridge;
         if matches!(bridge_child.child.try_wait(), Ok(Some(status)) if !status.success()) {
             for r in self.recorder.iter().chain(&self.foxglove) {
-                // SAFETY: kill(2) on our own child, not yet reaped.
-                #[allow(unsafe_code)]
-                unsafe {
-                    libc::kill(r.child.id() as libc::pid_t, libc::SIGINT);
-                }
+                bus::lifecycle::signal(r.child.id(), libc::SIGINT);
             }
         }
         let recorder = self.recorder.map(collect).unwrap_or(serde_json::Value::Null);
