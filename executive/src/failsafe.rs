@@ -122,7 +122,7 @@ impl Failsafe {
         self.trip
     }
 
-    /// The most severe action the failsafe reached.
+    /// The most severe action the failsafe reached (from its trip on, at least the first).
     pub fn worst_action(&self) -> Option<Action> {
         self.worst
     }
@@ -136,6 +136,7 @@ impl Failsafe {
         }
         if self.trip.is_none() {
             self.trip = Some(Trip { cause, cycle, action: cause.action() });
+            self.worst = Some(cause.action());
         }
     }
 

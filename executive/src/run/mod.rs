@@ -345,8 +345,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         event(event::FAULT, None, &format!("fault {} injected over cycles {}..{}", f.kind.name(), f.from_cycle, f.until_cycle));
     }
     if let Some(trip) = tasks.failsafe.trip() {
-        let action = tasks.failsafe.worst_action().unwrap_or(trip.action);
-        event(event::FAILSAFE, None, &format!("failsafe: {} at cycle {}: {}, ended in {}", trip.cause.name(), trip.cycle, trip.action.name(), action.name()));
+        let ended_in = tasks.failsafe.worst_action().map_or("?", |a| a.name());
+        event(event::FAILSAFE, None, &format!("failsafe: {} at cycle {}: {}, ended in {ended_in}", trip.cause.name(), trip.cycle, trip.action.name()));
     }
     let cycle_allocations = match (allocations_before, cycle_allocations()) {
         (Some(before), Some(after)) => Some(after.since(before)),

@@ -130,7 +130,7 @@ impl FailsafeReport {
             cycle: trip.map(|t| t.cycle),
             t_s: trip.map(|t| t.cycle as f64 * plan.tick_s),
             action: trip.map(|t| t.action.name()),
-            final_action: d.failsafe.worst_action().or(trip.map(|t| t.action)).map(crate::failsafe::Action::name),
+            final_action: d.failsafe.worst_action().map(crate::failsafe::Action::name),
             commands_shaped: d.monitor.failsafe_commands,
             non_finite_commands_sent: d.monitor.non_finite_commands_sent,
             esc_timed_out_ticks: d.monitor.esc_timed_out_ticks,
