@@ -25,7 +25,9 @@ fn each_data_fault_trips_the_failsafe_at_its_cycle_the_same_way_every_time_in_lo
     let _machine = exclusive();
     // ESC timeout 50 ms = 50 ticks: the plant cuts at tick 1000 + 51 (the last command was the
     // one for cycle 999, taken at tick 1000), and its state of that tick reports it.
-    for (fault, cause, cycle) in [("nan-state@1:0.01", "non_finite_state", 1000), ("nan-command@1", "non_finite_command", 1000), ("drop-commands@1", "command_timeout", 1051)] {
+    // The trace has a row per position tick the position task ran: not while the state is NaN.
+    let cases = [("nan-state@1:0.01", "non_finite_state", 1000, 1.010), ("nan-command@1", "non_finite_command", 1000, 1.0), ("drop-commands@1", "command_timeout", 1051, 1.055)];
+    for (fault, cause, cycle, first_row_s) in cases {
         let dir = temp_dir(&format!("fault-{cause}"));
         let mut digests = Vec::new();
         for attempt in 0..2 {
@@ -41,6 +43,7 @@ fn each_data_fault_trips_the_failsafe_at_its_cycle_the_same_way_every_time_in_lo
             assert_eq!(r["aborted"], Value::Null);
             let written: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
             assert_eq!(written["failsafe"], r["failsafe"], "{fault}: the report is written");
+            assert_trace_shows_the_trip(&dir.join("trace.csv"), (num(&f["t_s"]), f["action"].as_str().unwrap()), first_row_s, fault);
             digests.push(r["trajectory_digest"].clone());
         }
         assert_eq!(digests[0], digests[1], "{fault}: the same fault at the same cycle, the same flight");
@@ -48,6 +51,71 @@ fn each_data_fault_trips_the_failsafe_at_its_cycle_the_same_way_every_time_in_lo
     let (_, clean, _) = run(&run_name("f-clean"), &["--mode", "lockstep", "--duration", "3"]);
     assert_eq!(clean["failsafe"]["triggered"], false);
     assert_eq!(clean["failsafe"]["commands_shaped"], 0);
+}
+
+/// In `trace.csv`: every rotor command is finite, and the failsafe column is empty before the
+/// trip and filled from the first row after it (at `first_row_s`, with the trip's first
+/// action) to the end.
+fn assert_trace_shows_the_trip(csv: &std::path::Path, (trip_s, first_action): (f64, &str), first_row_s: f64, fault: &str) {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    let (t, failsafe) = (col("t"), col("failsafe"));
+    let rotors: Vec<usize> = ["w1_cmd", "w2_cmd", "w3_cmd", "w4_cmd"].iter().map(|c| col(c)).collect();
+    let mut first_annotated = None;
+    for line in lines {
+        let row: Vec<&str> = line.split(',').collect();
+        let at: f64 = row[t].parse().unwrap();
+        for &c in &rotors {
+            assert!(row[c].parse::<f64>().unwrap().is_finite(), "{fault}: non-finite rotor command at t = {at}: {line}");
+        }
+        match (row[failsafe], first_annotated) {
+            ("", None) => assert!(at < trip_s, "{fault}: no failsafe action at t = {at}, after the trip at {trip_s}"),
+            ("", Some(_)) => panic!("{fault}: the failsafe let go at t = {at}: it is latched"),
+            (action, None) => {
+                assert_eq!(action, first_action, "{fault}: the first action");
+                first_annotated = Some(at);
+            }
+            _ => {}
+        }
+    }
+    let first = first_annotated.unwrap_or_else(|| panic!("{fault}: the trace never shows the failsafe"));
+    assert!((first - first_row_s).abs() < 1e-9, "{fault}: trace shows it from {first} s, tripped at {trip_s} s, first row after it at {first_row_s} s");
+}
+
+#[test]
+fn process_faults_in_lockstep_are_named_at_their_hand_off_the_same_way_every_time() {
+    let _machine = exclusive();
+    let dir = temp_dir("lockstep-process-faults");
+    let config = dir.join("short-hand-off.toml");
+    std::fs::write(&config, "[lockstep]\nhand_off_timeout_ms = 300\n").unwrap();
+    // The plant's hand-off is every cycle, the disturbance generator's every hold period
+    // (100 cycles): each is lost at the first hand-off it misses, however soon the supervisor saw
+    // it die. A lost plant ends the run (exit 3); without the disturbance generator the vehicle
+    // comes down in failsafe to the end of the run (exit 4).
+    let cases: [(&str, i32, &str, u64); 4] = [
+        ("kill-plant@1", 3, "participant_lost", 1001),
+        ("freeze-plant@1:0.1", 3, "participant_lost", 1001),
+        ("kill-disturbance@1", 4, "disturbance_lost", 1100),
+        ("freeze-disturbance@1:1", 4, "disturbance_lost", 1100),
+    ];
+    for (fault, exit, cause, cycle) in cases {
+        let mut digests = Vec::new();
+        for attempt in 0..2 {
+            let name = run_name(&format!("lp{attempt}-{}", fault.split('@').next().unwrap()));
+            let (code, r, err) = run(&name, &["--mode", "lockstep", "--duration", "3", "--config", config.to_str().unwrap(), "--fault", fault]);
+            assert_eq!(code, Some(exit), "{fault}: {err}");
+            let f = &r["failsafe"];
+            assert_eq!((f["cause"].as_str(), f["cycle"].as_u64()), (Some(cause), Some(cycle)), "{fault}: {f}");
+            let who = if cause == "disturbance_lost" { "the disturbance" } else { "the plant" };
+            assert!(f["lost"].as_str().is_some_and(|l| l.starts_with(who)), "{fault}: {f}");
+            assert_eq!(f["non_finite_commands_sent"], 0, "{fault}");
+            assert!(pids_of("plant", &name).is_empty() && pids_of("disturbance", &name).is_empty(), "{fault}: nothing left");
+            digests.push(r["trajectory_digest"].clone());
+        }
+        assert_eq!(digests[0], digests[1], "{fault}: the same fault, the same flight");
+    }
 }
 
 #[test]
@@ -60,9 +128,9 @@ fn process_faults_in_real_time_are_caught_and_named() {
         ("freeze-plant@1:0.1", 4, "stale_state", None, 1000 + 21 + 50),
         // Dead processes: the supervisor polls every 5 ms.
         ("kill-plant@1", 3, "participant_lost", Some("plant"), 1000 + 100),
-        ("kill-disturbance@1", 3, "participant_lost", Some("disturbance"), 1000 + 100),
+        ("kill-disturbance@1", 4, "disturbance_lost", Some("disturbance"), 1000 + 100),
         // Silent for 5 hold periods of 100 ms.
-        ("freeze-disturbance@1:1", 3, "participant_lost", Some("disturbance"), 1000 + 500 + 100),
+        ("freeze-disturbance@1:1", 4, "disturbance_lost", Some("disturbance"), 1000 + 500 + 100),
     ];
     for (fault, exit, cause, lost, by_cycle) in cases {
         let name = run_name(&format!("rt-{}", fault.split('@').next().unwrap()));
@@ -74,7 +142,9 @@ fn process_faults_in_real_time_are_caught_and_named() {
         assert!((1000..=by_cycle).contains(&cycle), "{fault}: noticed at cycle {cycle}, bound {by_cycle}");
         assert_eq!(f["non_finite_commands_sent"], 0, "{fault}");
         if let Some(who) = lost {
-            assert_eq!(r["aborted"]["participant"], who, "{fault}");
+            assert!(f["lost"].as_str().is_some_and(|l| l.starts_with(&format!("the {who} was lost"))), "{fault}: {f}");
+            let aborted = if who == "plant" { Value::from(who) } else { Value::Null };
+            assert_eq!(r["aborted"]["participant"], aborted, "{fault}: only a lost plant ends the run");
         }
         assert!(pids_of("plant", &name).is_empty() && pids_of("disturbance", &name).is_empty(), "{fault}: nothing left");
     }
@@ -151,14 +221,16 @@ fn mcap_opens(file: &std::path::Path) -> Result<Value, String> {
 }
 
 /// One cell of the kill matrix: `signal` to `who` at a time in 1.0–2.0 s; returns how long until
-/// the run noticed (the executive's exit, or the children's leaving for the executive itself).
+/// the run noticed: the executive's exit for a lost plant, the failsafe's trip for a lost
+/// disturbance generator (the flight goes on, coming down), the children's leaving for the
+/// executive itself.
 fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
     let endpoint = format!("tcp/127.0.0.1:{}", 24_000 + (std::process::id() % 1_000) as u16 * 12 + cell);
     let mut bench = Bench::start(&format!("km-{who}-{signal_name}"), &endpoint);
     let at_ms = 1000 + u64::from(std::process::id() * 7919 + u32::from(cell) * 104_729) % 1000;
     std::thread::sleep(Duration::from_millis(at_ms));
     let target = bench.pid(who);
-    let sent = Instant::now();
+    let (sent, sent_ns) = (Instant::now(), monotonic_ns());
     signal(target, signal_name);
     let cell_name = format!("{signal_name} {who} at {at_ms} ms");
     let detected = if who == "executive" {
@@ -172,24 +244,36 @@ fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
         let _ = bench.executive.wait();
         took
     } else {
-        let stop_early = matches!(who, "plant" | "disturbance");
-        if !stop_early {
-            // Telemetry may die or freeze: the flight goes on. End it now, as a user would.
-            std::thread::sleep(Duration::from_millis(500));
+        if who != "plant" {
+            // Without the disturbance generator or the telemetry the flight goes on. End it
+            // once the loss must have been seen, as a user would.
+            std::thread::sleep(Duration::from_millis(if who == "disturbance" { 1500 } else { 500 }));
             signal(bench.executive.id(), "INT");
         }
         let (out, _) = wait_for(std::mem::replace(&mut bench.executive, Command::new("true").spawn().unwrap()), Duration::from_secs(20));
-        let took = sent.elapsed();
+        let ended = sent.elapsed();
         let r = json(&out);
-        if stop_early {
-            assert_eq!(out.status.code(), Some(3), "{cell_name}: {}", stderr(&out));
-            assert_eq!(r["aborted"]["participant"], who, "{cell_name}: named");
-        } else {
-            assert_eq!(out.status.code(), Some(130), "{cell_name}: the flight went on until the user's Ctrl-C: {}", stderr(&out));
-            let warned = r["telemetry"]["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains(if who == "recorder" { "record" } else { "bridge" }));
-            assert!(warned, "{cell_name}: the dead or frozen telemetry process is named: {}", r["telemetry"]);
+        match who {
+            "plant" => {
+                assert_eq!(out.status.code(), Some(3), "{cell_name}: {}", stderr(&out));
+                assert_eq!(r["aborted"]["participant"], who, "{cell_name}: named");
+                ended
+            }
+            "disturbance" => {
+                assert_eq!(out.status.code(), Some(130), "{cell_name}: the flight went on until the user's Ctrl-C: {}", stderr(&out));
+                let f = &r["failsafe"];
+                assert_eq!(f["cause"], "disturbance_lost", "{cell_name}: {f}");
+                assert!(f["lost"].as_str().is_some_and(|l| l.starts_with("the disturbance was lost")), "{cell_name}: named: {f}");
+                let tripped_ns = r["epoch_monotonic_ns"].as_u64().unwrap() + (num(&f["t_s"]) * 1e9) as u64;
+                Duration::from_nanos(tripped_ns.saturating_sub(sent_ns))
+            }
+            _ => {
+                assert_eq!(out.status.code(), Some(130), "{cell_name}: the flight went on until the user's Ctrl-C: {}", stderr(&out));
+                let warned = r["telemetry"]["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains(if who == "recorder" { "record" } else { "bridge" }));
+                assert!(warned, "{cell_name}: the dead or frozen telemetry process is named: {}", r["telemetry"]);
+                ended
+            }
         }
-        took
     };
     // Nothing of the run outlives it by more than 2 s (a frozen process too: it is killed).
     let gone = wait_until(Duration::from_secs(2), || bench.alive().is_empty());
@@ -215,7 +299,8 @@ fn kill_matrix_every_process_killed_or_frozen_is_noticed_and_nothing_is_left_beh
     let _machine = exclusive();
     let reps: usize = std::env::var("QUADEXEC_KILL_MATRIX_REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
     // Times are from the signal to the run's end (the executive's exit, its report written and
-    // its telemetry closed; for the executive itself, to the last of its processes leaving).
+    // its telemetry closed; for the executive itself, to the last of its processes leaving; for
+    // the disturbance generator, whose loss the flight outlives, to the failsafe's trip).
     // Bounds, with room for this VM's stalls: a dead participant is seen within 5 ms (the
     // supervisor), a frozen one after 250 ms of silence (plant) or 5 hold periods (disturbance);
     // the executive's processes leave at once on SIGKILL (parent-death signal), after 500 ms
@@ -281,7 +366,7 @@ fn a_normal_user_runs_real_time_and_lockstep() {
             .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
             .arg(dir.join("executive"))
             .args(args)
-            .current_dir(&dir)
+            .current_dir(dir)
             .stdin(Stdio::null())
             .output()
             .expect("setpriv runs (util-linux)");
@@ -343,11 +428,12 @@ fn a_run_name_with_a_live_node_is_refused_unless_it_waits_for_an_attach_run() {
 fn a_participant_started_by_hand_leaves_when_its_executive_dies() {
     let _machine = exclusive();
     let name = run_name("orphan");
-    let executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
+    let mut executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
     let start = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
     let (plant, disturbance) = (start("plant"), start("disturbance"));
     std::thread::sleep(Duration::from_millis(2000));
     signal(executive.id(), "KILL");
+    let _ = executive.wait();
     for (who, child) in [("plant", plant), ("disturbance", disturbance)] {
         let (out, took) = wait_for(child, Duration::from_secs(3));
         assert_eq!(out.status.code(), Some(1), "{who}");

@@ -203,13 +203,26 @@ fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
     let file = std::fs::File::create(path).map_err(|e| failed(path, e))?;
     let mut w = BufWriter::new(file);
     let mut write = || -> std::io::Result<()> {
-        writeln!(w, "t,x,y,z,x_ref,y_ref,z_ref,s_x,s_y,s_z,thrust_cmd,roll_cmd,pitch_cmd")?;
+        writeln!(w, "t,x,y,z,x_ref,y_ref,z_ref,s_x,s_y,s_z,thrust_cmd,roll_cmd,pitch_cmd,w1_cmd,w2_cmd,w3_cmd,w4_cmd,failsafe")?;
         for r in &trace.rows {
-            let (p, q, s) = (r.position, r.reference, r.sliding);
+            let (p, q, s, [w1, w2, w3, w4]) = (r.position, r.reference, r.sliding, r.rotor_cmd);
             writeln!(
                 w,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                r.t, p.x, p.y, p.z, q.x, q.y, q.z, s.x, s.y, s.z, r.thrust, r.roll_cmd, r.pitch_cmd
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{w1},{w2},{w3},{w4},{}",
+                r.t,
+                p.x,
+                p.y,
+                p.z,
+                q.x,
+                q.y,
+                q.z,
+                s.x,
+                s.y,
+                s.z,
+                r.thrust,
+                r.roll_cmd,
+                r.pitch_cmd,
+                r.failsafe.map_or("", crate::failsafe::Action::name)
             )?;
         }
         w.flush()

@@ -4,7 +4,7 @@
 //!
 //! Triggers: a non-finite value in a state or in a computed command; a stale state; a tilt beyond
 //! the limit; the deadline-miss counter reaching its threshold; the plant's ESCs cutting the
-//! rotors for want of commands. Actions, in increasing severity: hold the last good command,
+//! rotors for want of commands; a lost participant. Actions, in increasing severity: hold the last good command,
 //! ramp the thrust down to zero (rotor speed ∝ √thrust), rotors off. Whatever the phase, the
 //! command that leaves here is finite.
 //!
@@ -23,8 +23,11 @@ pub enum Cause {
     DeadlineMisses,
     /// The plant reported its ESCs cut the rotors: commands stopped reaching it.
     CommandTimeout,
-    /// A participant was lost: the run stops and the plant is told to stop.
+    /// The plant was lost: the run stops.
     ParticipantLost,
+    /// The disturbance generator was lost: the vehicle is fine, the run's model of its world is
+    /// not; the run flies on, coming down.
+    DisturbanceLost,
 }
 
 impl Cause {
@@ -37,6 +40,7 @@ impl Cause {
             Self::DeadlineMisses => "deadline_misses",
             Self::CommandTimeout => "command_timeout",
             Self::ParticipantLost => "participant_lost",
+            Self::DisturbanceLost => "disturbance_lost",
         }
     }
 
@@ -45,8 +49,8 @@ impl Cause {
         match self {
             // A bad sample or a late one may be a glitch: hold, then come down.
             Self::NonFiniteState | Self::NonFiniteCommand | Self::StaleState => Action::Hold,
-            // The loop is alive but cannot keep time: come down now.
-            Self::DeadlineMisses => Action::Descend,
+            // The loop is alive but cannot keep time, or its world is gone: come down now.
+            Self::DeadlineMisses | Self::DisturbanceLost => Action::Descend,
             // Flipping, or the rotors are already cut: nothing to save in the air.
             Self::Tilt | Self::CommandTimeout | Self::ParticipantLost => Action::RotorsOff,
         }
@@ -100,8 +104,9 @@ pub struct Trip {
 pub struct Failsafe {
     limits: FailsafeLimits,
     trip: Option<Trip>,
-    /// The most severe action taken so far (what the run ended in).
+    /// The most severe action taken so far (what the run ended in), and the latest command's.
     worst: Option<Action>,
+    acting: Option<Action>,
     misses: u32,
     last_good: [f64; 4],
     /// Trips seen while disabled (counted, never acted on).
@@ -115,7 +120,7 @@ fn finite(v: &[f64]) -> bool {
 impl Failsafe {
     /// A failsafe whose "last good command" is `initial` until the loop sends one.
     pub fn new(limits: FailsafeLimits, initial: [f64; 4]) -> Self {
-        Self { limits, trip: None, worst: None, misses: 0, last_good: initial, would_have_tripped: 0 }
+        Self { limits, trip: None, worst: None, acting: None, misses: 0, last_good: initial, would_have_tripped: 0 }
     }
 
     pub fn trip(&self) -> Option<Trip> {
@@ -125,6 +130,11 @@ impl Failsafe {
     /// The most severe action the failsafe reached (from its trip on, at least the first).
     pub fn worst_action(&self) -> Option<Action> {
         self.worst
+    }
+
+    /// What the failsafe did with the latest command (`None`: passed the computed one through).
+    pub fn acting(&self) -> Option<Action> {
+        self.acting
     }
 
     /// Trips with `cause` at `cycle` (the first trip latches; later ones are ignored).
@@ -197,6 +207,7 @@ impl Failsafe {
             _ => Action::RotorsOff,
         };
         self.worst = self.worst.max(Some(action));
+        self.acting = Some(action);
         match action {
             Action::Hold => self.last_good,
             Action::Descend => {

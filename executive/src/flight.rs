@@ -13,6 +13,7 @@
 //!
 //! After the last tick the sink sees the final state. No wall clock enters; nothing allocates.
 
+use crate::failsafe::Action;
 use crate::plan::Plan;
 use controllers::{
     AttitudeController, AttitudeSetpoint, Mixer, MixerOutput, PositionController, PositionOutput, RefSample, Reference,
@@ -30,6 +31,8 @@ pub struct Control {
     pub mixer_saturated: bool,
     /// Disturbance acceleration held over this tick (m/s², NED).
     pub disturbance: Vec3,
+    /// What the failsafe did with this tick's command (a multi-process run's; never in-process).
+    pub failsafe: Option<Action>,
 }
 
 /// One observation of the run: the state at `t`, and (except after the last tick) what the
@@ -201,6 +204,7 @@ impl Flight {
             rotor_command: mix.rotor_speeds,
             mixer_saturated: mix.saturated,
             disturbance: self.held_disturbance,
+            failsafe: None,
         };
         sink.record(&Sample { tick: n, t, state: &state, reference: &reference, control: Some(&control) });
         self.plant.step(&mix.rotor_speeds, &self.held_disturbance, self.dt);

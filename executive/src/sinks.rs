@@ -2,6 +2,7 @@
 //! plots are drawn from. Each sizes itself before the first tick and allocates nothing after.
 
 use crate::{
+    failsafe::Action,
     flight::{FlightSink, Sample},
     plan::Plan,
 };
@@ -88,6 +89,9 @@ pub struct TraceRow {
     /// Commanded roll, pitch (rad).
     pub roll_cmd: f64,
     pub pitch_cmd: f64,
+    /// The rotor speeds sent at this tick (rad/s), and what the failsafe did with them.
+    pub rotor_cmd: [f64; 4],
+    pub failsafe: Option<Action>,
 }
 
 /// The run at the position rate, for plots and CSV. Capacity is reserved up front.
@@ -104,7 +108,8 @@ impl Trace {
 
 impl FlightSink for Trace {
     fn record(&mut self, sample: &Sample<'_>) {
-        let Some(out) = sample.control.and_then(|c| c.position) else { return };
+        let Some(control) = sample.control else { return };
+        let Some(out) = control.position else { return };
         self.rows.push(TraceRow {
             t: sample.t,
             position: sample.state.position,
@@ -113,6 +118,8 @@ impl FlightSink for Trace {
             thrust: out.setpoint.thrust,
             roll_cmd: out.setpoint.roll,
             pitch_cmd: out.setpoint.pitch,
+            rotor_cmd: control.rotor_command,
+            failsafe: control.failsafe,
         });
     }
 }

@@ -5,11 +5,14 @@
 //!   iceoryx2 WaitSet is not used as the clock: it rounds timeouts to milliseconds.
 //! * [`LockstepClock`]: virtual time. The executive releases the plant and the disturbance
 //!   generator for cycle n and waits, bounded, for their samples; no wall-clock time enters the
-//!   flight.
+//!   flight. A disturbance generator that misses its hand-off is declared lost at that cycle
+//!   (whenever the supervisor happened to see it die), so a lost generator gives the same flight
+//!   every time; from then on the plant alone is waited for.
 
 use super::flags::RunFlags;
+use super::tasks::DisturbanceLoss;
 use crate::dispatch::{Clock, LostReason, Stop};
-use bus::msg::{ControlMsg, DisturbanceMsg, PlantStateMsg};
+use bus::msg::{ControlMsg, DisturbanceMsg, PlantStateMsg, Role};
 use bus::port::{Pub, Sub, send};
 use bus::time::{now_ns, wait_until_ns};
 use bus::wait::Backoff;
@@ -56,17 +59,20 @@ pub struct LockstepClock {
     pub hold_ticks: u64,
     pub timeout: Duration,
     pub flags: Arc<RunFlags>,
+    pub disturbance_loss: DisturbanceLoss,
 }
 
 impl LockstepClock {
-    /// Waits until `sub` delivers the sample of `cycle`, checking the run's flags meanwhile.
+    /// Waits until `sub` delivers the sample of `cycle`, checking the run's flags meanwhile
+    /// (and, for the disturbance generator, whether the supervisor found it lost).
     fn await_cycle<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
         &self,
         sub: &Sub<T>,
         cycle: u64,
         cycle_of: fn(&T) -> u64,
-        participant: &'static str,
+        role: Role,
     ) -> Result<(), Stop> {
+        let participant = role.name();
         let mut backoff = Backoff::new(self.timeout);
         loop {
             while let Ok(Some(sample)) = sub.receive() {
@@ -75,6 +81,11 @@ impl LockstepClock {
                 }
             }
             self.flags.check(cycle)?;
+            if role == Role::Disturbance
+                && let Some(reason) = self.flags.disturbance_lost()
+            {
+                return Err(Stop::ParticipantLost { participant, reason, cycle });
+            }
             if !backoff.pause() {
                 let waited_ms = backoff.waited().as_millis() as u32;
                 return Err(Stop::ParticipantLost { participant, reason: LostReason::NoHandOff { waited_ms }, cycle });
@@ -86,13 +97,18 @@ impl LockstepClock {
 impl Clock for LockstepClock {
     fn release(&mut self, frame: u64) -> Result<u64, Stop> {
         send(&self.control, ControlMsg::tick(frame));
-        let draws = frame % self.hold_ticks == 0;
+        let draws = frame % self.hold_ticks == 0 && self.disturbance_loss.get().is_none();
         if draws {
             let _ = self.wake_disturbance.notify();
         }
-        self.await_cycle(&self.states, frame, |s| s.cycle, "plant")?;
+        self.await_cycle(&self.states, frame, |s| s.cycle, Role::Plant)?;
         if draws {
-            self.await_cycle(&self.disturbances, frame, |d| d.cycle, "disturbance")?;
+            match self.await_cycle(&self.disturbances, frame, |d| d.cycle, Role::Disturbance) {
+                Err(Stop::ParticipantLost { participant, reason, .. }) if participant == Role::Disturbance.name() => {
+                    self.disturbance_loss.declare(frame, reason);
+                }
+                other => other?,
+            }
         }
         Ok(now_ns())
     }

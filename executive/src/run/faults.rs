@@ -179,6 +179,11 @@ impl Faults {
         }
     }
 
+    /// The disturbance generator was killed as lost: its pid is no longer the run's to signal.
+    pub fn forget_disturbance(&mut self) {
+        self.targets.disturbance = 0;
+    }
+
     /// Resumes every process a freeze still holds stopped (at the end of the run, whatever ended it).
     pub fn resume_all(&mut self) {
         for i in 0..self.faults.len() {

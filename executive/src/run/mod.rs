@@ -33,7 +33,7 @@ use flags::RunFlags;
 use participants::Losses;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tasks::{ExecutiveTasks, MissFeed, MonitorStats, TaskPorts, Watch};
+use tasks::{DisturbanceLoss, ExecutiveTasks, MissFeed, MonitorStats, TaskPorts, Watch};
 
 /// How time is kept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -94,6 +94,8 @@ pub struct DispatchOutcome {
     pub cpu: Option<usize>,
     pub mlocked: bool,
     pub wall_ns: u64,
+    /// Real time: the CLOCK_MONOTONIC instant of cycle 0 (ns).
+    pub epoch_ns: Option<u64>,
     pub cycle_allocations: Option<CycleAllocations>,
     /// Run events published so far (their sequence numbers are 0..this).
     pub events_sent: u64,
@@ -198,6 +200,9 @@ fn await_participants(
         if let Err(Stop::ParticipantLost { participant, .. }) = flags.check(0) {
             return Err(format!("the {participant} ended before joining the run"));
         }
+        if flags.disturbance_lost().is_some() {
+            return Err("the disturbance ended before joining the run".into());
+        }
         if flags.signal.load(std::sync::atomic::Ordering::Relaxed) {
             return Err("interrupted while waiting for the participants".into());
         }
@@ -290,19 +295,23 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 * plan.disturbance.hold_ticks as u64
                 * u64::from(plan.config.schedule.attitude_period_us)
                 * 1000,
-            count_misses: true,
+            wall_clock: true,
+            disturbance_pid: 0,
         },
         Mode::Lockstep => Watch::default(),
     };
     let pid_of = |role: Role| joined.iter().find(|j| j.role == role as u32).map_or(0, |j| j.pid);
+    let watch = Watch { disturbance_pid: pid_of(Role::Disturbance), ..watch };
     let targets = faults::FaultTargets { plant: pid_of(Role::Plant), disturbance: pid_of(Role::Disturbance), bridge: bridge_pid };
-    let misses = MissFeed::default();
-    let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), watch, faults::Faults::new(fault_list.clone(), targets), misses.clone());
+    let (misses, disturbance_loss) = (MissFeed::default(), DisturbanceLoss::default());
+    let feeds = (misses.clone(), disturbance_loss.clone());
+    let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), watch, faults::Faults::new(fault_list.clone(), targets), feeds);
     let mut timing = TimingStats::new(plan.schedule.tasks().len());
     let mut releases = vec![0u64; plan.schedule.tasks().len()];
     let started = now_ns();
     let allocations_before = cycle_allocations();
 
+    let mut epoch = None;
     let (summary, stop) = match mode {
         Mode::Lockstep => {
             let mut clock = LockstepClock {
@@ -313,6 +322,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 hold_ticks: u64::from(plan.disturbance.hold_ticks),
                 timeout: Duration::from_millis(u64::from(plan.config.lockstep.hand_off_timeout_ms)),
                 flags: flags.clone(),
+                disturbance_loss,
             };
             let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, misses)), &mut releases, ticks);
             tasks.end_faults();
@@ -323,6 +333,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             // Cycle 0 a little ahead, so every participant is asleep on it before it comes.
             let epoch_ns = now_ns() + 50_000_000;
             send(&control, ControlMsg::start(epoch_ns));
+            epoch = Some(epoch_ns);
             let mut clock = RealtimeClock {
                 epoch_ns,
                 minor_ns: u64::from(plan.schedule.minor_us()) * 1000,
@@ -340,6 +351,9 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     if let Some(Stop::ParticipantLost { participant, reason, cycle }) = stop {
         event(event::LOST, Role::named(participant), &format!("the {participant} was lost at cycle {cycle}: {reason}"));
         tasks.failsafe.raise(Cause::ParticipantLost, cycle);
+    }
+    if let Some((cycle, reason)) = tasks.stats.disturbance_lost {
+        event(event::LOST, Some(Role::Disturbance), &format!("the disturbance was lost at cycle {cycle}: {reason}; flying on without it, coming down"));
     }
     for f in &fault_list {
         event(event::FAULT, None, &format!("fault {} injected over cycles {}..{}", f.kind.name(), f.from_cycle, f.until_cycle));
@@ -369,6 +383,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         cpu,
         mlocked,
         wall_ns,
+        epoch_ns: epoch,
         cycle_allocations,
         events_sent,
         telemetry_send_failures: publisher.send_failures,
@@ -473,10 +488,13 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let dispatched = dispatcher.join().unwrap_or_else(|_| Err("the dispatcher panicked".into()));
     flags.over.store(true, std::sync::atomic::Ordering::SeqCst);
     let (mut children, mut losses) = supervisor.join().unwrap_or_default();
-    let lost: Vec<Role> = match dispatched.as_ref().ok().and_then(|d| d.stop) {
+    let mut lost: Vec<Role> = match dispatched.as_ref().ok().and_then(|d| d.stop) {
         Some(Stop::ParticipantLost { participant, .. }) => Role::named(participant).into_iter().collect(),
         _ => Vec::new(),
     };
+    if dispatched.as_ref().is_ok_and(|d| d.monitor.disturbance_lost.is_some()) {
+        lost.push(Role::Disturbance);
+    }
     participants::stop(&mut children, Duration::from_secs(2), &lost);
     if let Ok(bus) = Bus::new(&run, "cleanup") {
         losses.cleaned.extend(bus.clean_up_dead_nodes());

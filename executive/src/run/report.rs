@@ -3,7 +3,7 @@
 //! the system facts that explain the timing (kernel, policy and priority granted, CPUs, mlockall).
 
 use super::{Mode, RunOutcome};
-use crate::dispatch::Stop;
+use crate::dispatch::{LostReason, Stop};
 use crate::plan::Plan;
 use crate::sim::{SimReport, metrics_of, report_of};
 use crate::timing::{Distribution, TaskStats};
@@ -117,13 +117,29 @@ pub struct FailsafeReport {
     pub esc_non_finite_commands: u64,
     /// Trips a disabled failsafe saw and did not act on.
     pub would_have_tripped: u64,
+    /// The participant whose loss tripped it, and how it was lost.
+    pub lost: Option<String>,
     /// The faults injected (`--fault`).
     pub faults: Vec<super::faults::Fault>,
 }
 
+/// "the plant was lost: its process ended (killed by SIGKILL)": how the dispatcher found it,
+/// and how its process ended, if the supervisor knows.
+fn lost_detail(o: &RunOutcome, participant: &str, reason: LostReason) -> String {
+    let status = o.exits.iter().find(|(r, _)| r.name() == participant).map(|(_, s)| s.clone());
+    let how = o.losses.lost.iter().find(|l| l.0.name() == participant).and_then(|l| l.3.clone()).or(status);
+    format!("the {participant} was lost: {reason}{}", how.map_or_else(String::new, |s| format!(" ({s})")))
+}
+
 impl FailsafeReport {
-    fn of(plan: &Plan, d: &super::DispatchOutcome) -> Self {
+    fn of(plan: &Plan, o: &RunOutcome) -> Self {
+        let d = &o.dispatch;
         let trip = d.failsafe.trip();
+        let lost = match (d.stop, d.monitor.disturbance_lost) {
+            (Some(Stop::ParticipantLost { participant, reason, .. }), _) => Some(lost_detail(o, participant, reason)),
+            (_, Some((_, reason))) => Some(lost_detail(o, Role::Disturbance.name(), reason)),
+            _ => None,
+        };
         Self {
             triggered: trip.is_some(),
             cause: trip.map(|t| t.cause.name()),
@@ -136,6 +152,7 @@ impl FailsafeReport {
             esc_timed_out_ticks: d.monitor.esc_timed_out_ticks,
             esc_non_finite_commands: d.monitor.esc_non_finite_commands,
             would_have_tripped: d.failsafe.would_have_tripped,
+            lost,
             faults: d.faults.clone(),
         }
     }
@@ -157,6 +174,9 @@ pub struct RunReport {
     /// Wall-clock time of the cycle (s) and its speed relative to real time.
     pub wall_s: f64,
     pub speed_x_realtime: f64,
+    /// Real time: the CLOCK_MONOTONIC instant of cycle 0 (ns), to line the run up with other
+    /// tools' timestamps (`null` in lockstep).
+    pub epoch_monotonic_ns: Option<u64>,
     /// Allocation requests inside the cycle: `heap` must be 0 (`null` if not counted).
     pub cycle_allocations: Option<crate::cycle_alloc::CycleAllocations>,
     /// Dead participant nodes whose shared-memory resources were removed.
@@ -185,23 +205,12 @@ impl RunReport {
         let flown_s = flown_cycles as f64 * plan.tick_s;
         let aborted = d.stop.map(|stop| match stop {
             Stop::Signal => Aborted { reason: "signal", participant: None, detail: "interrupted (SIGINT, SIGTERM or SIGHUP)".into(), at_s: flown_s },
-            Stop::ParticipantLost { participant, reason, cycle } => {
-                let status = o.exits.iter().find(|(r, _)| r.name() == participant).map(|(_, s)| s.clone());
-                let how = o
-                    .losses
-                    .lost
-                    .iter()
-                    .find(|l| l.0.name() == participant)
-                    .and_then(|l| l.3.clone())
-                    .or(status)
-                    .map_or_else(String::new, |s| format!(" ({s})"));
-                Aborted {
-                    reason: "participant_lost",
-                    participant: Some(participant),
-                    detail: format!("the {participant} was lost: {reason}{how}"),
-                    at_s: cycle as f64 * plan.tick_s,
-                }
-            }
+            Stop::ParticipantLost { participant, reason, cycle } => Aborted {
+                reason: "participant_lost",
+                participant: Some(participant),
+                detail: lost_detail(o, participant, reason),
+                at_s: cycle as f64 * plan.tick_s,
+            },
         });
         let t = &d.timing.tasks;
         let (kernel, preempt_rt) = bus::rt::kernel();
@@ -226,7 +235,7 @@ impl RunReport {
             run: o.run.to_string(),
             flown_s,
             aborted,
-            failsafe: FailsafeReport::of(plan, d),
+            failsafe: FailsafeReport::of(plan, o),
             timing: Timing {
                 attitude: TaskTiming::of(&t[crate::plan::ATTITUDE_TASK]),
                 position: TaskTiming::of(&t[crate::plan::POSITION_TASK]),
@@ -239,6 +248,7 @@ impl RunReport {
             system: System { kernel, preempt_rt, cpus: bus::rt::available_cpus(), processes, settings },
             wall_s,
             speed_x_realtime: if wall_s > 0.0 { flown_s / wall_s } else { 0.0 },
+            epoch_monotonic_ns: d.epoch_ns,
             cycle_allocations: d.cycle_allocations,
             cleaned_up_nodes: o.losses.cleaned.clone(),
             telemetry: None,
@@ -297,6 +307,9 @@ pub fn summary(r: &RunReport) -> String {
             f.commands_shaped,
             f.non_finite_commands_sent
         );
+        if let (Some(lost), None) = (&f.lost, &r.aborted) {
+            let _ = writeln!(out, "  {lost}; flown on without it");
+        }
     }
     if f.esc_timed_out_ticks > 0 || f.esc_non_finite_commands > 0 {
         let _ = writeln!(

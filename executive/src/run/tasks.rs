@@ -14,7 +14,7 @@
 use super::faults::{FaultKind, Faults};
 use super::flags::RunFlags;
 use crate::dispatch::{LostReason, ReleaseRecord, Stop, TaskSet, TimingSink, flags as release_flags};
-use crate::failsafe::{Cause, Failsafe};
+use crate::failsafe::{Action, Cause, Failsafe};
 use crate::flight::{AttitudeCore, Control, FlightSink, PositionCore, Sample};
 use crate::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
 use crate::schedule::TaskId;
@@ -79,6 +79,8 @@ pub struct MonitorStats {
     /// The plant's ESC counts, from its newest state.
     pub esc_timed_out_ticks: u64,
     pub esc_non_finite_commands: u64,
+    /// The cycle the disturbance generator was declared lost at, and how it was found.
+    pub disturbance_lost: Option<(u64, LostReason)>,
 }
 
 /// Misses and on-time releases since the attitude task last looked, from the timing sink to
@@ -101,16 +103,51 @@ impl TimingSink for MissFeed {
     }
 }
 
-/// What the tasks watch besides the plant, and how (real time only; zeros in lockstep).
+/// The cycle at which the disturbance generator was declared lost, and how it was found: by
+/// the lockstep clock at the hand-off it missed, or by the tasks in real time.
+#[derive(Debug, Clone, Default)]
+pub struct DisturbanceLoss(Rc<Cell<Option<(u64, LostReason)>>>);
+
+impl DisturbanceLoss {
+    /// Declares the loss at `cycle` (the first declaration stands).
+    #[inline]
+    pub fn declare(&self, cycle: u64, how: LostReason) {
+        if self.0.get().is_none() {
+            self.0.set(Some((cycle, how)));
+        }
+    }
+
+    #[inline]
+    pub fn get(&self) -> Option<(u64, LostReason)> {
+        self.0.get()
+    }
+}
+
+/// What the tasks watch besides the plant, and how.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Watch {
-    /// A plant that publishes nothing new for this long is lost (ns).
+    /// A plant that publishes nothing new for this long is lost (ns; 0: not watched).
     pub plant_silence_ns: u64,
     /// The same for the disturbance generator.
     pub disturbance_silence_ns: u64,
-    /// Feed release timing to the failsafe's miss counter (never in lockstep, where wall time
-    /// must not change the flight).
-    pub count_misses: bool,
+    /// Real time: feed release timing to the failsafe's miss counter, and declare the
+    /// disturbance generator lost as soon as the supervisor finds it so. Never in lockstep,
+    /// where wall time must not change the flight (there the clock declares it, at a hand-off).
+    pub wall_clock: bool,
+    /// The disturbance generator's pid, killed once it is declared lost (0: unknown), so that a
+    /// frozen one never comes back into the flight.
+    pub disturbance_pid: u32,
+}
+
+/// The attitude task's latest command, for the flight sinks.
+#[derive(Debug, Clone, Copy)]
+struct SentCommand {
+    /// The state cycle it was computed from.
+    cycle: u64,
+    rotor_speeds: [f64; 4],
+    saturated: bool,
+    setpoint: AttitudeSetpoint,
+    failsafe: Option<Action>,
 }
 
 #[derive(Debug)]
@@ -124,10 +161,11 @@ pub struct ExecutiveTasks<S: FlightSink> {
     pub failsafe: Failsafe,
     faults: Faults,
     misses: MissFeed,
+    disturbance_loss: DisturbanceLoss,
     position_input: Option<PlantStateMsg>,
     attitude_input: Option<PlantStateMsg>,
     last_position: Option<(u64, PositionOutput)>,
-    last_command: Option<(u64, [f64; 4], bool, AttitudeSetpoint)>,
+    last_command: Option<SentCommand>,
     disturbance: Vec3,
     last_new_state_ns: u64,
     last_disturbance_ns: u64,
@@ -146,7 +184,7 @@ fn flight_values(m: &PlantStateMsg) -> [f64; 9] {
 }
 
 impl<S: FlightSink> ExecutiveTasks<S> {
-    pub fn new(plan: &Plan, ports: TaskPorts, sink: S, flags: Arc<RunFlags>, watch: Watch, faults: Faults, misses: MissFeed) -> Self {
+    pub fn new(plan: &Plan, ports: TaskPorts, sink: S, flags: Arc<RunFlags>, watch: Watch, faults: Faults, feeds: (MissFeed, DisturbanceLoss)) -> Self {
         let hover = plan.airframe.hover_rotor_speed();
         let now = now_ns();
         Self {
@@ -158,7 +196,8 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             watch,
             failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
             faults,
-            misses,
+            misses: feeds.0,
+            disturbance_loss: feeds.1,
             position_input: None,
             attitude_input: None,
             last_position: None,
@@ -231,7 +270,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         if let Some(sp) = latest(&self.ports.setpoint_in) {
             self.attitude.set_setpoint(AttitudeSetpoint { thrust: sp.thrust, roll: sp.roll, pitch: sp.pitch, yaw: sp.yaw });
         }
-        if self.watch.count_misses {
+        if self.watch.wall_clock {
             let (missed, on_time) = self.misses.take();
             for _ in 0..missed {
                 self.failsafe.note_release(true, frame);
@@ -273,7 +312,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
                 self.stats.send_failures += 1;
             }
         }
-        self.last_command = Some((input.cycle, rotor_speeds, saturated, *self.attitude.setpoint()));
+        self.last_command = Some(SentCommand { cycle: input.cycle, rotor_speeds, saturated, setpoint: *self.attitude.setpoint(), failsafe: self.failsafe.acting() });
     }
 
     /// Drains new states into the flight sinks; the final call after the last frame picks up the
@@ -299,12 +338,13 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             }
             self.stats.esc_timed_out_ticks = m.esc_timed_out_ticks;
             self.stats.esc_non_finite_commands = m.esc_non_finite_commands;
-            let control = self.last_command.filter(|c| c.0 == m.cycle).map(|(_, rotor_command, saturated, setpoint)| Control {
+            let control = self.last_command.filter(|c| c.cycle == m.cycle).map(|c| Control {
                 position: self.last_position.filter(|p| p.0 == m.cycle).map(|p| p.1),
-                setpoint,
-                rotor_command,
-                mixer_saturated: saturated,
+                setpoint: c.setpoint,
+                rotor_command: c.rotor_speeds,
+                mixer_saturated: c.saturated,
                 disturbance: self.disturbance,
+                failsafe: c.failsafe,
             });
             let state = plant_state(&m);
             let reference = self.position.reference_at(m.cycle);
@@ -319,11 +359,30 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             let reason = LostReason::Silent { for_ms: silent_for(self.last_new_state_ns) };
             return Err(Stop::ParticipantLost { participant: "plant", reason, cycle: frame });
         }
-        if self.watch.disturbance_silence_ns > 0 && now.saturating_sub(self.last_disturbance_ns) > self.watch.disturbance_silence_ns {
-            let reason = LostReason::Silent { for_ms: silent_for(self.last_disturbance_ns) };
-            return Err(Stop::ParticipantLost { participant: "disturbance", reason, cycle: frame });
+        if self.watch.wall_clock && self.disturbance_loss.get().is_none() {
+            if let Some(how) = self.flags.disturbance_lost() {
+                self.disturbance_loss.declare(frame, how);
+            } else if self.watch.disturbance_silence_ns > 0 && now.saturating_sub(self.last_disturbance_ns) > self.watch.disturbance_silence_ns {
+                self.disturbance_loss.declare(frame, LostReason::Silent { for_ms: silent_for(self.last_disturbance_ns) });
+            }
+        }
+        if let Some((cycle, how)) = self.disturbance_loss.get()
+            && self.stats.disturbance_lost.is_none()
+        {
+            self.lose_disturbance(cycle, how);
         }
         self.flags.check(frame)
+    }
+
+    /// Once, when the disturbance generator is declared lost: the failsafe brings the vehicle
+    /// down, and the generator is killed (a frozen one would otherwise come back into the
+    /// flight when it thaws). The plant holds the last disturbance it received.
+    #[cold]
+    fn lose_disturbance(&mut self, cycle: u64, how: LostReason) {
+        self.stats.disturbance_lost = Some((cycle, how));
+        self.failsafe.raise(Cause::DisturbanceLost, cycle);
+        bus::lifecycle::signal(self.watch.disturbance_pid, libc::SIGKILL);
+        self.faults.forget_disturbance();
     }
 }
 
