@@ -2,13 +2,26 @@
 //!
 //! Readings taken (PAPER-NOTES items 7 and 8): the angle loop commands body rates directly from
 //! the Euler-angle error (the paper's `Θ̇ ≈ ω`); the rate PID outputs angular acceleration and the
-//! torque is `J·α`. The derivative acts on the measured rate, not on the error, so a new rate
-//! command (every 5 ms, when the position task updates the setpoint) gives no derivative kick.
-//! The integrator is clamped and frozen while the mixer saturates (anti-windup).
+//! torque is `J·α`. The integrator is clamped and frozen while the mixer saturates (anti-windup).
+//!
+//! The derivative term has two readings ([`Derivative`]): on the rate error, as a PID with gains
+//! `k_ωp, k_ωi, k_ωd` is written, or on the measured rate only, as PX4's rate controller has it
+//! (no kick when the rate command steps). They are different control laws, not two ways of
+//! writing one: see the README's reproduction section for what each does to the helix.
 
 use crate::{Vec3, extraction::AttitudeSetpoint};
 use nalgebra::UnitQuaternion;
 use std::f64::consts::PI;
+
+/// What the rate PID's derivative term differentiates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derivative {
+    /// The rate error `e = ω_c − ω`: `k_ωd (e_k − e_{k−1}) / h`. It also differentiates the
+    /// rate command, which adds phase lead to the angle loop (and a kick when the command steps).
+    Error,
+    /// The measured rate: `−k_ωd (ω_k − ω_{k−1}) / h`.
+    Measurement,
+}
 
 /// Cascade PID gains of one axis (a row of Table 3).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,7 +53,7 @@ fn wrap_angle(a: f64) -> f64 {
     if w == -PI { PI } else { w }
 }
 
-/// The cascade PID with its state (integrators, last rate for the derivative).
+/// The cascade PID with its state (integrators, last value of what the derivative acts on).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AttitudeController {
     /// Gains for roll, pitch, yaw.
@@ -51,13 +64,15 @@ pub struct AttitudeController {
     pub integrator_limit: f64,
     /// Period of the loop (s).
     pub dt: f64,
+    pub derivative: Derivative,
     integral: Vec3,
-    last_rate: Option<Vec3>,
+    /// The rate error or the measured rate at the previous step, as `derivative` says.
+    last_differentiated: Option<Vec3>,
 }
 
 impl AttitudeController {
-    pub fn new(gains: [AxisGains; 3], inertia: Vec3, integrator_limit: f64, dt: f64) -> Self {
-        Self { gains, inertia, integrator_limit, dt, integral: Vec3::zeros(), last_rate: None }
+    pub fn new(gains: [AxisGains; 3], inertia: Vec3, integrator_limit: f64, dt: f64, derivative: Derivative) -> Self {
+        Self { gains, inertia, integrator_limit, dt, derivative, integral: Vec3::zeros(), last_differentiated: None }
     }
 
     /// One step: body torque (N·m, FRD) from the measured attitude and body rates.
@@ -70,19 +85,22 @@ impl AttitudeController {
             setpoint.pitch - angles.y,
             wrap_angle(setpoint.yaw - angles.z),
         );
-        let rate_derivative = match self.last_rate {
-            Some(last) => (rates - last) / self.dt,
-            None => Vec3::zeros(),
+        let rate_error = Vec3::from_fn(|i, _| self.gains[i].kp * angle_error[i] - rates[i]);
+        // Both readings as "d/dt of something subtracted from the command": the error itself,
+        // or minus the measured rate.
+        let differentiated = match self.derivative {
+            Derivative::Error => rate_error,
+            Derivative::Measurement => -rates,
         };
-        self.last_rate = Some(*rates);
+        let derivative = self.last_differentiated.map_or_else(Vec3::zeros, |last| (differentiated - last) / self.dt);
+        self.last_differentiated = Some(differentiated);
         let mut torque = Vec3::zeros();
         for i in 0..3 {
             let g = &self.gains[i];
-            let rate_error = g.kp * angle_error[i] - rates[i];
             if integrate {
-                self.integral[i] = (self.integral[i] + rate_error * self.dt).clamp(-self.integrator_limit, self.integrator_limit);
+                self.integral[i] = (self.integral[i] + rate_error[i] * self.dt).clamp(-self.integrator_limit, self.integrator_limit);
             }
-            let alpha = g.kwp * rate_error + g.kwi * self.integral[i] - g.kwd * rate_derivative[i];
+            let alpha = g.kwp * rate_error[i] + g.kwi * self.integral[i] + g.kwd * derivative[i];
             torque[i] = self.inertia[i] * alpha;
         }
         torque
@@ -102,7 +120,7 @@ mod tests {
     fn table3() -> AttitudeController {
         let rp = AxisGains { kp: 4.5, kwp: 6.0, kwi: 0.01, kwd: 0.2 };
         let yaw = AxisGains { kp: 1.0, kwp: 2.0, kwi: 0.0, kwd: 0.01 };
-        AttitudeController::new([rp, rp, yaw], Vec3::new(1.707e-2, 1.707e-2, 3.175e-2), 0.5, 1e-3)
+        AttitudeController::new([rp, rp, yaw], Vec3::new(1.707e-2, 1.707e-2, 3.175e-2), 0.5, 1e-3, Derivative::Measurement)
     }
 
     #[test]
@@ -119,6 +137,27 @@ mod tests {
         let t = sut.step(&UnitQuaternion::identity(), &Vec3::zeros(), &sp, false);
         assert!((t.x - 1.707e-2 * 6.0 * 4.5 * 0.1).abs() < 1e-15);
         assert_eq!((t.y, t.z), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_derivative_on_the_error_kicks_when_the_command_steps_and_on_the_measurement_does_not() {
+        let sp = AttitudeSetpoint { roll: 0.1, ..Default::default() };
+        let (level, still) = (UnitQuaternion::identity(), Vec3::zeros());
+        let mut on_error = AttitudeController { derivative: Derivative::Error, ..table3() };
+        let mut on_measurement = table3();
+        for sut in [&mut on_error, &mut on_measurement] {
+            sut.step(&level, &still, &AttitudeSetpoint::default(), false);
+        }
+        let (a, b) = (on_error.step(&level, &still, &sp, false), on_measurement.step(&level, &still, &sp, false));
+        // Rate command 4.5 · 0.1 rad/s from one step to the next, h = 1 ms: the error form adds
+        // J · k_ωd · 0.45 / 0.001 to the proportional term.
+        let p = 1.707e-2 * 6.0 * 0.45;
+        assert!((b.x - p).abs() < 1e-15);
+        assert!((a.x - (p + 1.707e-2 * 0.2 * 0.45 / 1e-3)).abs() < 1e-12, "{a:?}");
+        // A body rate both see: the same damping from either form when the command holds.
+        let spin = Vec3::new(0.3, 0.0, 0.0);
+        let (a, b) = (on_error.step(&level, &spin, &sp, false), on_measurement.step(&level, &spin, &sp, false));
+        assert!((a.x - b.x).abs() < 1e-12, "{a:?} {b:?}");
     }
 
     #[test]

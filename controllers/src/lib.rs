@@ -17,7 +17,7 @@ pub mod position;
 pub mod reference;
 pub mod sig;
 
-pub use attitude::{AttitudeController, AxisGains, euler_zyx};
+pub use attitude::{AttitudeController, AxisGains, Derivative, euler_zyx};
 pub use boundary::BoundaryFunction;
 pub use extraction::{AttitudeSetpoint, Extraction, commanded_acceleration};
 pub use metrics::{AxisError, ErrorStats, SettlingTracker};

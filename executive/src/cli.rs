@@ -340,7 +340,7 @@ fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     } else {
         print!("{}", tables(&report));
     }
-    bus::diag!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len(), started.elapsed().as_secs_f64());
+    bus::diag!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len() + 4 * report.readings.len(), started.elapsed().as_secs_f64());
     if let Some(dir) = &args.out {
         bus::diag!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
     }

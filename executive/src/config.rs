@@ -317,6 +317,7 @@ pub struct PidAxisConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AttitudeConfig {
+    pub derivative: DerivativeKind,
     pub integrator_limit: f64,
     pub roll: PidAxisConfig,
     pub pitch: PidAxisConfig,
@@ -327,10 +328,37 @@ impl Default for AttitudeConfig {
     fn default() -> Self {
         let rp = PidAxisConfig { kp: 4.5, kwp: 6.0, kwi: 0.01, kwd: 0.2 };
         Self {
+            derivative: DerivativeKind::Error,
             integrator_limit: 0.5,
             roll: rp.clone(),
             pitch: rp,
             yaw: PidAxisConfig { kp: 1.0, kwp: 2.0, kwi: 0.0, kwd: 0.01 },
+        }
+    }
+}
+
+/// What the rate PID's derivative acts on (`attitude.derivative`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DerivativeKind {
+    /// The rate error, as a PID is written.
+    Error,
+    /// The measured rate only (PX4's rate controller).
+    Measurement,
+}
+
+impl DerivativeKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Error => "error",
+            Self::Measurement => "measurement",
+        }
+    }
+
+    pub fn reading(self) -> controllers::Derivative {
+        match self {
+            Self::Error => controllers::Derivative::Error,
+            Self::Measurement => controllers::Derivative::Measurement,
         }
     }
 }

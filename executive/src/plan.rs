@@ -228,6 +228,7 @@ impl Plan {
             airframe.inertia,
             non_negative("attitude.integrator_limit", a.integrator_limit)?,
             tick_s,
+            a.derivative.reading(),
         );
         let mixer = Mixer {
             arm_length: airframe.arm_length,

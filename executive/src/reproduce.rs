@@ -1,14 +1,15 @@
 //! `executive reproduce`: the paper's two experiments for both controllers and both boundary
-//! functions, the SMC's λ sweep, and Tables 4 and 5 as measured beside the paper's claims.
+//! functions, the SMC's λ sweep, Tables 4 and 5 as measured beside the paper's claims, and what
+//! each reading the paper leaves open does to them (flown the other way, one at a time).
 //!
 //! The paper's numbers appear only in the `paper` columns, labelled as claims; nothing here is
 //! tuned towards them.
 
 use crate::{
-    config::{BoundaryKind, Config, ControllerKind, ScenarioKind},
+    config::{BoundaryKind, Config, ControllerKind, DerivativeKind, ScenarioKind},
     plan::{ConfigError, Plan},
     plots::{Labelled, write_run_plots},
-    sim::{SimOutcome, SimReport, Xyz, simulate},
+    sim::{Settling, SimOutcome, SimReport, Xyz, simulate},
 };
 use serde::Serialize;
 use std::fmt::Write;
@@ -64,15 +65,35 @@ pub struct PaperValues {
     pub helix_ntsmc_max_err_disturbed_m: [f64; 3],
 }
 
+/// One reading the paper leaves open, taken as configured or changed alone: the NTSMC's
+/// headline figures with it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReadingEffect {
+    /// "as configured", or the one setting changed.
+    pub reading: String,
+    /// Set-point settling (configured boundary).
+    pub setpoint_settling_s: Settling,
+    /// Clean helix RMSE over the whole run (configured boundary).
+    pub helix_rmse_m: Xyz,
+    /// 3D RMSE over t ≥ steady_from_s: clean with the configured boundary, clean and disturbed
+    /// with the other one.
+    pub helix_rmse_3d_steady_m: f64,
+    pub helix_rmse_3d_steady_alternate_m: f64,
+    pub helix_disturbed_rmse_3d_steady_alternate_m: f64,
+}
+
 /// The `reproduce --json` object. The top-level `setpoint` and `helix` use the configured
 /// boundary function; `alternate_boundary` repeats them with the other one.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReproduceReport {
     pub boundary: &'static str,
+    /// The rate PID's derivative reading of the main tables (`attitude.derivative`).
+    pub derivative: &'static str,
     pub setpoint: ByController<SimReport>,
     pub helix: ByController<CleanDisturbed<SimReport>>,
     pub alternate_boundary: ExperimentSet,
     pub smc_lambda_sweep: Vec<LambdaPoint>,
+    pub readings: Vec<ReadingEffect>,
     pub paper: PaperValues,
 }
 
@@ -116,6 +137,46 @@ fn reports(t: &Traces) -> (ByController<SimReport>, ByController<CleanDisturbed<
     )
 }
 
+/// The readings the paper leaves open that an independent implementation took the other way,
+/// each applied alone to `base`: the rate PID's derivative, the integrator's clamp, and a thrust
+/// limit of 95 % of what the rotors can give.
+fn reading_variants(base: &Config) -> Vec<(String, Config)> {
+    let mut out = vec![("as configured".to_owned(), base.clone())];
+    let mut c = base.clone();
+    c.attitude.derivative = match base.attitude.derivative {
+        DerivativeKind::Error => DerivativeKind::Measurement,
+        DerivativeKind::Measurement => DerivativeKind::Error,
+    };
+    out.push((format!("attitude.derivative = \"{}\"", c.attitude.derivative.name()), c));
+    let mut c = base.clone();
+    c.attitude.integrator_limit = f64::MAX;
+    out.push(("attitude.integrator_limit unbounded".to_owned(), c));
+    let mut c = base.clone();
+    let v = &base.vehicle;
+    c.position.thrust_max = 0.95 * 4.0 * v.thrust_coeff * v.rotor_speed_max * v.rotor_speed_max;
+    out.push((format!("position.thrust_max = {:.2} N (95 % of 4 k_T Ω_max²)", c.position.thrust_max), c));
+    out
+}
+
+fn rmse_3d(r: &SimReport) -> f64 {
+    r.metrics.rmse_steady_m.map_or(f64::NAN, |e| (e.x * e.x + e.y * e.y + e.z * e.z).sqrt())
+}
+
+fn reading_effect(reading: String, config: &Config) -> Result<ReadingEffect, ConfigError> {
+    let (primary, other) = (config.position.boundary, config.position.boundary.other());
+    let run = |b, s, d| fly(variant(config, b, ControllerKind::Ntsmc, s, d), false).map(|o| o.report);
+    let setpoint = run(primary, ScenarioKind::Setpoint, false)?;
+    let helix = run(primary, ScenarioKind::Helix, false)?;
+    Ok(ReadingEffect {
+        reading,
+        setpoint_settling_s: setpoint.metrics.settling_s.expect("set-point runs report settling"),
+        helix_rmse_m: helix.metrics.rmse_m.expect("helix runs report RMSE"),
+        helix_rmse_3d_steady_m: rmse_3d(&helix),
+        helix_rmse_3d_steady_alternate_m: rmse_3d(&run(other, ScenarioKind::Helix, false)?),
+        helix_disturbed_rmse_3d_steady_alternate_m: rmse_3d(&run(other, ScenarioKind::Helix, true)?),
+    })
+}
+
 /// Runs everything. `progress` hears one line per group of runs.
 fn run_all(base: &Config, mut progress: impl FnMut(&str)) -> Result<(ReproduceReport, Traces), ConfigError> {
     let primary = base.position.boundary;
@@ -143,13 +204,17 @@ fn run_all(base: &Config, mut progress: impl FnMut(&str)) -> Result<(ReproduceRe
             helix_disturbed: with_lambda(ScenarioKind::Helix, true)?,
         });
     }
+    progress("the readings, one at a time");
+    let readings = reading_variants(base).into_iter().map(|(name, c)| reading_effect(name, &c)).collect::<Result<Vec<_>, _>>()?;
     let (setpoint, helix) = reports(&traces);
     let report = ReproduceReport {
         boundary: primary.function().name(),
+        derivative: base.attitude.derivative.name(),
         setpoint,
         helix,
         alternate_boundary: ExperimentSet { boundary: other.function().name(), setpoint: alt_setpoint, helix: alt_helix },
         smc_lambda_sweep: sweep,
+        readings,
         paper: PaperValues {
             settling_s: ByController { ntsmc: paper::SETTLING_NTSMC, smc: paper::SETTLING_SMC },
             helix_ntsmc_rmse_clean_m: paper::RMSE_CLEAN,
@@ -227,6 +292,31 @@ pub fn tables(r: &ReproduceReport) -> String {
             p.scale, p.lambda.x, p.lambda.y, p.lambda.z, cell(s.x), cell(s.y), cell(s.z), cell(s.total), e[0], e[1], e[2]
         );
     }
+
+    let _ = writeln!(
+        t,
+        "\nThe readings, one at a time (NTSMC; the main tables take the derivative on the rate {}): set-point settling x / y / z (s) and clean-helix RMSE over the whole run x / y / z (m) with the {b} boundary; helix 3D RMSE over t ≥ 5 s (m)\n",
+        r.derivative
+    );
+    let _ = writeln!(t, "| reading | settling x / y / z | helix RMSE x / y / z | 3D RMSE, {b} | 3D RMSE, {ob} | 3D RMSE, {ob}, disturbed |");
+    t.push_str("|---|---|---|---|---|---|\n");
+    for e in &r.readings {
+        let (s, h) = (&e.setpoint_settling_s, &e.helix_rmse_m);
+        let _ = writeln!(
+            t,
+            "| {} | {} / {} / {} | {:.3} / {:.3} / {:.3} | {:.3} | {:.3} | {:.3} |",
+            e.reading,
+            cell(s.x),
+            cell(s.y),
+            cell(s.z),
+            h.x,
+            h.y,
+            h.z,
+            e.helix_rmse_3d_steady_m,
+            e.helix_rmse_3d_steady_alternate_m,
+            e.helix_disturbed_rmse_3d_steady_alternate_m
+        );
+    }
     t
 }
 
@@ -297,8 +387,8 @@ fn markdown(r: &ReproduceReport, base: &Config) -> String {
     let _ = writeln!(md, "- Disturbance: uniform acceleration in ±{} m/s² per axis, held {} s, seed {}.", d.amplitude, d.hold_s, d.seed);
     let _ = writeln!(
         md,
-        "- Rate PID outputs angular acceleration; torque = J · output. Rotor speeds {}–{} rad/s; T_m = {} s.",
-        v.rotor_speed_min, v.rotor_speed_max, v.motor_time_constant
+        "- Rate PID outputs angular acceleration; torque = J · output; its derivative acts on the rate {}. Rotor speeds {}–{} rad/s; T_m = {} s.",
+        r.derivative, v.rotor_speed_min, v.rotor_speed_max, v.motor_time_constant
     );
     md.push_str("- Settling: last exit from the ±5 % band of each axis's step; total = the latest axis.\n");
     md.push_str("\n## Plots\n\n");

@@ -39,9 +39,10 @@ fn sim_json_has_the_contract_fields_and_is_byte_identical_across_runs() {
     assert_eq!(v["disturbance"], true);
     assert_eq!(v["seed"], 7);
     assert_eq!(v["duration_s"], 10.0);
-    for key in ["rmse_m", "rmse_steady_m", "max_err_m"] {
+    // The values themselves are pinned in tests/golden.rs.
+    for key in ["rmse_m", "rmse_steady_m", "max_err_m", "max_err_steady_m"] {
         for axis in ["x", "y", "z"] {
-            assert!(v["metrics"][key][axis].as_f64().unwrap() >= 0.0, "{key}.{axis}");
+            assert!(v["metrics"][key][axis].is_f64(), "{key}.{axis}");
         }
     }
     let digest = v["trajectory_digest"].as_str().unwrap();
@@ -55,7 +56,8 @@ fn setpoint_json_reports_settling_per_axis_and_total() {
     for axis in ["x", "y", "z", "total"] {
         assert!(v["metrics"]["settling_s"][axis].is_f64() || v["metrics"]["settling_s"][axis].is_null(), "{axis}");
     }
-    assert!(v["smc_lambda"]["z"].as_f64().unwrap() > 1.79);
+    // λ = β^(q/p) per axis (z: β = 2, p = 13, q = 11); serde_json's parser may miss the last bit.
+    assert!((v["smc_lambda"]["z"].as_f64().unwrap() - 2f64.powf(11.0 / 13.0)).abs() < 1e-12);
     // A run too short to settle reports null, not a number.
     let v = json(&executive(&["sim", "--duration", "1", "--json"]));
     assert!(v["metrics"]["settling_s"]["total"].is_null());
@@ -142,7 +144,13 @@ fn reproduce_prints_both_tables_and_writes_its_report() {
     }
     assert_ne!(v["alternate_boundary"]["boundary"], v["boundary"]);
     assert_eq!(v["smc_lambda_sweep"].as_array().unwrap().len(), 5);
-    assert_eq!(v["paper"]["settling_s"]["ntsmc"][0], 6.2);
+    // The readings table: as configured first (the main tables' runs again), then one change each.
+    let readings = v["readings"].as_array().unwrap();
+    assert_eq!(readings.len(), 4);
+    assert_eq!(readings[0]["reading"], "as configured");
+    assert_eq!(readings[0]["helix_rmse_m"], v["helix"]["ntsmc"]["clean"]["metrics"]["rmse_m"]);
+    assert_eq!(readings[1]["reading"], "attitude.derivative = \"measurement\"");
+    assert_ne!(readings[1]["helix_rmse_m"], readings[0]["helix_rmse_m"]);
     // The JSON on stdout is the same report.
     let j = json(&executive(&["reproduce", "--json"]));
     assert_eq!(j, v);

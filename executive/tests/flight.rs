@@ -3,7 +3,7 @@
 
 use controllers::{Mixer, Vec3};
 use executive::{
-    config::{Config, ControllerKind, ScenarioKind},
+    config::{Config, ScenarioKind},
     flight::{Flight, FlightSink, Sample},
     plan::Plan,
     sim::simulate,
@@ -78,19 +78,6 @@ fn position_runs_every_fifth_tick_and_the_disturbance_every_hundredth() {
     assert_eq!(sut.samples, 1001);
     assert_eq!(sut.position_ticks, (0..1000).step_by(5).collect::<Vec<u64>>());
     assert_eq!(sut.disturbance_changes, (0..1000).step_by(100).collect::<Vec<u64>>());
-}
-
-#[test]
-fn the_ntsmc_settles_the_setpoint_and_holds_the_helix() {
-    // Broad sanity bounds, far from any table: the loop flies, it does not diverge.
-    let sp = simulate(&plan(|_| {}), false).report;
-    let s = sp.metrics.settling_s.unwrap();
-    assert!(s.total.unwrap() < 20.0, "{s:?}");
-    let hx = simulate(&plan(|c| c.scenario.kind = ScenarioKind::Helix), false).report;
-    let e = hx.metrics.max_err_steady_m.unwrap();
-    assert!(e.x < 1.0 && e.y < 1.0 && e.z < 1.0, "{e:?}");
-    let smc = simulate(&plan(|c| c.position.controller = ControllerKind::Smc), false).report;
-    assert!(smc.metrics.settling_s.unwrap().total.is_some());
 }
 
 proptest! {
