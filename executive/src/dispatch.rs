@@ -105,7 +105,9 @@ impl<S: TimingSink + ?Sized> TimingSink for &mut S {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum OverrunPolicy {
-    /// Skip the releases whose time has already passed; resume at the next frame still ahead.
+    /// Skip the frames that can no longer meet a deadline (their earliest deadline has passed);
+    /// a frame whose release has passed but whose deadline has not runs late. Resume at the
+    /// first frame still within its deadline.
     Skip,
     /// Run every release, late, and count it.
     RunLate,
@@ -117,6 +119,8 @@ pub struct DispatchSummary {
     /// Frames run and frames skipped.
     pub frames_run: u64,
     pub frames_skipped: u64,
+    /// Frames run after their release had passed, within their deadline (skip policy).
+    pub frames_run_late: u64,
 }
 
 /// Most tasks one minor frame can hold.
@@ -136,6 +140,8 @@ pub fn dispatch(
     let mut summary = DispatchSummary::default();
     let specs = table.tasks();
     let deadline = |task: TaskId, release_ns: u64| release_ns + u64::from(specs[task].deadline_us) * 1000;
+    // The instant after which no task of `frame` (released at `release_ns`) can meet its deadline.
+    let hopeless_after = |frame: u64, release_ns: u64| table.frame(frame).iter().map(|&t| deadline(t, release_ns)).min().unwrap_or(release_ns);
     let mut records = [ReleaseRecord { task: 0, frame: 0, release: 0, release_ns: 0, start_ns: 0, end_ns: 0, deadline_ns: 0, flags: 0 };
         MAX_TASKS_PER_FRAME];
     let mut frame = 0;
@@ -169,7 +175,7 @@ pub fn dispatch(
             return (summary, stop);
         }
         if overran && policy == OverrunPolicy::Skip {
-            while next < frames && clock.nominal(next).is_some_and(|t| t < now) {
+            while next < frames && clock.nominal(next).is_some_and(|t| hopeless_after(next, t) < now) {
                 let release_ns = clock.nominal(next).unwrap_or(0);
                 for &task in table.frame(next) {
                     let deadline_ns = deadline(task, release_ns);
@@ -188,6 +194,9 @@ pub fn dispatch(
                 }
                 summary.frames_skipped += 1;
                 next += 1;
+            }
+            if next < frames && clock.nominal(next).is_some_and(|t| t < now) {
+                summary.frames_run_late += 1;
             }
         }
         frame = next;
@@ -273,15 +282,34 @@ mod tests {
         let mut releases = [0; 2];
         let (summary, stop) = dispatch(&t, 10, OverrunPolicy::Skip, &mut clock, &mut tasks, &mut records, &mut releases);
         assert_eq!(stop, None);
-        // Frame 3 ran until 5.501 ms: frames 4 and 5 are past, frame 6 is next.
+        // Frame 3 ran until 5.501 ms: frame 4 (deadline 4.5 ms) can meet no deadline, nor can
+        // frame 5 (5.5 ms, by 1 µs); frame 6 is next, on time.
         let frames: Vec<u64> = tasks.ran.iter().map(|r| r.0).collect();
         assert_eq!(frames, [0, 0, 1, 2, 3, 6, 7, 8, 9]);
-        assert_eq!(summary, DispatchSummary { frames_run: 8, frames_skipped: 2 });
+        assert_eq!(summary, DispatchSummary { frames_run: 8, frames_skipped: 2, frames_run_late: 0 });
         let skipped: Vec<(u64, TaskId)> = records.0.iter().filter(|r| r.flags & flags::SKIPPED != 0).map(|r| (r.frame, r.task)).collect();
         assert_eq!(skipped, [(4, 0), (5, 1), (5, 0)]);
         let frame3 = records.0.iter().find(|r| r.frame == 3).unwrap();
         assert_eq!(frame3.flags, flags::DEADLINE_MISS | flags::OVERRUN);
         assert_eq!(releases, [10, 2], "skipped releases still count as releases");
+    }
+
+    #[test]
+    fn skip_policy_runs_late_a_frame_whose_deadline_is_still_ahead() {
+        let t = table();
+        // Frame 3 ends at 4.3 ms (1 µs + 1.299 ms extra after its 3 ms release): frame 4's
+        // release (4 ms) has passed, its deadline (4.5 ms) has not. It runs late, at 4.3 ms.
+        let (mut clock, mut tasks) = setup(Some((3, 1_299_000)));
+        let mut records = Records::default();
+        let mut releases = [0; 2];
+        let (summary, _) = dispatch(&t, 10, OverrunPolicy::Skip, &mut clock, &mut tasks, &mut records, &mut releases);
+        let frames: Vec<u64> = tasks.ran.iter().map(|r| r.0).collect();
+        assert_eq!(frames, [0, 0, 1, 2, 3, 4, 5, 5, 6, 7, 8, 9]);
+        assert_eq!(summary, DispatchSummary { frames_run: 10, frames_skipped: 0, frames_run_late: 1 });
+        let f4 = records.0.iter().find(|r| r.frame == 4).unwrap();
+        assert_eq!((f4.release_ns, f4.start_ns, f4.flags), (4_000_000, 4_300_000, 0), "late but within its deadline: not a miss");
+        let f3 = records.0.iter().find(|r| r.frame == 3).unwrap();
+        assert_eq!(f3.flags, flags::DEADLINE_MISS | flags::OVERRUN);
     }
 
     #[test]

@@ -51,8 +51,10 @@ pub struct Timing {
     pub stale_inputs: u64,
     /// Samples the executive could not send.
     pub send_failures: u64,
-    /// Frames skipped by the overrun policy.
+    /// Frames skipped by the overrun policy (no deadline could be met), and frames it ran late
+    /// (released after their time, within their deadline).
     pub frames_skipped: u64,
+    pub frames_run_late: u64,
 }
 
 /// A real-time setting and whether it was granted.
@@ -244,6 +246,7 @@ impl RunReport {
                 stale_inputs: d.monitor.stale_inputs,
                 send_failures: d.monitor.send_failures,
                 frames_skipped: d.summary.frames_skipped,
+                frames_run_late: d.summary.frames_run_late,
             },
             system: System { kernel, preempt_rt, cpus: bus::rt::available_cpus(), processes, settings },
             wall_s,
@@ -335,8 +338,12 @@ pub fn summary(r: &RunReport) -> String {
     let _ = writeln!(out, "  latency across processes (from the plant publishing state k):");
     dist_row(&mut out, "→ command k sent", &r.timing.state_to_command_us);
     dist_row(&mut out, "→ plant takes it", &r.timing.sensor_to_actuator_us);
-    if r.timing.stale_inputs > 0 || r.timing.send_failures > 0 {
-        let _ = writeln!(out, "  stale inputs {} | send failures {}", r.timing.stale_inputs, r.timing.send_failures);
+    if r.timing.stale_inputs > 0 || r.timing.send_failures > 0 || r.timing.frames_run_late > 0 {
+        let _ = writeln!(
+            out,
+            "  stale inputs {} | send failures {} | frames run late within their deadline {}",
+            r.timing.stale_inputs, r.timing.send_failures, r.timing.frames_run_late
+        );
     }
     let s = &r.system;
     let _ = writeln!(out, "  kernel {} ({}) | {} CPUs", s.kernel, if s.preempt_rt { "PREEMPT_RT" } else { "not PREEMPT_RT" }, s.cpus);
