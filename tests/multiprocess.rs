@@ -160,6 +160,41 @@ fn sigint_stops_everything_and_still_writes_the_report() {
 }
 
 #[test]
+fn a_real_time_run_whose_commands_all_come_in_time_flies_sims_trajectory_bit_for_bit() {
+    let _machine = exclusive();
+    // Sensor release and scheduled actuation (the defaults) with the disturbance on: a run that
+    // kept every command and disturbance sample in time flies what `sim` flies. This VM makes a
+    // command late now and then (a stall of over 200 µs); such a run must say from which cycle
+    // it left the model. Up to 20 short runs, until one is clean (about half are, here).
+    let args = ["--scenario", "helix", "--disturbance", "--duration", "0.5"];
+    let model = sim(&args)["trajectory_digest"].clone();
+    let mut diverged = Vec::new();
+    for attempt in 0..20 {
+        let mut all = vec!["run", "--json", "--run"];
+        let name = run_name(&format!("det{attempt}"));
+        all.push(&name);
+        all.extend_from_slice(&args);
+        let out = executive(&all);
+        assert!(out.status.success(), "exit {:?}: {}", out.status.code(), stderr(&out));
+        let r = json(&out);
+        let a = &r["actuation"];
+        assert_eq!((a["actuation"].as_str(), a["delay_us"].as_u64(), r["timing"]["release"].as_str()), (Some("scheduled"), Some(200), Some("sensor")));
+        let late = a["late_commands"].as_u64().unwrap() + a["late_disturbances"].as_u64().unwrap();
+        if late == 0 {
+            assert_eq!(a["diverged_at_cycle"], serde_json::Value::Null);
+            assert_eq!(r["trajectory_digest"], model, "no input late, yet not sim's flight: {a}");
+            eprintln!("clean on attempt {attempt}; the late ones diverged at cycles {diverged:?}");
+            return;
+        }
+        let cycle = a["diverged_at_cycle"].as_u64().unwrap_or_else(|| panic!("{late} late inputs and no divergence cycle: {a}"));
+        assert!(cycle < 500, "{a}");
+        assert_ne!(r["trajectory_digest"], model, "a held command changes the flight: {a}");
+        diverged.push(cycle);
+    }
+    panic!("20 runs of 0.5 s, each with a late command (diverged at cycles {diverged:?})");
+}
+
+#[test]
 fn participants_started_by_hand_join_an_attached_run() {
     let _machine = exclusive();
     let run = run_name("attach");

@@ -18,9 +18,18 @@ pub struct PlantStateMsg {
     pub published_ns: u64,
     /// Cycle id of the rotor command applied over the step that led here ([`NO_CYCLE`] if none).
     pub applied_command_cycle: u64,
-    /// Sensor-to-actuator latency of that command: from the plant publishing the state the
-    /// command was computed from to the plant taking the command (0 if none).
+    /// Sensor-to-actuator latency of that command (0 if none). Scheduled actuation: from the
+    /// instant of the state it was computed from to its actuation instant (the configured
+    /// delay). Latest: from the plant publishing that state to the plant taking the command.
     pub applied_command_latency_ns: u64,
+    /// Scheduled actuation: how long before its actuation instant that command was sent.
+    pub applied_command_slack_ns: u64,
+    /// Scheduled actuation in real time: commands and disturbance samples that missed their
+    /// instant so far (the previous one held), and the first cycle that did ([`NO_CYCLE`]: none),
+    /// from which the run no longer flies what `sim` flies.
+    pub late_commands: u64,
+    pub late_disturbances: u64,
+    pub diverged_at_cycle: u64,
     /// The plant's ESCs so far: ticks with the rotors cut for a missing command, and non-finite
     /// commands refused (see `plant::Esc`).
     pub esc_timed_out_ticks: u64,
@@ -218,6 +227,10 @@ pub struct RunSpecMsg {
     /// the rotors to zero, as an ESC does when its signal stops.
     pub command_timeout_ticks: u32,
     pub _pad: u32,
+    /// Scheduled actuation: command k takes effect this long after tick k (s, the executive's
+    /// own value, so both sides integrate the same sub-steps bit for bit). 0: latest (the newest
+    /// command, at once in lockstep, at the next tick in real time).
+    pub actuation_delay_s: f64,
 }
 
 /// The reference the position task flew at one of its releases (NED).
@@ -369,7 +382,7 @@ mod tests {
     #[test]
     fn payload_sizes_are_what_the_layout_says() {
         // No implicit padding: the size is the sum of the fields.
-        assert_eq!(size_of::<PlantStateMsg>(), 7 * 8 + 17 * 8);
+        assert_eq!(size_of::<PlantStateMsg>(), 11 * 8 + 17 * 8);
         assert_eq!(size_of::<DisturbanceMsg>(), 3 * 8 + 3 * 8);
         assert_eq!(size_of::<AttitudeSetpointMsg>(), 3 * 8 + 4 * 8 + 6 * 8);
         assert_eq!(size_of::<RotorCommandMsg>(), 4 * 8 + 4 * 8 + 8);

@@ -221,6 +221,13 @@ pub fn send<T: Debug + Copy + ZeroCopySend>(publisher: &Pub<T>, value: T) -> boo
     publisher.send_copy(value).is_ok()
 }
 
+/// Connects `port` to every counterpart that exists now (mapping their shared memory), which
+/// its first send or receive would otherwise do, mid-cycle: measured at about 0.3 ms for the
+/// first frame of a run. Call it once every participant has joined, before the cycle.
+pub fn connect(port: &impl iceoryx2::port::update_connections::UpdateConnections) {
+    let _ = port.update_connections();
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -66,11 +66,57 @@ impl Default for VehicleConfig {
 pub struct PlantConfig {
     /// Longest internal RK4 step (s); must divide the attitude period.
     pub integration_step_s: f64,
+    pub actuation: ActuationKind,
+    /// `scheduled`: the command computed from the state of tick k takes effect this long after
+    /// tick k (µs), in every mode; below the attitude period.
+    pub actuation_delay_us: u32,
 }
 
 impl Default for PlantConfig {
     fn default() -> Self {
-        Self { integration_step_s: 0.001 }
+        Self { integration_step_s: 0.001, actuation: ActuationKind::Scheduled, actuation_delay_us: 200 }
+    }
+}
+
+/// When the plant applies a rotor command (`plant.actuation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActuationKind {
+    /// Command k at tick k + `actuation_delay_us`, in every mode: a real-time run whose commands
+    /// all come in time flies exactly what `sim` and lockstep fly. A command that misses its
+    /// instant is not applied (the previous one holds) and counted.
+    Scheduled,
+    /// The newest command at each tick: at once over the tick in `sim` and lockstep, one tick
+    /// late in real time (the behaviour before `scheduled`).
+    Latest,
+}
+
+impl ActuationKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Scheduled => "scheduled",
+            Self::Latest => "latest",
+        }
+    }
+}
+
+/// What releases a real-time frame (`schedule.release`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReleaseKind {
+    /// The clock: frame k at the plant's tick k + `realtime.release_offset_us`.
+    Time,
+    /// The plant's state k arriving (looked for from `realtime.sensor_margin_us` before tick k,
+    /// for up to `realtime.sensor_window_us` after it).
+    Sensor,
+}
+
+impl ReleaseKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Time => "time",
+            Self::Sensor => "sensor",
+        }
     }
 }
 
@@ -85,11 +131,13 @@ pub struct ScheduleConfig {
     /// next tick, one period after the state it was computed from.
     pub attitude_deadline_us: u32,
     pub position_deadline_us: u32,
+    /// Real time: what releases a frame.
+    pub release: ReleaseKind,
 }
 
 impl Default for ScheduleConfig {
     fn default() -> Self {
-        Self { attitude_period_us: 1000, position_period_us: 5000, attitude_deadline_us: 500, position_deadline_us: 500 }
+        Self { attitude_period_us: 1000, position_period_us: 5000, attitude_deadline_us: 500, position_deadline_us: 500, release: ReleaseKind::Sensor }
     }
 }
 
@@ -111,9 +159,13 @@ pub struct RealtimeConfig {
     pub cpu_dma_latency: bool,
     /// Finish each sleep with a spin of this many µs (0: sleep only).
     pub spin_us: u32,
-    /// The executive's frames start this long after the plant's ticks (µs), so each frame finds
-    /// the state of its own cycle.
+    /// Time release: the executive's frames start this long after the plant's ticks (µs), so
+    /// each frame finds the state of its own cycle.
     pub release_offset_us: u32,
+    /// Sensor release: the dispatcher sleeps until this long before the state is due, then
+    /// polls for it, spinning (µs); a state not there this long after it was due is a miss.
+    pub sensor_margin_us: u32,
+    pub sensor_window_us: u32,
     pub overrun_policy: crate::dispatch::OverrunPolicy,
     /// Real time: a plant that publishes nothing new for this long is declared lost (ms). A dead
     /// plant is noticed sooner, by the supervisor; this catches one that hangs. It is well above
@@ -132,6 +184,8 @@ impl Default for RealtimeConfig {
             cpu_dma_latency: true,
             spin_us: 0,
             release_offset_us: 500,
+            sensor_margin_us: 50,
+            sensor_window_us: 500,
             overrun_policy: crate::dispatch::OverrunPolicy::Skip,
             plant_silence_ms: 250,
         }

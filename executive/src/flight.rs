@@ -9,7 +9,9 @@
 //!    fresh setpoint);
 //! 4. run the attitude task and the mixer;
 //! 5. report the tick to the sink;
-//! 6. integrate the plant over `dt` with the rotor command and the disturbance held.
+//! 6. integrate the plant over `dt` with the disturbance held and the rotor command taking
+//!    effect `actuation_delay_s` into the tick (the previous one holds until then; 0 with
+//!    `plant.actuation = "latest"`).
 //!
 //! After the last tick the sink sees the final state. No wall clock enters; nothing allocates.
 
@@ -141,6 +143,10 @@ pub struct Flight {
     plant: Quadrotor,
     disturbance: Option<DisturbanceModel>,
     held_disturbance: Vec3,
+    /// The command in force at the start of the tick (the previous tick's), until the actuation
+    /// delay has passed; the plant's ESCs start at hover, as the plant process's do.
+    applied: [f64; 4],
+    actuation_delay_s: f64,
     tick: u64,
     ticks: u64,
     dt: f64,
@@ -158,6 +164,8 @@ impl Flight {
             plant: Quadrotor::new(plan.airframe, start, plan.integration_step_s),
             disturbance: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
             held_disturbance: Vec3::zeros(),
+            applied: [plan.airframe.hover_rotor_speed(); 4],
+            actuation_delay_s: plan.actuation_delay_s,
             tick: 0,
             ticks: plan.scenario.ticks,
             dt: plan.tick_s,
@@ -207,7 +215,8 @@ impl Flight {
             failsafe: None,
         };
         sink.record(&Sample { tick: n, t, state: &state, reference: &reference, control: Some(&control) });
-        self.plant.step(&mix.rotor_speeds, &self.held_disturbance, self.dt);
+        self.plant.step_switching(&self.applied, &mix.rotor_speeds, &self.held_disturbance, self.actuation_delay_s, self.dt);
+        self.applied = mix.rotor_speeds;
         self.tick += 1;
         if self.is_done() {
             let reference = self.position.reference_at(self.tick);

@@ -3,7 +3,7 @@
 //!
 //! An error names the key (dotted, as in the file) and the offending value.
 
-use crate::config::{BoundaryKind, Config, ControllerKind, NtsmcAxisConfig, ScenarioKind};
+use crate::config::{ActuationKind, BoundaryKind, Config, ControllerKind, NtsmcAxisConfig, ReleaseKind, ScenarioKind};
 use controllers::{
     AttitudeController, AxisGains, Extraction, Mixer, NtsmcAxis, PositionController, PositionLaw, Reference, SmcAxis,
 };
@@ -73,6 +73,9 @@ pub struct Plan {
     pub schedule: ScheduleTable,
     /// The failsafe's limits in attitude cycles.
     pub failsafe: FailsafeLimits,
+    /// How far into each tick the command computed at its start takes effect (s): the actuation
+    /// delay with `plant.actuation = "scheduled"`, 0 with `"latest"` (in `sim` and lockstep).
+    pub actuation_delay_s: f64,
 }
 
 fn positive(key: &str, v: f64) -> Result<f64, ConfigError> {
@@ -293,6 +296,33 @@ impl Plan {
         if r.release_offset_us >= s.attitude_period_us {
             return Err(invalid("realtime.release_offset_us", r.release_offset_us, "must be less than the attitude period"));
         }
+        let p = &config.plant;
+        let actuation_delay_s = match p.actuation {
+            ActuationKind::Latest => 0.0,
+            ActuationKind::Scheduled => {
+                let d = p.actuation_delay_us;
+                if d == 0 || d >= s.attitude_period_us {
+                    return Err(invalid(
+                        "plant.actuation_delay_us",
+                        d,
+                        "must be positive and less than the attitude period with plant.actuation = \"scheduled\" (\"latest\" is the undelayed model)",
+                    ));
+                }
+                if s.release == ReleaseKind::Time && r.release_offset_us >= d {
+                    return Err(invalid(
+                        "realtime.release_offset_us",
+                        r.release_offset_us,
+                        format!("must be less than plant.actuation_delay_us ({d}) with a time release and scheduled actuation, or every command misses its instant"),
+                    ));
+                }
+                f64::from(d) * 1e-6
+            }
+        };
+        for (key, v) in [("realtime.sensor_margin_us", r.sensor_margin_us), ("realtime.sensor_window_us", r.sensor_window_us)] {
+            if v >= s.attitude_period_us {
+                return Err(invalid(key, v, "must be less than the attitude period"));
+            }
+        }
         if r.spin_us >= s.attitude_period_us {
             return Err(invalid("realtime.spin_us", r.spin_us, "must be less than the attitude period"));
         }
@@ -376,6 +406,7 @@ impl Plan {
             smc_lambda,
             schedule,
             failsafe,
+            actuation_delay_s,
             config,
         })
     }

@@ -6,7 +6,7 @@
 //! tuned towards them.
 
 use crate::{
-    config::{BoundaryKind, Config, ControllerKind, DerivativeKind, ScenarioKind},
+    config::{ActuationKind, BoundaryKind, Config, ControllerKind, DerivativeKind, ScenarioKind},
     plan::{ConfigError, Plan},
     plots::{Labelled, write_run_plots},
     sim::{Settling, SimOutcome, SimReport, Xyz, simulate},
@@ -138,8 +138,8 @@ fn reports(t: &Traces) -> (ByController<SimReport>, ByController<CleanDisturbed<
 }
 
 /// The readings the paper leaves open that an independent implementation took the other way,
-/// each applied alone to `base`: the rate PID's derivative, the integrator's clamp, and a thrust
-/// limit of 95 % of what the rotors can give.
+/// each applied alone to `base`: the rate PID's derivative, the integrator's clamp, a thrust
+/// limit of 95 % of what the rotors can give; and this project's own, the actuation delay.
 fn reading_variants(base: &Config) -> Vec<(String, Config)> {
     let mut out = vec![("as configured".to_owned(), base.clone())];
     let mut c = base.clone();
@@ -155,6 +155,12 @@ fn reading_variants(base: &Config) -> Vec<(String, Config)> {
     let v = &base.vehicle;
     c.position.thrust_max = 0.95 * 4.0 * v.thrust_coeff * v.rotor_speed_max * v.rotor_speed_max;
     out.push((format!("position.thrust_max = {:.2} N (95 % of 4 k_T Ω_max²)", c.position.thrust_max), c));
+    let mut c = base.clone();
+    c.plant.actuation = match base.plant.actuation {
+        ActuationKind::Scheduled => ActuationKind::Latest,
+        ActuationKind::Latest => ActuationKind::Scheduled,
+    };
+    out.push((format!("plant.actuation = \"{}\"", c.plant.actuation.name()), c));
     out
 }
 

@@ -146,7 +146,7 @@ fn reproduce_prints_both_tables_and_writes_its_report() {
     assert_eq!(v["smc_lambda_sweep"].as_array().unwrap().len(), 5);
     // The readings table: as configured first (the main tables' runs again), then one change each.
     let readings = v["readings"].as_array().unwrap();
-    assert_eq!(readings.len(), 4);
+    assert_eq!(readings.len(), 5);
     assert_eq!(readings[0]["reading"], "as configured");
     assert_eq!(readings[0]["helix_rmse_m"], v["helix"]["ntsmc"]["clean"]["metrics"]["rmse_m"]);
     assert_eq!(readings[1]["reading"], "attitude.derivative = \"measurement\"");

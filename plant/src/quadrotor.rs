@@ -1,4 +1,5 @@
-//! The plant: fixed-step RK4 over the dynamics, with rotor commands held over each step.
+//! The plant: fixed-step RK4 over the dynamics, with rotor commands held over each step (or
+//! switching once within it, for an actuation delay).
 
 use crate::{
     Airframe, PlantState, Vec3, Vec4,
@@ -42,6 +43,16 @@ impl Quadrotor {
         }
     }
 
+    /// One tick of `dt` over which the command changes at `switch_s` into it: `before` until
+    /// then, `after` for the rest (an actuation delay). `switch_s = 0` is exactly
+    /// `step(after, disturbance, dt)`.
+    pub fn step_switching(&mut self, before: &[f64; 4], after: &[f64; 4], disturbance: &Vec3, switch_s: f64, dt: f64) {
+        if switch_s > 0.0 {
+            self.step(before, disturbance, switch_s);
+        }
+        self.step(after, disturbance, dt - switch_s);
+    }
+
     fn rk4(&mut self, command: &Vec4, disturbance: &Vec3, h: f64) {
         let a = &self.airframe;
         let s = &self.state;
@@ -83,6 +94,22 @@ mod tests {
         for _ in 0..(seconds / DT).round() as u64 {
             plant.step(&command, &Vec3::zeros(), DT);
         }
+    }
+
+    #[test]
+    fn a_switching_step_is_the_two_steps_and_without_a_delay_the_plain_one() {
+        let a = Airframe::default();
+        let start = PlantState::hovering_at(Vec3::zeros(), &a);
+        let (before, after, wind) = ([500.0; 4], [600.0, 580.0, 600.0, 620.0], Vec3::new(0.1, -0.2, 0.05));
+        let (mut split, mut by_hand, mut plain, mut no_delay) = (Quadrotor::new(a, start, DT), Quadrotor::new(a, start, DT), Quadrotor::new(a, start, DT), Quadrotor::new(a, start, DT));
+        split.step_switching(&before, &after, &wind, 2e-4, DT);
+        by_hand.step(&before, &wind, 2e-4);
+        by_hand.step(&after, &wind, DT - 2e-4);
+        assert_eq!(split.state(), by_hand.state());
+        no_delay.step_switching(&before, &after, &wind, 0.0, DT);
+        plain.step(&after, &wind, DT);
+        assert_eq!(no_delay.state(), plain.state(), "bit for bit");
+        assert_ne!(split.state(), plain.state());
     }
 
     #[test]

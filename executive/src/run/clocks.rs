@@ -1,8 +1,10 @@
-//! The two clocks of a multi-process run.
+//! The three clocks of a multi-process run.
 //!
-//! * [`RealtimeClock`]: frame n is released at `epoch + n·minor + offset` on CLOCK_MONOTONIC,
-//!   reached with an absolute `clock_nanosleep` (optionally finished by a short spin). The
-//!   iceoryx2 WaitSet is not used as the clock: it rounds timeouts to milliseconds.
+//! * [`RealtimeClock`] (time release): frame n is released at `epoch + n·minor + offset` on
+//!   CLOCK_MONOTONIC, reached with an absolute `clock_nanosleep` (optionally finished by a short
+//!   spin). The iceoryx2 WaitSet is not used as the clock: it rounds timeouts to milliseconds.
+//! * [`SensorClock`] (sensor release): frame n is released by the plant's state n arriving,
+//!   found by a sleep to just before it is due and a bounded spin.
 //! * [`LockstepClock`]: virtual time. The executive releases the plant and the disturbance
 //!   generator for cycle n and waits, bounded, for their samples; no wall-clock time enters the
 //!   flight. A disturbance generator that misses its hand-off is declared lost at that cycle
@@ -14,7 +16,7 @@ use super::tasks::DisturbanceLoss;
 use crate::dispatch::{Clock, LostReason, Stop};
 use bus::msg::{ControlMsg, DisturbanceMsg, PlantStateMsg, Role};
 use bus::port::{Pub, Sub, send};
-use bus::time::{now_ns, wait_until_ns};
+use bus::time::{now_ns, sleep_until_ns, wait_until_ns};
 use bus::wait::Backoff;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::ipc;
@@ -42,6 +44,59 @@ impl Clock for RealtimeClock {
     #[inline]
     fn nominal(&self, frame: u64) -> Option<u64> {
         Some(self.epoch_ns + frame * self.minor_ns + self.offset_ns)
+    }
+
+    #[inline]
+    fn now(&self) -> u64 {
+        now_ns()
+    }
+}
+
+/// Sensor-triggered release: frame k is released by the plant's state k arriving. The clock
+/// sleeps until `margin_ns` before tick k, then polls, spinning, until the state comes or
+/// `window_ns` after tick k has passed (a miss, released at tick k). The release instant is the
+/// state's stamp, so deadlines count from it.
+#[derive(Debug)]
+pub struct SensorClock {
+    pub states: Sub<PlantStateMsg>,
+    pub epoch_ns: u64,
+    pub minor_ns: u64,
+    pub margin_ns: u64,
+    pub window_ns: u64,
+    pub flags: Arc<RunFlags>,
+    /// Time spent spinning so far (ns), and the frames whose state did not come in its window.
+    pub spun_ns: u64,
+    pub missed: u64,
+}
+
+impl Clock for SensorClock {
+    #[inline]
+    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+        let due = self.epoch_ns + frame * self.minor_ns;
+        sleep_until_ns(due.saturating_sub(self.margin_ns));
+        let spin_from = now_ns();
+        let give_up = due + self.window_ns;
+        let released = 'poll: loop {
+            while let Ok(Some(state)) = self.states.receive() {
+                // An older state is one a skipped frame left behind.
+                if state.cycle >= frame {
+                    break 'poll state.published_ns;
+                }
+            }
+            if now_ns() >= give_up {
+                self.missed += 1;
+                break due;
+            }
+            std::hint::spin_loop();
+        };
+        self.spun_ns += now_ns() - spin_from;
+        self.flags.check(frame)?;
+        Ok(released)
+    }
+
+    #[inline]
+    fn nominal(&self, frame: u64) -> Option<u64> {
+        Some(self.epoch_ns + frame * self.minor_ns)
     }
 
     #[inline]

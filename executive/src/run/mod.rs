@@ -19,6 +19,7 @@ use crate::dispatch::{Clock, DispatchSummary, Stop, TimingSink, dispatch};
 use crate::failsafe::{Cause, Failsafe};
 use crate::telemetry_out::TimingPublisher;
 use crate::flight::FlightSink;
+use crate::config::ReleaseKind;
 use crate::plan::Plan;
 use crate::sinks::{FlightMetrics, Trace, TrajectoryDigest};
 use crate::timing::TimingStats;
@@ -28,7 +29,7 @@ use bus::rt::{self, Grant};
 use bus::time::now_ns;
 use bus::wait::Backoff;
 use bus::{Bus, RunId, TELEMETRY_ROLE, Topic};
-use clocks::{LockstepClock, RealtimeClock};
+use clocks::{LockstepClock, RealtimeClock, SensorClock};
 use flags::RunFlags;
 use participants::Losses;
 use std::sync::Arc;
@@ -96,6 +97,8 @@ pub struct DispatchOutcome {
     pub wall_ns: u64,
     /// Real time: the CLOCK_MONOTONIC instant of cycle 0 (ns).
     pub epoch_ns: Option<u64>,
+    /// Sensor release: what finding the states cost.
+    pub sensor: Option<SensorRelease>,
     pub cycle_allocations: Option<CycleAllocations>,
     /// Run events published so far (their sequence numbers are 0..this).
     pub events_sent: u64,
@@ -104,6 +107,14 @@ pub struct DispatchOutcome {
     /// The failsafe at the end of the run, and the faults injected.
     pub failsafe: Failsafe,
     pub faults: Vec<faults::Fault>,
+}
+
+/// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
+/// whose state did not come within its window.
+#[derive(Debug, Clone, Copy)]
+pub struct SensorRelease {
+    pub spun_ns: u64,
+    pub missed: u64,
 }
 
 /// The result of a run, for the report.
@@ -169,6 +180,7 @@ fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
         executive_silence_ms: plan.config.failsafe.executive_silence_ms,
         command_timeout_ticks: (plan.config.failsafe.command_timeout_ms * 1000).div_ceil(plan.config.schedule.attitude_period_us),
         _pad: 0,
+        actuation_delay_s: plan.actuation_delay_s,
     }
 }
 
@@ -266,6 +278,10 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         plan.schedule.tasks().len(),
     );
     let joined = await_participants(&bus, run_spec(&plan, mode), &flags, join_timeout).inspect_err(|_| stop_participants(&control))?;
+    ports.connect();
+    bus::port::connect(&clock_states);
+    bus::port::connect(&clock_disturbances);
+    bus::port::connect(&control);
     let mut event_seq = 0;
     let mut event = |kind, role, text: &str| {
         send(&events, RunEventMsg::new(event_seq, kind, role, text));
@@ -311,7 +327,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let started = now_ns();
     let allocations_before = cycle_allocations();
 
-    let mut epoch = None;
+    let (mut epoch, mut sensor) = (None, None);
     let (summary, stop) = match mode {
         Mode::Lockstep => {
             let mut clock = LockstepClock {
@@ -334,14 +350,35 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             let epoch_ns = now_ns() + 50_000_000;
             send(&control, ControlMsg::start(epoch_ns));
             epoch = Some(epoch_ns);
-            let mut clock = RealtimeClock {
-                epoch_ns,
-                minor_ns: u64::from(plan.schedule.minor_us()) * 1000,
-                offset_ns: u64::from(r.release_offset_us) * 1000,
-                spin_ns: u64::from(r.spin_us) * 1000,
-                flags: flags.clone(),
+            let minor_ns = u64::from(plan.schedule.minor_us()) * 1000;
+            let timing_sinks = &mut (&mut timing, (&mut publisher, misses));
+            let outcome = match plan.config.schedule.release {
+                ReleaseKind::Time => {
+                    let mut clock = RealtimeClock {
+                        epoch_ns,
+                        minor_ns,
+                        offset_ns: u64::from(r.release_offset_us) * 1000,
+                        spin_ns: u64::from(r.spin_us) * 1000,
+                        flags: flags.clone(),
+                    };
+                    run_cycle(&plan, &mut clock, &mut tasks, timing_sinks, &mut releases, ticks)
+                }
+                ReleaseKind::Sensor => {
+                    let mut clock = SensorClock {
+                        states: clock_states,
+                        epoch_ns,
+                        minor_ns,
+                        margin_ns: u64::from(r.sensor_margin_us) * 1000,
+                        window_ns: u64::from(r.sensor_window_us) * 1000,
+                        flags: flags.clone(),
+                        spun_ns: 0,
+                        missed: 0,
+                    };
+                    let outcome = run_cycle(&plan, &mut clock, &mut tasks, timing_sinks, &mut releases, ticks);
+                    sensor = Some(SensorRelease { spun_ns: clock.spun_ns, missed: clock.missed });
+                    outcome
+                }
             };
-            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, misses)), &mut releases, ticks);
             tasks.end_faults();
             stop_participants(&control);
             outcome
@@ -384,6 +421,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         mlocked,
         wall_ns,
         epoch_ns: epoch,
+        sensor,
         cycle_allocations,
         events_sent,
         telemetry_send_failures: publisher.send_failures,

@@ -55,6 +55,28 @@ pub struct Timing {
     /// (released after their time, within their deadline).
     pub frames_skipped: u64,
     pub frames_run_late: u64,
+    /// Real time: what released the frames, "time" or "sensor" (`null` in lockstep).
+    pub release: Option<&'static str>,
+    /// Sensor release: time the dispatcher spent spinning for the states, per second of run (ms),
+    /// and the frames whose state did not come within `realtime.sensor_window_us`.
+    pub sensor_spin_ms_per_s: Option<f64>,
+    pub sensor_misses: Option<u64>,
+}
+
+/// When the plant applied the commands (`plant.actuation`), and whether the run kept to it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Actuation {
+    pub actuation: &'static str,
+    /// Scheduled: command k takes effect this long after tick k (µs).
+    pub delay_us: Option<u32>,
+    /// How long before its actuation instant each applied command was sent (real time).
+    pub command_slack_us: Option<Distribution>,
+    /// Inputs that missed their instant (the previous one held), and the first cycle one did:
+    /// from there on the run no longer flies what `sim` flies (`null`: it flew it throughout).
+    pub late_commands: u64,
+    pub late_disturbances: u64,
+    pub diverged_at_cycle: Option<u64>,
+    pub diverged_at_s: Option<f64>,
 }
 
 /// A real-time setting and whether it was granted.
@@ -171,6 +193,7 @@ pub struct RunReport {
     pub flown_s: f64,
     pub aborted: Option<Aborted>,
     pub failsafe: FailsafeReport,
+    pub actuation: Actuation,
     pub timing: Timing,
     pub system: System,
     /// Wall-clock time of the cycle (s) and its speed relative to real time.
@@ -238,6 +261,15 @@ impl RunReport {
             flown_s,
             aborted,
             failsafe: FailsafeReport::of(plan, o),
+            actuation: Actuation {
+                actuation: plan.config.plant.actuation.name(),
+                delay_us: (plan.actuation_delay_s > 0.0).then_some(plan.config.plant.actuation_delay_us),
+                command_slack_us: d.monitor.command_slack.distribution(),
+                late_commands: d.monitor.late_commands,
+                late_disturbances: d.monitor.late_disturbances,
+                diverged_at_cycle: d.monitor.diverged_at_cycle,
+                diverged_at_s: d.monitor.diverged_at_cycle.map(|c| c as f64 * plan.tick_s),
+            },
             timing: Timing {
                 attitude: TaskTiming::of(&t[crate::plan::ATTITUDE_TASK]),
                 position: TaskTiming::of(&t[crate::plan::POSITION_TASK]),
@@ -247,6 +279,9 @@ impl RunReport {
                 send_failures: d.monitor.send_failures,
                 frames_skipped: d.summary.frames_skipped,
                 frames_run_late: d.summary.frames_run_late,
+                release: (o.mode == Mode::Realtime).then(|| plan.config.schedule.release.name()),
+                sensor_spin_ms_per_s: d.sensor.map(|s| if wall_s > 0.0 { s.spun_ns as f64 * 1e-6 / wall_s } else { 0.0 }),
+                sensor_misses: d.sensor.map(|s| s.missed),
             },
             system: System { kernel, preempt_rt, cpus: bus::rt::available_cpus(), processes, settings },
             wall_s,
@@ -338,6 +373,24 @@ pub fn summary(r: &RunReport) -> String {
     let _ = writeln!(out, "  latency across processes (from the plant publishing state k):");
     dist_row(&mut out, "→ command k sent", &r.timing.state_to_command_us);
     dist_row(&mut out, "→ plant takes it", &r.timing.sensor_to_actuator_us);
+    let a = &r.actuation;
+    if let Some(delay) = a.delay_us {
+        dist_row(&mut out, "command slack", &a.command_slack_us);
+        let flew = match (a.diverged_at_cycle, a.diverged_at_s) {
+            (Some(c), Some(t)) => format!("diverged from the model at cycle {c} (t = {t:.3} s)"),
+            _ => "flew the model throughout".to_owned(),
+        };
+        let _ = writeln!(
+            out,
+            "  actuation scheduled {delay} µs after each state | late commands {}, late disturbance samples {}: {flew}",
+            a.late_commands, a.late_disturbances
+        );
+    } else {
+        let _ = writeln!(out, "  actuation: latest (the newest command at each tick)");
+    }
+    if let (Some(spin), Some(missed)) = (r.timing.sensor_spin_ms_per_s, r.timing.sensor_misses) {
+        let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
+    }
     if r.timing.stale_inputs > 0 || r.timing.send_failures > 0 || r.timing.frames_run_late > 0 {
         let _ = writeln!(
             out,

@@ -55,6 +55,21 @@ pub struct TaskPorts {
     pub monitor_disturbance: Sub<DisturbanceMsg>,
 }
 
+impl TaskPorts {
+    /// Connects every port to the participants' (see [`bus::port::connect`]).
+    pub fn connect(&self) {
+        use bus::port::connect;
+        connect(&self.position_state);
+        connect(&self.setpoint_out);
+        connect(&self.reference_out);
+        connect(&self.attitude_state);
+        connect(&self.setpoint_in);
+        connect(&self.command_out);
+        connect(&self.monitor_state);
+        connect(&self.monitor_disturbance);
+    }
+}
+
 /// Counters the monitor keeps.
 #[derive(Debug, Clone, Default)]
 pub struct MonitorStats {
@@ -81,6 +96,13 @@ pub struct MonitorStats {
     pub esc_non_finite_commands: u64,
     /// The cycle the disturbance generator was declared lost at, and how it was found.
     pub disturbance_lost: Option<(u64, LostReason)>,
+    /// Scheduled actuation, from the plant's newest state: how long before its actuation
+    /// instant each applied command was sent; inputs that missed their instant, and the first
+    /// cycle one did (from which the run no longer flies what `sim` flies).
+    pub command_slack: LatencyHistogram,
+    pub late_commands: u64,
+    pub late_disturbances: u64,
+    pub diverged_at_cycle: Option<u64>,
 }
 
 /// Misses and on-time releases since the attitude task last looked, from the timing sink to
@@ -166,7 +188,9 @@ pub struct ExecutiveTasks<S: FlightSink> {
     attitude_input: Option<PlantStateMsg>,
     last_position: Option<(u64, PositionOutput)>,
     last_command: Option<SentCommand>,
-    disturbance: Vec3,
+    /// The disturbance sample in force, and the next one (real time publishes each half a hold
+    /// period ahead of its cycle), for the flight sinks.
+    disturbance: [DisturbanceMsg; 2],
     last_new_state_ns: u64,
     last_disturbance_ns: u64,
     pub stats: MonitorStats,
@@ -202,7 +226,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             attitude_input: None,
             last_position: None,
             last_command: None,
-            disturbance: Vec3::zeros(),
+            disturbance: [DisturbanceMsg::default(); 2],
             last_new_state_ns: now,
             last_disturbance_ns: now,
             stats: MonitorStats::default(),
@@ -320,8 +344,8 @@ impl<S: FlightSink> ExecutiveTasks<S> {
     pub fn monitor(&mut self, frame: u64) -> Result<(), Stop> {
         self.flags.frame.store(frame, std::sync::atomic::Ordering::Relaxed);
         let now = now_ns();
-        if let Some(d) = latest(&self.ports.monitor_disturbance) {
-            self.disturbance = Vec3::from(d.acceleration);
+        while let Ok(Some(d)) = self.ports.monitor_disturbance.receive() {
+            self.disturbance = [self.disturbance[1], *d];
             self.last_disturbance_ns = now;
         }
         let mut got_new = false;
@@ -332,7 +356,13 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             self.stats.newest_cycle = Some(m.cycle);
             if m.applied_command_cycle != NO_CYCLE {
                 self.stats.sensor_to_actuator.record(m.applied_command_latency_ns);
+                if m.applied_command_slack_ns > 0 {
+                    self.stats.command_slack.record(m.applied_command_slack_ns);
+                }
             }
+            self.stats.late_commands = m.late_commands;
+            self.stats.late_disturbances = m.late_disturbances;
+            self.stats.diverged_at_cycle = (m.diverged_at_cycle != NO_CYCLE).then_some(m.diverged_at_cycle);
             if m.esc_timed_out_ticks > self.stats.esc_timed_out_ticks {
                 self.failsafe.raise(Cause::CommandTimeout, frame);
             }
@@ -343,7 +373,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
                 setpoint: c.setpoint,
                 rotor_command: c.rotor_speeds,
                 mixer_saturated: c.saturated,
-                disturbance: self.disturbance,
+                disturbance: Vec3::from(self.disturbance.iter().rev().find(|d| d.cycle <= m.cycle).map_or([0.0; 3], |d| d.acceleration)),
                 failsafe: c.failsafe,
             });
             let state = plant_state(&m);

@@ -3,8 +3,10 @@
 //! It draws from the same [`DisturbanceModel`] as the in-process loop, at the same cycles (every
 //! hold period), so a lockstep run reproduces the in-process one exactly. Lockstep: it sleeps on
 //! an event until the executive wakes it on a tick where a draw is due. Real time: it publishes on
-//! its own absolute clock, every hold period from the run's epoch. With the disturbance disabled
-//! it publishes zeros on the same cycles, so the protocol is the same either way.
+//! its own absolute clock, every hold period from the run's epoch, each draw half a period before
+//! its cycle (so the plant has it when the cycle comes, and applies it from that cycle exactly, as
+//! lockstep does). With the disturbance disabled it publishes zeros on the same cycles, so the
+//! protocol is the same either way.
 
 use bus::msg::{ControlMsg, DisturbanceMsg, Role, mode};
 use bus::participant::{Joined, ParticipantError, join};
@@ -72,7 +74,7 @@ fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Re
     let mut k = 0;
     let mut now = first.epoch_ns;
     while k * generator.hold_ticks <= ticks {
-        let next_draw = first.epoch_ns + k * period;
+        let next_draw = (first.epoch_ns + k * period).saturating_sub(period / 2);
         now = (now + nap).min(next_draw);
         sleep_until_ns(now);
         if joined.next_order(&mut watch)?.is_some_and(|c| c.kind == ControlMsg::STOP) {
@@ -103,6 +105,7 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
     // Listening before announcing, so the executive's notifier is connected before the cycle.
     let wake = joined.bus.listener(Topic::DisturbanceWake)?;
     let first = joined.announce_until_released(wait)?;
+    bus::port::connect(&generator.publisher);
     let result = match spec.mode {
         mode::LOCKSTEP => lockstep(&joined, &wake, &mut generator, first),
         _ => realtime(&joined, &mut generator, first),

@@ -3,7 +3,12 @@
 //! Lockstep: each `Tick(n)` from the executive advances the plant from cycle n−1 to n with the
 //! rotor command computed from state n−1 and the disturbance held at n−1, then publishes state n.
 //! Real time: from the run's epoch the plant runs its own absolute 1 kHz clock, like hardware:
-//! at each tick it takes the newest rotor command, publishes the state, and integrates one tick.
+//! at each tick k it publishes state k, and integrates one tick with the disturbance drawn for
+//! the cycle. With scheduled actuation (the spec's `actuation_delay_s` > 0) it applies command k
+//! at k + the delay, as lockstep and `sim` do, if the command came in time (else the previous
+//! holds, and it is counted); with latest actuation, the newest command from the tick on.
+//!
+//! Lockstep integrates the same sub-steps: the previous command until the delay, then command k.
 //!
 //! Both modes pass every command through the ESCs ([`Esc`]): a non-finite command, or none for
 //! the spec's timeout, cuts the rotors. The plant leaves the run on STOP, on SIGINT/SIGTERM/SIGHUP
@@ -59,8 +64,9 @@ impl HeldDisturbance {
         self.recent[..self.len].iter().find(|d| d.cycle <= cycle).map_or_else(Vec3::zeros, |d| Vec3::from(d.acceleration))
     }
 
-    fn newest(&self) -> Vec3 {
-        if self.len == 0 { Vec3::zeros() } else { Vec3::from(self.recent[0].acceleration) }
+    /// Whether the sample drawn at `cycle` has come.
+    fn has(&self, cycle: u64) -> bool {
+        self.recent[..self.len].iter().any(|d| d.cycle == cycle)
     }
 }
 
@@ -78,15 +84,49 @@ fn airframe(spec: &RunSpecMsg) -> Airframe {
     }
 }
 
-fn message(state: &PlantState, cycle: u64, tick_ns: u64, command: Option<(u64, u64)>, esc: &Esc) -> PlantStateMsg {
+/// What the plant says about the command it applied over the tick that led to a state.
+#[derive(Debug, Clone, Copy)]
+struct Applied {
+    cycle: u64,
+    latency_ns: u64,
+    slack_ns: u64,
+}
+
+/// Scheduled actuation's account in real time: inputs that missed their instant, and the first
+/// cycle one did.
+#[derive(Debug, Clone, Copy)]
+struct Timeliness {
+    late_commands: u64,
+    late_disturbances: u64,
+    diverged_at_cycle: u64,
+}
+
+impl Timeliness {
+    const ON_TIME: Self = Self { late_commands: 0, late_disturbances: 0, diverged_at_cycle: NO_CYCLE };
+
+    fn late(&mut self, cycle: u64, command: bool) {
+        if command {
+            self.late_commands += 1;
+        } else {
+            self.late_disturbances += 1;
+        }
+        self.diverged_at_cycle = self.diverged_at_cycle.min(cycle);
+    }
+}
+
+fn message(state: &PlantState, cycle: u64, tick_ns: u64, applied: Option<Applied>, esc: &Esc, timeliness: &Timeliness) -> PlantStateMsg {
     let q = state.attitude.coords;
-    let (applied_command_cycle, applied_command_latency_ns) = command.unwrap_or((NO_CYCLE, 0));
+    let a = applied.unwrap_or(Applied { cycle: NO_CYCLE, latency_ns: 0, slack_ns: 0 });
     PlantStateMsg {
         cycle,
         time_ns: cycle * tick_ns,
         published_ns: now_ns(),
-        applied_command_cycle,
-        applied_command_latency_ns,
+        applied_command_cycle: a.cycle,
+        applied_command_latency_ns: a.latency_ns,
+        applied_command_slack_ns: a.slack_ns,
+        late_commands: timeliness.late_commands,
+        late_disturbances: timeliness.late_disturbances,
+        diverged_at_cycle: timeliness.diverged_at_cycle,
         esc_timed_out_ticks: esc.timed_out_ticks,
         esc_non_finite_commands: esc.non_finite_commands,
         position: state.position.into(),
@@ -104,9 +144,13 @@ struct Ports {
 }
 
 fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg) -> Result<(), ParticipantError> {
-    let dt = joined.spec.tick_ns as f64 * 1e-9;
+    let spec = &joined.spec;
+    let dt = spec.tick_ns as f64 * 1e-9;
     let mut held = HeldDisturbance::new();
-    let mut esc = Esc::new([quad.airframe().hover_rotor_speed(); 4], u64::from(joined.spec.command_timeout_ticks));
+    let mut esc = Esc::new([quad.airframe().hover_rotor_speed(); 4], u64::from(spec.command_timeout_ticks));
+    // The ESCs' output over the previous tick: in force for the first `actuation_delay_s` of the
+    // next one (scheduled actuation; with none the switch is at the tick's start).
+    let mut before = esc.output(0);
     let mut watch = joined.executive_watch();
     let mut pending = Some(first);
     loop {
@@ -126,7 +170,7 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
         match control.kind {
             ControlMsg::STOP => return Ok(()),
             ControlMsg::TICK if control.cycle == 0 => {
-                send(&ports.state, message(quad.state(), 0, joined.spec.tick_ns, None, &esc));
+                send(&ports.state, message(quad.state(), 0, spec.tick_ns, None, &esc, &Timeliness::ON_TIME));
             }
             ControlMsg::TICK => {
                 let n = control.cycle;
@@ -137,9 +181,15 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
                     esc.receive(n, c.rotor_speeds);
                 }
                 held.take_all(&ports.disturbance);
-                quad.step(&esc.output(n), &held.at(n - 1), dt);
-                let applied = command.map(|c| (c.cycle, now_ns().saturating_sub(c.state_published_ns)));
-                send(&ports.state, message(quad.state(), n, joined.spec.tick_ns, applied, &esc));
+                let after = esc.output(n);
+                quad.step_switching(&before, &after, &held.at(n - 1), spec.actuation_delay_s, dt);
+                before = after;
+                let applied = command.map(|c| Applied {
+                    cycle: c.cycle,
+                    latency_ns: if spec.actuation_delay_s > 0.0 { (spec.actuation_delay_s * 1e9).round() as u64 } else { now_ns().saturating_sub(c.state_published_ns) },
+                    slack_ns: 0,
+                });
+                send(&ports.state, message(quad.state(), n, spec.tick_ns, applied, &esc, &Timeliness::ON_TIME));
             }
             other => return Err(ParticipantError::Protocol(format!("unexpected control message {other} in lockstep"))),
         }
@@ -152,24 +202,55 @@ fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
     }
     let spec = &joined.spec;
     let dt = spec.tick_ns as f64 * 1e-9;
+    let delay_ns = (spec.actuation_delay_s * 1e9).round() as u64;
     let mut esc = Esc::new([quad.airframe().hover_rotor_speed(); 4], u64::from(spec.command_timeout_ticks));
+    let mut before = esc.output(0);
     let mut watch = joined.executive_watch();
     let mut held = HeldDisturbance::new();
+    let mut timeliness = Timeliness::ON_TIME;
+    let mut applied = None;
+    let hold = u64::from(spec.disturbance_hold_ticks.max(1));
     // Runs a little past the planned end, until the executive says stop.
     let last = spec.ticks + 10 * 1000;
     for k in 0..=last {
-        sleep_until_ns(first.epoch_ns + k * spec.tick_ns);
+        let tick_ns = first.epoch_ns + k * spec.tick_ns;
+        sleep_until_ns(tick_ns);
         if joined.next_order(&mut watch)?.is_some_and(|c| c.kind == ControlMsg::STOP) {
             return Ok(());
         }
-        let mut applied = None;
-        if let Some(c) = latest(&ports.command) {
-            esc.receive(k, c.rotor_speeds);
-            applied = Some((c.cycle, now_ns().saturating_sub(c.state_published_ns)));
+        let in_run = k < spec.ticks;
+        if delay_ns == 0 {
+            // Latest: the newest command, whichever cycle it was computed for, from this tick on.
+            applied = latest(&ports.command).map(|c| {
+                esc.receive(k, c.rotor_speeds);
+                Applied { cycle: c.cycle, latency_ns: now_ns().saturating_sub(c.state_published_ns), slack_ns: 0 }
+            });
+        }
+        let state = message(quad.state(), k, spec.tick_ns, applied, &esc, &timeliness);
+        send(&ports.state, state);
+        if delay_ns > 0 {
+            // Scheduled: command k, and only if it was sent within the delay of the state (the
+            // deadline counts from the state's stamp, so this plant's own wake-up latency is
+            // not charged to the executive).
+            let instant = state.published_ns + delay_ns;
+            sleep_until_ns(instant);
+            let command = latest(&ports.command).filter(|c| c.cycle == k && c.published_ns <= instant);
+            applied = command.map(|c| {
+                esc.receive(k, c.rotor_speeds);
+                Applied { cycle: k, latency_ns: delay_ns, slack_ns: instant - c.published_ns }
+            });
+            if applied.is_none() && in_run {
+                timeliness.late(k, true);
+            }
         }
         held.take_all(&ports.disturbance);
-        send(&ports.state, message(quad.state(), k, spec.tick_ns, applied, &esc));
-        quad.step(&esc.output(k), &held.newest(), dt);
+        // The draw for this hold period is published half a period ahead: it must be here.
+        if in_run && !held.has(k - k % hold) {
+            timeliness.late(k, false);
+        }
+        let after = esc.output(k);
+        quad.step_switching(&before, &after, &held.at(k), spec.actuation_delay_s, dt);
+        before = after;
     }
     Err(ParticipantError::quiet(&watch))
 }
@@ -191,6 +272,10 @@ fn run(args: &Args) -> Result<(), ParticipantError> {
         disturbance: joined.bus.subscriber(Topic::Disturbance)?,
     };
     let first = joined.announce_until_released(wait)?;
+    // The executive's ports all exist now: connect to them before the first tick.
+    bus::port::connect(&ports.state);
+    bus::port::connect(&ports.command);
+    bus::port::connect(&ports.disturbance);
     let result = match spec.mode {
         mode::LOCKSTEP => lockstep(&joined, &ports, &mut quad, first),
         _ => realtime(&joined, &ports, &mut quad, first),
