@@ -231,6 +231,9 @@ pub struct RunSpecMsg {
     /// own value, so both sides integrate the same sub-steps bit for bit). 0: latest (the newest
     /// command, at once in lockstep, at the next tick in real time).
     pub actuation_delay_s: f64,
+    /// Real time: the plant finishes the sleep to each tick with a spin this long (ns; 0: sleep
+    /// only), as the dispatcher does with `realtime.spin_us`.
+    pub spin_ns: u64,
 }
 
 /// The reference the position task flew at one of its releases (NED).

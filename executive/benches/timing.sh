@@ -1,51 +1,95 @@
 #!/usr/bin/env bash
 # Timing benchmarks of multi-process runs, in one command on one machine (run as root for
-# SCHED_FIFO; install Debian's rt-tests for the cyclictest row):
-#   1. the multi-process lockstep speed of the 30 s disturbed helix, as a multiple of real time;
-#   2. release latency at 1 kHz, SCHED_FIFO 80 on CPU 1: the executive's attitude task beside a
-#      bare clock_nanosleep loop (`executive baseline`) and cyclictest, same period and priority.
-# Usage: executive/benches/timing.sh [seconds per latency run, default 10]
+# SCHED_FIFO; install Debian's rt-tests for the cyclictest row). Side by side, in one run:
+#   1. speed: the in-process loop and the multi-process lockstep, 30 s disturbed helix;
+#   2. the raw iceoryx2 round trip (bus/benches/hop.rs, busy-polling both ends);
+#   3. release latency at 1 kHz, SCHED_FIFO 80 on CPU 1: cyclictest, a bare clock_nanosleep loop
+#      (`executive baseline`), and the executive's attitude task in each release mode:
+#        time     the clock releases frame k at tick k + 500 us, the plant applies the newest
+#                 command at its next tick (the behaviour before sensor release and scheduled
+#                 actuation);
+#        hybrid   the same, each sleep (the dispatcher's and the plant's) finished by a spin;
+#        sensor   state k's arrival releases frame k, command k takes effect 200 us after state k
+#                 (the defaults); and the same with the plant's hybrid wait;
+#      with, per mode, state k published -> command k sent, sensor -> actuator, the CPU time the
+#      dispatcher spends spinning, and the commands that missed their actuation instant.
+# Prints a table and writes the same as JSON (TIMING_JSON, default target/timing.json).
+# Usage: executive/benches/timing.sh [seconds per latency run, default 10] [spin us, default 100]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 secs=${1:-10}
+spin=${2:-100}
+json_out=${TIMING_JSON:-target/timing.json}
 cargo build --release -p executive -p plant --quiet
 exe=target/release/executive
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 
+cat > "$out/time.toml" <<EOF
+[plant]
+actuation = "latest"
+[schedule]
+release = "time"
+EOF
+cat > "$out/hybrid.toml" <<EOF
+[plant]
+actuation = "latest"
+[schedule]
+release = "time"
+[realtime]
+spin_us = $spin
+participant_spin_us = $spin
+EOF
+echo "" > "$out/sensor.toml"
+cat > "$out/sensor-hybrid.toml" <<EOF
+[realtime]
+participant_spin_us = $spin
+EOF
+
 for i in 1 2 3; do
+  "$exe" sim --scenario helix --disturbance --json > "$out/sim$i.json"
+  start=$(date +%s%N); "$exe" sim --scenario helix --disturbance --json > /dev/null; end=$(date +%s%N)
+  echo $(( (end - start) / 1000 )) > "$out/sim$i.us"
   "$exe" run --mode lockstep --scenario helix --disturbance --json > "$out/lockstep$i.json"
 done
-"$exe" baseline --duration "$secs" --json > "$out/baseline.json"
-"$exe" run --mode realtime --duration "$secs" --json > "$out/realtime.json"
+cargo bench -p bus --bench hop --quiet -- --warm-up-time 1 --measurement-time 3 > "$out/hop.txt" 2>&1 || true
 if command -v cyclictest > /dev/null; then
   cyclictest --mlockall --priority=80 --affinity=1 --threads=1 --interval=1000 --loops=$((secs * 1000)) \
     --quiet --histogram=10000 > "$out/cyclictest.txt" 2> /dev/null
 fi
+"$exe" baseline --duration "$secs" --json > "$out/baseline.json"
+for mode in time hybrid sensor sensor-hybrid; do
+  "$exe" run --mode realtime --duration "$secs" --config "$out/$mode.toml" --json > "$out/run-$mode.json" || true
+done
 
-python3 - "$out" "$secs" <<'PY'
-import json, os, sys
-out, secs = sys.argv[1], sys.argv[2]
+python3 - "$out" "$secs" "$spin" "$json_out" <<'PY'
+import json, os, re, sys
+out, secs, spin, json_out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 load = lambda name: json.load(open(os.path.join(out, name)))
-print("== multi-process lockstep, 30 s disturbed helix")
-for i in (1, 2, 3):
-    r = load("lockstep%d.json" % i)
-    print("  %.0f s flown in %.0f ms wall: %.0fx real time (digest %s...)"
-          % (r["flown_s"], r["wall_s"] * 1000, r["speed_x_realtime"], r["trajectory_digest"][:16]))
-row = "  %-44s %8s %8s %8s %8s  %s"
-print("== latency at 1 kHz, %s s each (us)" % secs)
-print(row % ("", "p50", "p99", "p99.9", "max", "late"))
-b = load("baseline.json"); d = b["latency_us"]
-print(row % ("bare clock_nanosleep loop (%s %d)" % (b["policy"], b["priority"]), d["p50"], d["p99"], d["p999"], d["max"],
-             "%d past the deadline" % b["over_deadline"]))
-r = load("realtime.json"); t = r["timing"]; a = t["attitude"]
-d = a["release_latency_us"]
-print(row % ("executive: attitude release latency", d["p50"], d["p99"], d["p999"], d["max"],
-             "%d misses, %d skipped of %d" % (a["deadline_misses"], a["skipped"], a["releases"])))
-for key, label in (("state_to_command_us", "state k published -> command k sent"),
-                   ("sensor_to_actuator_us", "sensor-to-actuator (plant takes command k)")):
-    d = t[key]
-    print(row % (label, d["p50"], d["p99"], d["p999"], d["max"], ""))
+result = {"seconds_per_run": secs, "spin_us": spin}
+
+print("== speed, 30 s disturbed helix")
+sims = [int(open(os.path.join(out, "sim%d.us" % i)).read()) for i in (1, 2, 3)]
+result["in_process_x_realtime"] = [30e6 / us for us in sims]
+print("  in-process (executive sim, whole process): %s x real time" % ", ".join("%.0f" % (30e6 / us) for us in sims))
+lock = [load("lockstep%d.json" % i) for i in (1, 2, 3)]
+result["lockstep_x_realtime"] = [r["speed_x_realtime"] for r in lock]
+same = all(r["trajectory_digest"] == load("sim1.json")["trajectory_digest"] for r in lock)
+print("  multi-process lockstep: %s x real time (digest %s sim's)"
+      % (", ".join("%.0f" % r["speed_x_realtime"] for r in lock), "equal to" if same else "DIFFERENT FROM"))
+
+hop = open(os.path.join(out, "hop.txt")).read()
+m = re.search(r"time:\s+\[\s*[0-9.]+\s*\S+\s+([0-9.]+)\s*(ns|µs|us)", hop)
+if m:
+    rt = float(m.group(1)) * (1e-3 if m.group(2) == "ns" else 1.0)
+    result["iceoryx2_round_trip_us"] = rt
+    print("== raw iceoryx2 round trip (ping-pong, busy-polling): %.2f us, %.2f us per hop" % (rt, rt / 2))
+else:
+    print("== raw iceoryx2 round trip: not measured (cargo bench -p bus --bench hop failed)")
+
+row = "  %-34s %8s %8s %8s %9s  %s"
+print("== latency at 1 kHz, %d s each (us)" % secs)
+print(row % ("", "p50", "p99", "p99.9", "max", ""))
 path = os.path.join(out, "cyclictest.txt")
 if os.path.exists(path):
     counts = {}
@@ -59,9 +103,44 @@ if os.path.exists(path):
         for name, f in (("p50", .5), ("p99", .99), ("p999", .999)):
             if name not in q and seen >= f * total:
                 q[name] = us
-    top = max(u for u, n in counts.items() if n)
-    late = sum(n for u, n in counts.items() if u > 500)
-    print(row % ("cyclictest (SCHED_FIFO 80, CPU 1)", q["p50"], q["p99"], q["p999"], top, "%d past 500 us" % late))
+    q["max"] = max(u for u, n in counts.items() if n)
+    result["cyclictest_us"] = q
+    print(row % ("cyclictest (SCHED_FIFO 80, CPU 1)", q["p50"], q["p99"], q["p999"], q["max"], "wake-up latency"))
 else:
     print("  cyclictest: not installed (apt-get install rt-tests)")
+b = load("baseline.json"); d = b["latency_us"]
+result["bare_loop_us"] = d
+print(row % ("bare clock_nanosleep loop", "%.1f" % d["p50"], "%.1f" % d["p99"], "%.1f" % d["p999"], "%.1f" % d["max"], "wake-up latency"))
+f = lambda d, k: "%.1f" % d[k] if d else "-"
+result["modes"] = {}
+for mode in ("time", "hybrid", "sensor", "sensor-hybrid"):
+    try:
+        r = load("run-%s.json" % mode)
+    except (ValueError, FileNotFoundError):
+        print("  %s: the run failed" % mode)
+        continue
+    t, a = r["timing"], r["actuation"]
+    att = t["attitude"]
+    m = {
+        "release_latency_us": att["release_latency_us"],
+        "deadline_misses": att["deadline_misses"], "skipped": att["skipped"], "releases": att["releases"],
+        "state_to_command_us": t["state_to_command_us"], "sensor_to_actuator_us": t["sensor_to_actuator_us"],
+        "dispatcher_spin_ms_per_s": t["sensor_spin_ms_per_s"] if t["sensor_spin_ms_per_s"] is not None else (spin if mode == "hybrid" else 0.0),
+        "plant_spin_ms_per_s": spin if mode in ("hybrid", "sensor-hybrid") else 0.0,
+        "late_commands": a["late_commands"], "diverged_at_cycle": a["diverged_at_cycle"],
+    }
+    result["modes"][mode] = m
+    print("  -- %s" % mode)
+    rl = att["release_latency_us"]
+    print(row % ("attitude release latency", f(rl, "p50"), f(rl, "p99"), f(rl, "p999"), f(rl, "max"),
+                 "%d misses, %d skipped of %d" % (att["deadline_misses"], att["skipped"], att["releases"])))
+    d = t["state_to_command_us"]
+    print(row % ("state k published -> command k sent", f(d, "p50"), f(d, "p99"), f(d, "p999"), f(d, "max"), ""))
+    d = t["sensor_to_actuator_us"]
+    late = "" if a["delay_us"] is None else "%d late commands (diverged at %s)" % (a["late_commands"], a["diverged_at_cycle"])
+    print(row % ("sensor -> actuator", f(d, "p50"), f(d, "p99"), f(d, "p999"), f(d, "max"), late))
+    print("  %-34s dispatcher %.1f ms/s (%s), plant %s ms/s (bound: its spin per tick)"
+          % ("CPU time spinning", m["dispatcher_spin_ms_per_s"], "measured" if mode.startswith("sensor") else "bound: its spin per frame", m["plant_spin_ms_per_s"]))
+json.dump(result, open(json_out, "w"), indent=2)
+print("(the same as JSON: %s)" % json_out)
 PY

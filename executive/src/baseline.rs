@@ -4,7 +4,7 @@
 
 use crate::plan::Plan;
 use crate::run::realtime_setup;
-use crate::timing::{Distribution, LatencyHistogram};
+use crate::scheduling::timing::{Distribution, LatencyHistogram};
 use bus::time::{now_ns, wait_until_ns};
 use serde::Serialize;
 

@@ -157,8 +157,10 @@ pub struct RealtimeConfig {
     pub lock_memory: bool,
     /// Hold /dev/cpu_dma_latency at 0 during the run (keeps the CPUs out of deep idle).
     pub cpu_dma_latency: bool,
-    /// Finish each sleep with a spin of this many µs (0: sleep only).
+    /// Finish each sleep with a spin of this many µs (0: sleep only): the dispatcher's (time
+    /// release), and the plant's to each tick.
     pub spin_us: u32,
+    pub participant_spin_us: u32,
     /// Time release: the executive's frames start this long after the plant's ticks (µs), so
     /// each frame finds the state of its own cycle.
     pub release_offset_us: u32,
@@ -166,7 +168,7 @@ pub struct RealtimeConfig {
     /// polls for it, spinning (µs); a state not there this long after it was due is a miss.
     pub sensor_margin_us: u32,
     pub sensor_window_us: u32,
-    pub overrun_policy: crate::dispatch::OverrunPolicy,
+    pub overrun_policy: crate::scheduling::dispatch::OverrunPolicy,
     /// Real time: a plant that publishes nothing new for this long is declared lost (ms). A dead
     /// plant is noticed sooner, by the supervisor; this catches one that hangs. It is well above
     /// the VM's stalls of several milliseconds.
@@ -183,10 +185,11 @@ impl Default for RealtimeConfig {
             lock_memory: true,
             cpu_dma_latency: true,
             spin_us: 0,
+            participant_spin_us: 0,
             release_offset_us: 500,
             sensor_margin_us: 50,
             sensor_window_us: 500,
-            overrun_policy: crate::dispatch::OverrunPolicy::Skip,
+            overrun_policy: crate::scheduling::dispatch::OverrunPolicy::Skip,
             plant_silence_ms: 250,
         }
     }

@@ -2,7 +2,7 @@
 //! of release latency, one column per task) and a jitter plot of the same histograms.
 
 use crate::plan::Plan;
-use crate::timing::TimingStats;
+use crate::scheduling::timing::TimingStats;
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::Path;
@@ -27,7 +27,7 @@ pub fn write_histogram(path: &Path, timing: &TimingStats, plan: &Plan) -> std::i
         }
         writeln!(w)?;
     }
-    let stat = |f: &dyn Fn(&crate::timing::Distribution) -> f64| -> String {
+    let stat = |f: &dyn Fn(&crate::scheduling::timing::Distribution) -> f64| -> String {
         timing
             .tasks
             .iter()

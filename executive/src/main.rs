@@ -1,7 +1,7 @@
 //! `executive`: a thin main that maps errors to exit codes; the work lives in the library.
 
 use clap::Parser;
-use executive::cycle_alloc::CycleAllocator;
+use executive::scheduling::cycle_alloc::CycleAllocator;
 
 /// Keeps the real-time cycle off the heap and counts what it asks for; every run reports it.
 #[global_allocator]

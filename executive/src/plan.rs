@@ -8,7 +8,7 @@ use controllers::{
     AttitudeController, AxisGains, Extraction, Mixer, NtsmcAxis, PositionController, PositionLaw, Reference, SmcAxis,
 };
 use crate::failsafe::FailsafeLimits;
-use crate::schedule::{ScheduleTable, TaskSpec};
+use crate::scheduling::schedule::{ScheduleTable, TaskSpec};
 use plant::{Airframe, Vec3};
 
 /// A configuration value that cannot be flown.
@@ -323,8 +323,10 @@ impl Plan {
                 return Err(invalid(key, v, "must be less than the attitude period"));
             }
         }
-        if r.spin_us >= s.attitude_period_us {
-            return Err(invalid("realtime.spin_us", r.spin_us, "must be less than the attitude period"));
+        for (key, v) in [("realtime.spin_us", r.spin_us), ("realtime.participant_spin_us", r.participant_spin_us)] {
+            if v >= s.attitude_period_us {
+                return Err(invalid(key, v, "must be less than the attitude period"));
+            }
         }
         if r.plant_silence_ms == 0 {
             return Err(invalid("realtime.plant_silence_ms", 0, "must be positive"));

@@ -3,9 +3,9 @@
 //! dispatcher run against a clock where no machine noise enters.
 
 use executive::config::Config;
-use executive::dispatch::{Clock, OverrunPolicy, ReleaseRecord, Stop, TaskSet, TimingSink, dispatch};
+use executive::scheduling::dispatch::{Clock, OverrunPolicy, ReleaseRecord, TaskSet, TimingSink, dispatch, flags};
 use executive::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
-use executive::schedule::TaskId;
+use executive::scheduling::schedule::TaskId;
 
 /// Frame n is released at exactly n × 1 ms; time does not pass while tasks run.
 struct VirtualClock {
@@ -14,7 +14,8 @@ struct VirtualClock {
 }
 
 impl Clock for VirtualClock {
-    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+    type Stop = ();
+    fn release(&mut self, frame: u64) -> Result<u64, ()> {
         self.now = frame * self.minor_ns;
         Ok(self.now)
     }
@@ -33,10 +34,11 @@ struct Recorder {
 }
 
 impl TaskSet for Recorder {
+    type Stop = ();
     fn run(&mut self, task: TaskId, frame: u64) {
         self.ran.push((frame, task));
     }
-    fn end_frame(&mut self, frame: u64) -> Result<(), Stop> {
+    fn end_frame(&mut self, frame: u64) -> Result<(), ()> {
         self.frames_ended.push(frame);
         Ok(())
     }
@@ -102,4 +104,82 @@ fn other_rates_follow_the_configuration() {
     // Minor frame 2 ms: attitude every frame, position every third, first.
     assert_eq!(releases, [10, 30]);
     assert_eq!(&tasks.ran[..5], &[(0, POSITION_TASK), (0, ATTITUDE_TASK), (1, ATTITUDE_TASK), (2, ATTITUDE_TASK), (3, POSITION_TASK)]);
+}
+
+/// Sensor release in virtual time: frame k is released when state k arrives (`arrivals[k]`, ns;
+/// `None`: it never does, and the frame is released at the end of its window, as
+/// `run::clocks::SensorClock` does). Each task run takes `cost_ns` of virtual time.
+struct SensorVirtualClock {
+    arrivals: Vec<Option<u64>>,
+    window_ns: u64,
+    now: std::rc::Rc<std::cell::Cell<u64>>,
+}
+
+impl Clock for SensorVirtualClock {
+    type Stop = ();
+    fn release(&mut self, frame: u64) -> Result<u64, ()> {
+        let due = frame * 1_000_000;
+        let released = self.arrivals[frame as usize].unwrap_or(due + self.window_ns);
+        self.now.set(self.now.get().max(released));
+        Ok(released)
+    }
+    fn nominal(&self, frame: u64) -> Option<u64> {
+        Some(frame * 1_000_000)
+    }
+    fn now(&self) -> u64 {
+        self.now.get()
+    }
+}
+
+struct CostlyTasks {
+    now: std::rc::Rc<std::cell::Cell<u64>>,
+    cost_ns: u64,
+    ran: Vec<(u64, TaskId, u64)>,
+}
+
+impl TaskSet for CostlyTasks {
+    type Stop = ();
+    fn run(&mut self, task: TaskId, frame: u64) {
+        self.ran.push((frame, task, self.now.get()));
+        self.now.set(self.now.get() + self.cost_ns);
+    }
+    fn end_frame(&mut self, _frame: u64) -> Result<(), ()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn sensor_release_runs_each_frame_when_its_state_arrives_position_first_deadlines_from_the_stamp() {
+    let plan = Plan::new(Config::default()).unwrap();
+    // States arrive 20 µs after their tick, but state 3 at 300 µs, and state 7 never.
+    let arrivals: Vec<Option<u64>> = (0..10u64)
+        .map(|k| match k {
+            3 => Some(3_000_000 + 300_000),
+            7 => None,
+            _ => Some(k * 1_000_000 + 20_000),
+        })
+        .collect();
+    let now = std::rc::Rc::new(std::cell::Cell::new(0));
+    let mut clock = SensorVirtualClock { arrivals: arrivals.clone(), window_ns: 500_000, now: now.clone() };
+    let mut tasks = CostlyTasks { now, cost_ns: 250_000, ran: Vec::new() };
+    let mut records = Records::default();
+    let mut releases = [0; 2];
+    let (summary, stop) = dispatch(&plan.schedule, 10, OverrunPolicy::Skip, &mut clock, &mut tasks, &mut records, &mut releases);
+    assert_eq!(stop, None);
+    assert_eq!(summary.frames_run, 10);
+    // Position first on frames 0 and 5, each task 250 µs after the one before it.
+    let order: Vec<(u64, TaskId, u64)> = tasks.ran.iter().filter(|r| r.0 == 0 || r.0 == 5).copied().collect();
+    assert_eq!(order, [(0, POSITION_TASK, 20_000), (0, ATTITUDE_TASK, 270_000), (5, POSITION_TASK, 5_020_000), (5, ATTITUDE_TASK, 5_270_000)]);
+    for r in &records.0 {
+        let stamp = arrivals[r.frame as usize].unwrap_or(r.frame * 1_000_000 + 500_000);
+        assert_eq!(r.release_ns, stamp, "frame {}: released at its state's stamp", r.frame);
+        assert_eq!(r.deadline_ns, stamp + 500_000, "frame {}: the deadline counts from the stamp", r.frame);
+    }
+    let missed: Vec<(u64, TaskId)> = records.0.iter().filter(|r| r.flags & flags::DEADLINE_MISS != 0).map(|r| (r.frame, r.task)).collect();
+    // Frame 0's attitude ends at 520 µs (deadline 520 µs: met); frame 5's ends at 5.52 ms, also
+    // met. Frame 7 (no state) is released at its window's end and its task ends 250 µs later,
+    // before its deadline at 8 ms. None is missed: each deadline counts from its own release.
+    assert_eq!(missed, []);
+    let f7 = records.0.iter().find(|r| r.frame == 7).unwrap();
+    assert_eq!((f7.release_ns, f7.start_ns), (7_500_000, 7_500_000));
 }

@@ -13,7 +13,8 @@
 
 use super::flags::RunFlags;
 use super::tasks::DisturbanceLoss;
-use crate::dispatch::{Clock, LostReason, Stop};
+use super::stop::{LostReason, Stop};
+use crate::scheduling::dispatch::Clock;
 use bus::msg::{ControlMsg, DisturbanceMsg, PlantStateMsg, Role};
 use bus::port::{Pub, Sub, send};
 use bus::time::{now_ns, sleep_until_ns, wait_until_ns};
@@ -33,6 +34,8 @@ pub struct RealtimeClock {
 }
 
 impl Clock for RealtimeClock {
+    type Stop = Stop;
+
     #[inline]
     fn release(&mut self, frame: u64) -> Result<u64, Stop> {
         let t = self.epoch_ns + frame * self.minor_ns + self.offset_ns;
@@ -70,6 +73,8 @@ pub struct SensorClock {
 }
 
 impl Clock for SensorClock {
+    type Stop = Stop;
+
     #[inline]
     fn release(&mut self, frame: u64) -> Result<u64, Stop> {
         let due = self.epoch_ns + frame * self.minor_ns;
@@ -115,6 +120,10 @@ pub struct LockstepClock {
     pub timeout: Duration,
     pub flags: Arc<RunFlags>,
     pub disturbance_loss: DisturbanceLoss,
+    /// Wall time spent in the hand-offs so far (ns): from the tick's order to the plant's state,
+    /// and then to the disturbance draw, where one is due. Where a lockstep run's time goes.
+    pub plant_wait_ns: u64,
+    pub disturbance_wait_ns: u64,
 }
 
 impl LockstepClock {
@@ -150,13 +159,18 @@ impl LockstepClock {
 }
 
 impl Clock for LockstepClock {
+    type Stop = Stop;
+
     fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+        let ordered = now_ns();
         send(&self.control, ControlMsg::tick(frame));
         let draws = frame % self.hold_ticks == 0 && self.disturbance_loss.get().is_none();
         if draws {
             let _ = self.wake_disturbance.notify();
         }
         self.await_cycle(&self.states, frame, |s| s.cycle, Role::Plant)?;
+        let mut now = now_ns();
+        self.plant_wait_ns += now - ordered;
         if draws {
             match self.await_cycle(&self.disturbances, frame, |d| d.cycle, Role::Disturbance) {
                 Err(Stop::ParticipantLost { participant, reason, .. }) if participant == Role::Disturbance.name() => {
@@ -164,8 +178,11 @@ impl Clock for LockstepClock {
                 }
                 other => other?,
             }
+            let drawn = now_ns();
+            self.disturbance_wait_ns += drawn - now;
+            now = drawn;
         }
-        Ok(now_ns())
+        Ok(now)
     }
 
     fn nominal(&self, _frame: u64) -> Option<u64> {

@@ -1,7 +1,7 @@
 //! Flags shared between the dispatcher, the supervisor and the signal handler. The dispatcher
 //! only loads atomics: no lock, no system call.
 
-use crate::dispatch::{LostReason, Stop};
+use super::stop::{LostReason, Stop};
 use bus::msg::Role;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};

@@ -11,18 +11,19 @@ pub mod faults;
 pub mod flags;
 pub mod participants;
 pub mod report;
+pub mod stop;
 pub mod tasks;
 pub mod telemetry_children;
 
-use crate::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
-use crate::dispatch::{Clock, DispatchSummary, Stop, TimingSink, dispatch};
+use crate::scheduling::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
+use crate::scheduling::dispatch::{Clock, DispatchSummary, TimingSink, dispatch};
 use crate::failsafe::{Cause, Failsafe};
 use crate::telemetry_out::TimingPublisher;
 use crate::flight::FlightSink;
 use crate::config::ReleaseKind;
 use crate::plan::Plan;
 use crate::sinks::{FlightMetrics, Trace, TrajectoryDigest};
-use crate::timing::TimingStats;
+use crate::scheduling::timing::TimingStats;
 use bus::msg::{ControlMsg, JoinMsg, Role, RunEventMsg, RunSpecMsg, event, mode};
 use bus::port::send;
 use bus::rt::{self, Grant};
@@ -32,6 +33,7 @@ use bus::{Bus, RunId, TELEMETRY_ROLE, Topic};
 use clocks::{LockstepClock, RealtimeClock, SensorClock};
 use flags::RunFlags;
 use participants::Losses;
+use stop::Stop;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tasks::{DisturbanceLoss, ExecutiveTasks, MissFeed, MonitorStats, TaskPorts, Watch};
@@ -99,6 +101,8 @@ pub struct DispatchOutcome {
     pub epoch_ns: Option<u64>,
     /// Sensor release: what finding the states cost.
     pub sensor: Option<SensorRelease>,
+    /// Lockstep: wall time spent waiting for the plant's states and the disturbance draws (ns).
+    pub lockstep_waits: Option<(u64, u64)>,
     pub cycle_allocations: Option<CycleAllocations>,
     /// Run events published so far (their sequence numbers are 0..this).
     pub events_sent: u64,
@@ -181,6 +185,7 @@ fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
         command_timeout_ticks: (plan.config.failsafe.command_timeout_ms * 1000).div_ceil(plan.config.schedule.attitude_period_us),
         _pad: 0,
         actuation_delay_s: plan.actuation_delay_s,
+        spin_ns: u64::from(r.participant_spin_us) * 1000,
     }
 }
 
@@ -327,7 +332,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let started = now_ns();
     let allocations_before = cycle_allocations();
 
-    let (mut epoch, mut sensor) = (None, None);
+    let (mut epoch, mut sensor, mut lockstep_waits) = (None, None, None);
     let (summary, stop) = match mode {
         Mode::Lockstep => {
             let mut clock = LockstepClock {
@@ -339,10 +344,13 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 timeout: Duration::from_millis(u64::from(plan.config.lockstep.hand_off_timeout_ms)),
                 flags: flags.clone(),
                 disturbance_loss,
+                plant_wait_ns: 0,
+                disturbance_wait_ns: 0,
             };
             let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, misses)), &mut releases, ticks);
             tasks.end_faults();
             stop_participants(&clock.control);
+            lockstep_waits = Some((clock.plant_wait_ns, clock.disturbance_wait_ns));
             outcome
         }
         Mode::Realtime => {
@@ -422,6 +430,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         wall_ns,
         epoch_ns: epoch,
         sensor,
+        lockstep_waits,
         cycle_allocations,
         events_sent,
         telemetry_send_failures: publisher.send_failures,
@@ -444,7 +453,7 @@ fn publish_stopped(outcome: &RunOutcome, report_json: &str) -> Option<(Bus, bus:
 /// by the allocation guard from the first release to the last.
 fn run_cycle<S: FlightSink>(
     plan: &Plan,
-    clock: &mut impl Clock,
+    clock: &mut impl Clock<Stop = Stop>,
     tasks: &mut ExecutiveTasks<S>,
     timing: &mut impl TimingSink,
     releases: &mut [u64],

@@ -10,7 +10,7 @@
 //! executive dies (`PR_SET_PDEATHSIG`), so none outlives it.
 
 use super::flags::RunFlags;
-use crate::dispatch::LostReason;
+use super::stop::LostReason;
 use bus::msg::{ControlMsg, HEARTBEAT_PERIOD_MS, Role};
 use bus::port::send;
 use bus::time::now_ns;

@@ -3,10 +3,10 @@
 //! the system facts that explain the timing (kernel, policy and priority granted, CPUs, mlockall).
 
 use super::{Mode, RunOutcome};
-use crate::dispatch::{LostReason, Stop};
+use super::stop::{LostReason, Stop};
 use crate::plan::Plan;
 use crate::sim::{SimReport, metrics_of, report_of};
-use crate::timing::{Distribution, TaskStats};
+use crate::scheduling::timing::{Distribution, TaskStats};
 use bus::msg::{JoinMsg, Role};
 use serde::Serialize;
 use std::fmt::Write;
@@ -61,6 +61,15 @@ pub struct Timing {
     /// and the frames whose state did not come within `realtime.sensor_window_us`.
     pub sensor_spin_ms_per_s: Option<f64>,
     pub sensor_misses: Option<u64>,
+    /// Lockstep: wall time spent waiting for the plant's states and for the disturbance draws
+    /// (ms), the rest of `wall_s` being the executive's own work.
+    pub lockstep_wait_ms: Option<LockstepWaits>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LockstepWaits {
+    pub plant: f64,
+    pub disturbance: f64,
 }
 
 /// When the plant applied the commands (`plant.actuation`), and whether the run kept to it.
@@ -141,8 +150,9 @@ pub struct FailsafeReport {
     pub esc_non_finite_commands: u64,
     /// Trips a disabled failsafe saw and did not act on.
     pub would_have_tripped: u64,
-    /// The participant whose loss tripped it, and how it was lost.
+    /// A participant lost (whatever tripped the failsafe first), how, and when (run time, s).
     pub lost: Option<String>,
+    pub lost_at_s: Option<f64>,
     /// The faults injected (`--fault`).
     pub faults: Vec<super::faults::Fault>,
 }
@@ -160,8 +170,8 @@ impl FailsafeReport {
         let d = &o.dispatch;
         let trip = d.failsafe.trip();
         let lost = match (d.stop, d.monitor.disturbance_lost) {
-            (Some(Stop::ParticipantLost { participant, reason, .. }), _) => Some(lost_detail(o, participant, reason)),
-            (_, Some((_, reason))) => Some(lost_detail(o, Role::Disturbance.name(), reason)),
+            (Some(Stop::ParticipantLost { participant, reason, cycle }), _) => Some((lost_detail(o, participant, reason), cycle)),
+            (_, Some((cycle, reason))) => Some((lost_detail(o, Role::Disturbance.name(), reason), cycle)),
             _ => None,
         };
         Self {
@@ -176,7 +186,8 @@ impl FailsafeReport {
             esc_timed_out_ticks: d.monitor.esc_timed_out_ticks,
             esc_non_finite_commands: d.monitor.esc_non_finite_commands,
             would_have_tripped: d.failsafe.would_have_tripped,
-            lost,
+            lost_at_s: lost.as_ref().map(|l| l.1 as f64 * plan.tick_s),
+            lost: lost.map(|l| l.0),
             faults: d.faults.clone(),
         }
     }
@@ -203,7 +214,7 @@ pub struct RunReport {
     /// tools' timestamps (`null` in lockstep).
     pub epoch_monotonic_ns: Option<u64>,
     /// Allocation requests inside the cycle: `heap` must be 0 (`null` if not counted).
-    pub cycle_allocations: Option<crate::cycle_alloc::CycleAllocations>,
+    pub cycle_allocations: Option<crate::scheduling::cycle_alloc::CycleAllocations>,
     /// Dead participant nodes whose shared-memory resources were removed.
     pub cleaned_up_nodes: Vec<String>,
     /// Telemetry samples published, dropped and recorded (`--telemetry`, `--record`).
@@ -282,6 +293,7 @@ impl RunReport {
                 release: (o.mode == Mode::Realtime).then(|| plan.config.schedule.release.name()),
                 sensor_spin_ms_per_s: d.sensor.map(|s| if wall_s > 0.0 { s.spun_ns as f64 * 1e-6 / wall_s } else { 0.0 }),
                 sensor_misses: d.sensor.map(|s| s.missed),
+                lockstep_wait_ms: d.lockstep_waits.map(|(p, w)| LockstepWaits { plant: p as f64 * 1e-6, disturbance: w as f64 * 1e-6 }),
             },
             system: System { kernel, preempt_rt, cpus: bus::rt::available_cpus(), processes, settings },
             wall_s,
@@ -388,6 +400,9 @@ pub fn summary(r: &RunReport) -> String {
     } else {
         let _ = writeln!(out, "  actuation: latest (the newest command at each tick)");
     }
+    if let Some(w) = r.timing.lockstep_wait_ms {
+        let _ = writeln!(out, "  lockstep hand-offs: {:.1} ms waiting for the plant, {:.1} ms for the disturbance draws", w.plant, w.disturbance);
+    }
     if let (Some(spin), Some(missed)) = (r.timing.sensor_spin_ms_per_s, r.timing.sensor_misses) {
         let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
     }
@@ -438,7 +453,7 @@ pub fn summary(r: &RunReport) -> String {
                 a.heap,
                 a.pooled,
                 a.pool_peak,
-                crate::cycle_alloc::CycleAllocations::POOL_BLOCKS
+                crate::scheduling::cycle_alloc::CycleAllocations::POOL_BLOCKS
             );
         }
         None => {

@@ -13,12 +13,13 @@
 
 use super::faults::{FaultKind, Faults};
 use super::flags::RunFlags;
-use crate::dispatch::{LostReason, ReleaseRecord, Stop, TaskSet, TimingSink, flags as release_flags};
+use super::stop::{LostReason, Stop};
+use crate::scheduling::dispatch::{ReleaseRecord, TaskSet, TimingSink, flags as release_flags};
 use crate::failsafe::{Action, Cause, Failsafe};
 use crate::flight::{AttitudeCore, Control, FlightSink, PositionCore, Sample};
 use crate::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
-use crate::schedule::TaskId;
-use crate::timing::LatencyHistogram;
+use crate::scheduling::schedule::TaskId;
+use crate::scheduling::timing::LatencyHistogram;
 use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, ReferenceMsg, RotorCommandMsg};
 use bus::port::{Pub, Sub, latest, send};
 use bus::time::now_ns;
@@ -417,6 +418,8 @@ impl<S: FlightSink> ExecutiveTasks<S> {
 }
 
 impl<S: FlightSink> TaskSet for ExecutiveTasks<S> {
+    type Stop = Stop;
+
     #[inline]
     fn run(&mut self, task: TaskId, frame: u64) {
         match task {

@@ -21,7 +21,7 @@
 use bus::msg::{ControlMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, Role, RotorCommandMsg, RunSpecMsg, mode};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, Sub, latest, send};
-use bus::time::{now_ns, sleep_until_ns};
+use bus::time::{now_ns, sleep_until_ns, wait_until_ns};
 use bus::wait::Backoff;
 use bus::{RunId, Topic};
 use clap::Parser;
@@ -214,7 +214,7 @@ fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
     let last = spec.ticks + 10 * 1000;
     for k in 0..=last {
         let tick_ns = first.epoch_ns + k * spec.tick_ns;
-        sleep_until_ns(tick_ns);
+        wait_until_ns(tick_ns, spec.spin_ns);
         if joined.next_order(&mut watch)?.is_some_and(|c| c.kind == ControlMsg::STOP) {
             return Ok(());
         }

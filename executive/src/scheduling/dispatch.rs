@@ -2,48 +2,19 @@
 //! the table's order, and times every release.
 //!
 //! The same loop runs in lockstep virtual time and in real time; only the clock differs. It
-//! allocates nothing, takes no lock and logs nothing: each release goes to a [`TimingSink`].
+//! allocates nothing, takes no lock and logs nothing: each release goes to a [`TimingSink`]. It
+//! knows nothing of what the tasks do or what can stop them: a clock or a task set that ends the
+//! run returns a reason of its own type, which the dispatcher hands back.
 
-use crate::schedule::{ScheduleTable, TaskId};
+use crate::scheduling::schedule::{ScheduleTable, TaskId};
 use serde::Serialize;
-
-/// Why a run ends before its last frame. Plain data, so stopping allocates nothing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stop {
-    /// Ctrl-C, SIGTERM or SIGHUP.
-    Signal,
-    /// A participant died, exited or fell silent; `cycle` is the frame that noticed.
-    ParticipantLost { participant: &'static str, reason: LostReason, cycle: u64 },
-}
-
-/// How a participant was found lost.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LostReason {
-    /// Its process ended (the supervisor reaped it).
-    ProcessEnded,
-    /// Its iceoryx2 node is dead (the process was killed; found by the node monitor).
-    NodeDead,
-    /// Real time: it published nothing new for this long.
-    Silent { for_ms: u32 },
-    /// Lockstep: it did not answer a release within the hand-off timeout.
-    NoHandOff { waited_ms: u32 },
-}
-
-impl std::fmt::Display for LostReason {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::ProcessEnded => write!(f, "its process ended"),
-            Self::NodeDead => write!(f, "its node died (process killed)"),
-            Self::Silent { for_ms } => write!(f, "it published nothing for {for_ms} ms"),
-            Self::NoHandOff { waited_ms } => write!(f, "it did not answer within {waited_ms} ms"),
-        }
-    }
-}
 
 /// Where time comes from.
 pub trait Clock {
+    /// Why waiting for a release can end the run (the dispatcher only passes it on).
+    type Stop;
     /// Waits until minor frame `frame` is released; returns its release instant (ns).
-    fn release(&mut self, frame: u64) -> Result<u64, Stop>;
+    fn release(&mut self, frame: u64) -> Result<u64, Self::Stop>;
     /// The instant frame `frame` is due, if this clock has one (real time); `None` in lockstep,
     /// where a frame is never late.
     fn nominal(&self, frame: u64) -> Option<u64>;
@@ -53,11 +24,13 @@ pub trait Clock {
 
 /// The work of the tasks.
 pub trait TaskSet {
+    /// Why the bookkeeping after a frame can end the run.
+    type Stop;
     /// Runs one release of `task` in `frame`.
     fn run(&mut self, task: TaskId, frame: u64);
     /// After the frame's tasks: the bookkeeping that is not part of any task (monitoring,
     /// statistics). May end the run.
-    fn end_frame(&mut self, frame: u64) -> Result<(), Stop>;
+    fn end_frame(&mut self, frame: u64) -> Result<(), Self::Stop>;
 }
 
 /// Flags of a release.
@@ -127,16 +100,16 @@ pub struct DispatchSummary {
 pub const MAX_TASKS_PER_FRAME: usize = 8;
 
 /// Runs frames `0..frames` of `table`. `releases[task]` counts each task's releases (so a run can
-/// be continued). Returns early with the [`Stop`] that ended the run.
-pub fn dispatch(
+/// be continued). Returns early with the reason, the clock's or the tasks', that ended the run.
+pub fn dispatch<C: Clock, T: TaskSet<Stop = C::Stop>>(
     table: &ScheduleTable,
     frames: u64,
     policy: OverrunPolicy,
-    clock: &mut impl Clock,
-    tasks: &mut impl TaskSet,
+    clock: &mut C,
+    tasks: &mut T,
     timing: &mut impl TimingSink,
     releases: &mut [u64],
-) -> (DispatchSummary, Option<Stop>) {
+) -> (DispatchSummary, Option<C::Stop>) {
     let mut summary = DispatchSummary::default();
     let specs = table.tasks();
     let deadline = |task: TaskId, release_ns: u64| release_ns + u64::from(specs[task].deadline_us) * 1000;
@@ -207,7 +180,7 @@ pub fn dispatch(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::schedule::TaskSpec;
+    use crate::scheduling::schedule::TaskSpec;
 
     use std::cell::Cell;
     use std::rc::Rc;
@@ -222,7 +195,8 @@ mod tests {
     }
 
     impl Clock for VirtualClock {
-        fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+        type Stop = ();
+        fn release(&mut self, frame: u64) -> Result<u64, ()> {
             let t = frame * self.minor_ns;
             self.now.set(self.now.get().max(t));
             Ok(t)
@@ -243,12 +217,13 @@ mod tests {
     }
 
     impl TaskSet for Recorder {
+        type Stop = ();
         fn run(&mut self, task: TaskId, frame: u64) {
             self.ran.push((frame, task, self.now.get()));
             let extra = self.slow.filter(|s| s.0 == frame).map_or(0, |s| s.1);
             self.now.set(self.now.get() + 1000 + extra);
         }
-        fn end_frame(&mut self, _frame: u64) -> Result<(), Stop> {
+        fn end_frame(&mut self, _frame: u64) -> Result<(), ()> {
             Ok(())
         }
     }

@@ -100,8 +100,8 @@ impl ScheduleTable {
                     .map(|(id, _)| id),
             );
             frame.sort_by_key(|&id| (tasks[id].order, id));
-            if frame.len() > crate::dispatch::MAX_TASKS_PER_FRAME {
-                return Err(ScheduleError::FrameCrowded { frame: f, tasks: frame.len(), max: crate::dispatch::MAX_TASKS_PER_FRAME });
+            if frame.len() > crate::scheduling::dispatch::MAX_TASKS_PER_FRAME {
+                return Err(ScheduleError::FrameCrowded { frame: f, tasks: frame.len(), max: crate::scheduling::dispatch::MAX_TASKS_PER_FRAME });
             }
             let needed: u32 = frame.iter().map(|&id| tasks[id].budget_us).sum();
             if u64::from(needed) > minor {

@@ -3,7 +3,7 @@
 //! overruns and skipped releases. Recording never allocates: the histograms are sized when the
 //! run is planned (1 ns to 10 s, three significant digits).
 
-use crate::dispatch::{ReleaseRecord, TimingSink, flags};
+use crate::scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
 use hdrhistogram::Histogram;
 use serde::Serialize;
 
