@@ -271,10 +271,11 @@ fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
             }
             "disturbance" => {
                 assert_eq!(out.status.code(), Some(130), "{cell_name}: the flight went on until the user's Ctrl-C: {}", stderr(&out));
-                // The failsafe trips on the loss, unless this VM's stalls tripped its miss
-                // counter first (it latches the first cause): the loss is named either way.
+                // The failsafe trips on the loss, unless this VM's stalls tripped it first (a
+                // stale state, the miss counter; it latches the first cause, as one of 20
+                // repetitions each showed): the loss is named either way.
                 let f = &r["failsafe"];
-                assert!(matches!(f["cause"].as_str(), Some("disturbance_lost" | "deadline_misses")), "{cell_name}: {f}");
+                assert!(matches!(f["cause"].as_str(), Some("disturbance_lost" | "deadline_misses" | "stale_state")), "{cell_name}: {f}");
                 assert!(f["lost"].as_str().is_some_and(|l| l.starts_with("the disturbance was lost")), "{cell_name}: named: {f}");
                 let lost_ns = r["epoch_monotonic_ns"].as_u64().unwrap() + (num(&f["lost_at_s"]) * 1e9) as u64;
                 Duration::from_nanos(lost_ns.saturating_sub(sent_ns))
