@@ -106,9 +106,10 @@ fn other_rates_follow_the_configuration() {
     assert_eq!(&tasks.ran[..5], &[(0, POSITION_TASK), (0, ATTITUDE_TASK), (1, ATTITUDE_TASK), (2, ATTITUDE_TASK), (3, POSITION_TASK)]);
 }
 
-/// Sensor release in virtual time: frame k is released when state k arrives (`arrivals[k]`, ns;
-/// `None`: it never does, and the frame is released at the end of its window, as
-/// `run::clocks::SensorClock` does). Each task run takes `cost_ns` of virtual time.
+/// Sensor release in virtual time, as `run::clocks::SensorClock` does it: frame k is released
+/// when state k arrives (`arrivals[k]`, ns), stamped with its arrival; a state that never comes
+/// (`None`) is given up at the end of its window, and the frame is stamped with its tick (so it
+/// starts a window late, against a deadline from the tick). Each task run takes `cost_ns`.
 struct SensorVirtualClock {
     arrivals: Vec<Option<u64>>,
     window_ns: u64,
@@ -119,9 +120,9 @@ impl Clock for SensorVirtualClock {
     type Stop = ();
     fn release(&mut self, frame: u64) -> Result<u64, ()> {
         let due = frame * 1_000_000;
-        let released = self.arrivals[frame as usize].unwrap_or(due + self.window_ns);
-        self.now.set(self.now.get().max(released));
-        Ok(released)
+        let arrival = self.arrivals[frame as usize];
+        self.now.set(self.now.get().max(arrival.unwrap_or(due + self.window_ns)));
+        Ok(arrival.unwrap_or(due))
     }
     fn nominal(&self, frame: u64) -> Option<u64> {
         Some(frame * 1_000_000)
@@ -171,15 +172,15 @@ fn sensor_release_runs_each_frame_when_its_state_arrives_position_first_deadline
     let order: Vec<(u64, TaskId, u64)> = tasks.ran.iter().filter(|r| r.0 == 0 || r.0 == 5).copied().collect();
     assert_eq!(order, [(0, POSITION_TASK, 20_000), (0, ATTITUDE_TASK, 270_000), (5, POSITION_TASK, 5_020_000), (5, ATTITUDE_TASK, 5_270_000)]);
     for r in &records.0 {
-        let stamp = arrivals[r.frame as usize].unwrap_or(r.frame * 1_000_000 + 500_000);
+        let stamp = arrivals[r.frame as usize].unwrap_or(r.frame * 1_000_000);
         assert_eq!(r.release_ns, stamp, "frame {}: released at its state's stamp", r.frame);
         assert_eq!(r.deadline_ns, stamp + 500_000, "frame {}: the deadline counts from the stamp", r.frame);
     }
     let missed: Vec<(u64, TaskId)> = records.0.iter().filter(|r| r.flags & flags::DEADLINE_MISS != 0).map(|r| (r.frame, r.task)).collect();
-    // Frame 0's attitude ends at 520 µs (deadline 520 µs: met); frame 5's ends at 5.52 ms, also
-    // met. Frame 7 (no state) is released at its window's end and its task ends 250 µs later,
-    // before its deadline at 8 ms. None is missed: each deadline counts from its own release.
-    assert_eq!(missed, []);
+    // Frame 0's attitude ends at 520 µs, its deadline 20 + 500 µs: met, as frame 5's. Frame 3's
+    // state came at 300 µs: its deadline is 3.8 ms, met at 3.55 ms. Frame 7 had no state: it
+    // starts at its window's end, 7.5 ms, and ends past its deadline from the tick.
+    assert_eq!(missed, [(7, ATTITUDE_TASK)]);
     let f7 = records.0.iter().find(|r| r.frame == 7).unwrap();
-    assert_eq!((f7.release_ns, f7.start_ns), (7_500_000, 7_500_000));
+    assert_eq!((f7.release_ns, f7.start_ns, f7.end_ns), (7_000_000, 7_500_000, 7_750_000));
 }

@@ -57,8 +57,9 @@ impl Clock for RealtimeClock {
 
 /// Sensor-triggered release: frame k is released by the plant's state k arriving. The clock
 /// sleeps until `margin_ns` before tick k, then polls, spinning, until the state comes or
-/// `window_ns` after tick k has passed (a miss, released at tick k). The release instant is the
-/// state's stamp, so deadlines count from it.
+/// `window_ns` after tick k has passed. The release instant is the state's stamp, so deadlines
+/// count from it; a state that never came is a miss: the frame runs at the window's end, stamped
+/// with tick k, so its release latency shows the window and its deadline counts from the tick.
 #[derive(Debug)]
 pub struct SensorClock {
     pub states: Sub<PlantStateMsg>,
