@@ -385,8 +385,11 @@ fn a_normal_user_runs_real_time_and_lockstep() {
             .expect("setpriv runs (util-linux)");
         (out.status.code(), serde_json::from_slice::<Value>(&out.stdout).unwrap_or(Value::Null), stderr(&out))
     };
-    let (code, r, err) = as_nobody(&["run", "--duration", "2", "--json", "--run", &run_name("nobody-rt")]);
-    assert_eq!(code, Some(0), "a real-time run as nobody: {err}");
+    // Without SCHED_FIFO the VM's stalls are longer: the failsafe (tested elsewhere) only counts.
+    let config = dir.join("failsafe-off.toml");
+    std::fs::write(&config, FAILSAFE_OFF).unwrap();
+    let (code, r, err) = as_nobody(&["run", "--duration", "2", "--json", "--config", config.to_str().unwrap(), "--run", &run_name("nobody-rt")]);
+    assert_eq!(code, Some(0), "a real-time run as nobody: {err} failsafe={}", r["failsafe"]);
     assert!(r["timing"]["attitude"]["releases"].as_u64().unwrap() >= 1990);
     let refused: Vec<&str> = r["system"]["settings"].as_array().unwrap().iter().filter(|s| s["granted"] == false).map(|s| s["setting"].as_str().unwrap()).collect();
     assert!(refused.contains(&"sched_fifo") && refused.contains(&"mlockall"), "refusals are reported: {refused:?}");

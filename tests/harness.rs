@@ -43,6 +43,26 @@ pub fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// Configuration for the real-time runs of tests that are not about the failsafe: this VM's
+/// stalls (a state 20 ms stale, 50 missed releases in a row) can trip it and end a run in
+/// failsafe, exit 4. Disabled, it still checks and counts (`would_have_tripped`), never acts.
+/// The failsafe itself is tested in `failures.rs`.
+pub const FAILSAFE_OFF: &str = "[failsafe]\nenabled = false\n";
+
+/// Writes `toml` to a fresh configuration file for test `name`; returns its path.
+pub fn config_file(name: &str, toml: &str) -> String {
+    let path = temp_dir(name).join("config.toml");
+    std::fs::write(&path, toml).expect("config written");
+    path.to_str().expect("a UTF-8 path").to_owned()
+}
+
+/// Why a run did not succeed: its exit code, stderr, and (with `--json`) the report's
+/// `aborted` and `failsafe`, which a summary printed to stdout would otherwise hide.
+pub fn failure(out: &Output) -> String {
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+    format!("exit {:?}: {} aborted={} failsafe={}", out.status.code(), stderr(out), report["aborted"], report["failsafe"])
+}
+
 /// Runs `executive` with `args` to completion.
 pub fn executive(args: &[&str]) -> Output {
     Command::new(bin("executive")).args(args).output().expect("executive starts")

@@ -8,7 +8,7 @@ fn sim(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["sim", "--json"];
     all.extend_from_slice(args);
     let out = executive(&all);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     json(&out)
 }
 
@@ -56,17 +56,17 @@ struct JitterTrial {
 fn jitter_trial(attempt: u32) -> JitterTrial {
     let baseline = || {
         let out = executive(&["baseline", "--duration", "2", "--json"]);
-        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(out.status.success(), "{}", failure(&out));
         let b = json(&out);
         (num(&b["latency_us"]["p99"]), num(&b["over_deadline"]) / num(&b["cycles"]))
     };
     // The test measures jitter, not liveness: a VM stall must not end the run as "plant silent".
     let config = temp_dir(&format!("jitter{attempt}")).join("patient.toml");
-    std::fs::write(&config, "[realtime]\nplant_silence_ms = 10000\n").unwrap();
+    std::fs::write(&config, format!("[realtime]\nplant_silence_ms = 10000\n{FAILSAFE_OFF}")).unwrap();
     let before = baseline();
     let run = run_name(&format!("jitter{attempt}"));
     let out = executive(&["run", "--mode", "realtime", "--duration", "4", "--json", "--run", &run, "--config", config.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     let after = baseline();
     let report = json(&out);
     let a = &report["timing"]["attitude"];
@@ -168,9 +168,11 @@ fn a_real_time_run_whose_commands_all_come_in_time_flies_sims_trajectory_bit_for
     // it left the model. Up to 20 short runs, until one is clean (about half are, here).
     let args = ["--scenario", "helix", "--disturbance", "--duration", "0.5"];
     let model = sim(&args)["trajectory_digest"].clone();
+    // An acting failsafe would change the flight; off, it only counts.
+    let config = config_file("det-config", FAILSAFE_OFF);
     let mut diverged = Vec::new();
     for attempt in 0..20 {
-        let mut all = vec!["run", "--json", "--run"];
+        let mut all = vec!["run", "--json", "--config", &config, "--run"];
         let name = run_name(&format!("det{attempt}"));
         all.push(&name);
         all.extend_from_slice(&args);
@@ -203,7 +205,7 @@ fn participants_started_by_hand_join_an_attached_run() {
     let start = |name| std::process::Command::new(bin(name)).args(["--run", &run, "--wait", "10"]).spawn().expect("participant starts");
     let (mut plant, mut disturbance) = (start("plant"), start("disturbance"));
     let (out, _) = wait_for(child, Duration::from_secs(30));
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     assert!(plant.wait().unwrap().success() && disturbance.wait().unwrap().success(), "both exit cleanly on STOP");
     assert_eq!(json(&out)["trajectory_digest"], sim(&["--duration", "3"])["trajectory_digest"]);
 }
@@ -225,10 +227,10 @@ fn refused_real_time_settings_degrade_with_a_warning_not_silently() {
     let _machine = exclusive();
     let dir = temp_dir("refused");
     let config = dir.join("no-such-cpu.toml");
-    std::fs::write(&config, "[realtime]\ncpu = 64\nparticipant_cpu = 64\n").unwrap();
+    std::fs::write(&config, format!("[realtime]\ncpu = 64\nparticipant_cpu = 64\n{FAILSAFE_OFF}")).unwrap();
     let run = run_name("refused");
     let out = executive(&["run", "--mode", "realtime", "--duration", "1", "--run", &run, "--config", config.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("warning: executive affinity cpu 64 refused"), "{text}");
     // Plant and disturbance generator warn at the same moment on the same stderr: each line must

@@ -55,11 +55,12 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let config = config_file("telemetry-config", FAILSAFE_OFF);
     let out = executive(&[
-        "run", "--mode", "realtime", "--duration", "10", "--json", "--run", &run_name("telemetry"),
+        "run", "--mode", "realtime", "--duration", "10", "--json", "--run", &run_name("telemetry"), "--config", &config,
         "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "2",
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     std::thread::sleep(Duration::from_millis(500));
     signal(echo.id(), "INT");
     wait_for(echo, Duration::from_secs(10));
@@ -101,11 +102,12 @@ fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
     let _machine = exclusive();
     let ep = endpoint(1);
     let mut sub = python("subscribe_pose.py", &[&ep]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("the test environment's python runs");
+    let config = config_file("python-config", FAILSAFE_OFF);
     let out = executive(&[
-        "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("python"),
+        "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("python"), "--config", &config,
         "--telemetry", "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     let published = json(&out)["telemetry"]["bridge"]["published"]["plant/pose"].as_u64().unwrap();
     let started = std::time::Instant::now();
     while sub.try_wait().unwrap().is_none() {
@@ -131,7 +133,8 @@ fn a_stalled_bridge_costs_the_run_nothing_and_its_drops_are_counted() {
     let ep = endpoint(2);
     let baseline = json(&executive(&["baseline", "--duration", "2", "--json"]));
     let run = run_name("stall");
-    let child = spawn_executive(&["run", "--mode", "realtime", "--duration", "6", "--json", "--run", &run, "--telemetry", "--telemetry-endpoint", &ep]);
+    let config = config_file("stall-config", FAILSAFE_OFF);
+    let child = spawn_executive(&["run", "--mode", "realtime", "--duration", "6", "--json", "--run", &run, "--config", &config, "--telemetry", "--telemetry-endpoint", &ep]);
     await_process("plant", &run, Duration::from_secs(15));
     std::thread::sleep(Duration::from_millis(1500));
     // Freeze the bridge, the run's iceoryx2 reader: its bounded queues overflow (512 states, about
@@ -141,7 +144,7 @@ fn a_stalled_bridge_costs_the_run_nothing_and_its_drops_are_counted() {
     std::thread::sleep(Duration::from_millis(1500));
     signal(bridge, "CONT");
     let (out, took) = wait_for(child, Duration::from_secs(30));
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     assert!(took < Duration::from_secs(20), "{took:?}");
     let r = json(&out);
     assert_eq!(r["aborted"], serde_json::Value::Null);
@@ -210,11 +213,12 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary"]);
     let viewer_lines = lines_of(&mut viewer);
     expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "the viewer did not subscribe");
+    let config = config_file("foxglove-config", FAILSAFE_OFF);
     let out = executive(&[
-        "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("foxglove"),
+        "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("foxglove"), "--config", &config,
         "--telemetry", "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     let published = &json(&out)["telemetry"]["bridge"]["published"];
     let summary: serde_json::Value = serde_json::from_str(&viewer_lines.recv_timeout(Duration::from_secs(30)).expect("the viewer reports")).unwrap();
     let (viewer_out, _) = wait_for(viewer, Duration::from_secs(10));
@@ -245,7 +249,7 @@ fn executive_run_foxglove_starts_the_live_view_and_reports_what_it_served() {
         "run", "--mode", "lockstep", "--duration", "2", "--json", "--run", &run_name("foxglove-run"),
         "--foxglove", &port, "--telemetry-endpoint", &endpoint(4),
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(out.status.success(), "{}", failure(&out));
     let t = &json(&out)["telemetry"];
     assert_eq!(t["foxglove"]["port"].as_u64(), Some(ws_port(1) as u64));
     assert!(t["published"].as_u64().unwrap() > 2_000, "{t}");
