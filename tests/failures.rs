@@ -87,9 +87,7 @@ fn assert_trace_shows_the_trip(csv: &std::path::Path, (trip_s, first_action): (f
 #[test]
 fn process_faults_in_lockstep_are_named_at_their_hand_off_the_same_way_every_time() {
     let _machine = exclusive();
-    let dir = temp_dir("lockstep-process-faults");
-    let config = dir.join("short-hand-off.toml");
-    std::fs::write(&config, "[lockstep]\nhand_off_timeout_ms = 300\n").unwrap();
+    let config = config_file("lockstep-process-faults", "[lockstep]\nhand_off_timeout_ms = 300\n");
     // The plant's hand-off is every cycle, the disturbance generator's every hold period
     // (100 cycles): each is lost at the first hand-off it misses, however soon the supervisor saw
     // it die. A lost plant ends the run (exit 3); without the disturbance generator the vehicle
@@ -104,7 +102,7 @@ fn process_faults_in_lockstep_are_named_at_their_hand_off_the_same_way_every_tim
         let mut digests = Vec::new();
         for attempt in 0..2 {
             let name = run_name(&format!("lp{attempt}-{}", fault.split('@').next().unwrap()));
-            let (code, r, err) = run(&name, &["--mode", "lockstep", "--duration", "3", "--config", config.to_str().unwrap(), "--fault", fault]);
+            let (code, r, err) = run(&name, &["--mode", "lockstep", "--duration", "3", "--config", &config, "--fault", fault]);
             assert_eq!(code, Some(exit), "{fault}: {err}");
             let f = &r["failsafe"];
             assert_eq!((f["cause"].as_str(), f["cycle"].as_u64()), (Some(cause), Some(cycle)), "{fault}: {f}");
@@ -240,7 +238,7 @@ fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
     let at_ms = 1000 + u64::from(std::process::id() * 7919 + u32::from(cell) * 104_729) % 1000;
     std::thread::sleep(Duration::from_millis(at_ms));
     let target = bench.pid(who);
-    let (sent, sent_ns) = (Instant::now(), monotonic_ns());
+    let (sent, sent_ns) = (Instant::now(), bus::time::now_ns());
     signal(target, signal_name);
     let cell_name = format!("{signal_name} {who} at {at_ms} ms");
     let detected = if who == "executive" {

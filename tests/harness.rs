@@ -148,17 +148,6 @@ pub fn pids_with(name: &str, flag: &str, value: &str) -> Vec<u32> {
     pids
 }
 
-/// CLOCK_MONOTONIC now (ns), the clock the executive stamps its runs with.
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: clock_gettime writes only into `ts`.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
-    }
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
 /// The iceoryx2 node directories of this user whose name mentions `run` (what a dead node leaves
 /// behind until someone cleans it up).
 pub fn iceoryx_nodes_of(run: &str) -> Vec<String> {

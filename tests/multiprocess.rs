@@ -61,11 +61,10 @@ fn jitter_trial(attempt: u32) -> JitterTrial {
         (num(&b["latency_us"]["p99"]), num(&b["over_deadline"]) / num(&b["cycles"]))
     };
     // The test measures jitter, not liveness: a VM stall must not end the run as "plant silent".
-    let config = temp_dir(&format!("jitter{attempt}")).join("patient.toml");
-    std::fs::write(&config, format!("[realtime]\nplant_silence_ms = 10000\n{FAILSAFE_OFF}")).unwrap();
+    let config = config_file(&format!("jitter{attempt}"), &format!("[realtime]\nplant_silence_ms = 10000\n{FAILSAFE_OFF}"));
     let before = baseline();
     let run = run_name(&format!("jitter{attempt}"));
-    let out = executive(&["run", "--mode", "realtime", "--duration", "4", "--json", "--run", &run, "--config", config.to_str().unwrap()]);
+    let out = executive(&["run", "--mode", "realtime", "--duration", "4", "--json", "--run", &run, "--config", &config]);
     assert!(out.status.success(), "{}", failure(&out));
     let after = baseline();
     let report = json(&out);
