@@ -133,6 +133,16 @@ pub fn num(v: &Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
 
+/// The bare sleep loop's wake-up latency on this machine now, from a 2 s `executive baseline`:
+/// its p99 (µs) and the fraction of its wake-ups past the deadline. Timing tests measure one
+/// before and after their run and bound the run by the worse.
+pub fn bare_loop_baseline() -> (f64, f64) {
+    let out = executive(&["baseline", "--duration", "2", "--json"]);
+    assert!(out.status.success(), "{}", failure(&out));
+    let b = json(&out);
+    (num(&b["latency_us"]["p99"]), num(&b["over_deadline"]) / num(&b["cycles"]))
+}
+
 /// Pids of the processes named `name` whose command line has `flag` followed by `value`.
 pub fn pids_with(name: &str, flag: &str, value: &str) -> Vec<u32> {
     let mut pids = Vec::new();

@@ -54,19 +54,13 @@ struct JitterTrial {
 }
 
 fn jitter_trial(attempt: u32) -> JitterTrial {
-    let baseline = || {
-        let out = executive(&["baseline", "--duration", "2", "--json"]);
-        assert!(out.status.success(), "{}", failure(&out));
-        let b = json(&out);
-        (num(&b["latency_us"]["p99"]), num(&b["over_deadline"]) / num(&b["cycles"]))
-    };
     // The test measures jitter, not liveness: a VM stall must not end the run as "plant silent".
     let config = config_file(&format!("jitter{attempt}"), &format!("[realtime]\nplant_silence_ms = 10000\n{FAILSAFE_OFF}"));
-    let before = baseline();
+    let before = bare_loop_baseline();
     let run = run_name(&format!("jitter{attempt}"));
     let out = executive(&["run", "--mode", "realtime", "--duration", "4", "--json", "--run", &run, "--config", &config]);
     assert!(out.status.success(), "{}", failure(&out));
-    let after = baseline();
+    let after = bare_loop_baseline();
     let report = json(&out);
     let a = &report["timing"]["attitude"];
     JitterTrial {
