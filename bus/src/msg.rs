@@ -73,7 +73,8 @@ pub struct AttitudeSetpointMsg {
     pub accel_cmd: [f64; 3],
 }
 
-/// Rotor speed commands (rad/s), computed from the state of `cycle`.
+/// Rotor speed commands (rad/s), computed from the state of `cycle`. In lockstep, command k is
+/// also the plant's order to step to k + 1 (no [`ControlMsg::TICK`] follows it).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("quadexec::RotorCommand")]
@@ -106,7 +107,9 @@ pub struct ControlMsg {
 }
 
 impl ControlMsg {
-    /// Lockstep release of `cycle`: the plant advances to it, the disturbance generator draws if due.
+    /// Lockstep release of `cycle`: the plant advances to it, the disturbance generator draws if
+    /// due. Sent for cycle 0, for cycles where no rotor command ordered the plant on, and for
+    /// every draw (a plant already at `cycle` ignores it).
     pub const TICK: u32 = 1;
     /// Real time: start, with cycle 0 at `epoch_ns`.
     pub const START: u32 = 2;

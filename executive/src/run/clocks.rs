@@ -12,10 +12,11 @@
 //!   every time; from then on the plant alone is waited for.
 
 use super::flags::RunFlags;
-use super::tasks::DisturbanceLoss;
+use super::inbox::StateInbox;
+use super::tasks::{DisturbanceLoss, LastCommand};
 use super::stop::{LostReason, Stop};
 use crate::scheduling::dispatch::Clock;
-use bus::msg::{ControlMsg, DisturbanceMsg, PlantStateMsg, Role};
+use bus::msg::{ControlMsg, DisturbanceMsg, Role};
 use bus::port::{Pub, Sub, send};
 use bus::time::{now_ns, sleep_until_ns, wait_until_ns};
 use bus::wait::Backoff;
@@ -62,7 +63,7 @@ impl Clock for RealtimeClock {
 /// with tick k, so its release latency shows the window and its deadline counts from the tick.
 #[derive(Debug)]
 pub struct SensorClock {
-    pub states: Sub<PlantStateMsg>,
+    pub states: StateInbox,
     pub epoch_ns: u64,
     pub minor_ns: u64,
     pub margin_ns: u64,
@@ -83,11 +84,9 @@ impl Clock for SensorClock {
         let spin_from = now_ns();
         let give_up = due + self.window_ns;
         let released = 'poll: loop {
-            while let Ok(Some(state)) = self.states.receive() {
-                // An older state is one a skipped frame left behind.
-                if state.cycle >= frame {
-                    break 'poll state.published_ns;
-                }
+            // An older state is one a skipped frame left behind.
+            if let Some(state) = self.states.arrived(frame) {
+                break 'poll state.published_ns;
             }
             if now_ns() >= give_up {
                 self.missed += 1;
@@ -115,35 +114,30 @@ impl Clock for SensorClock {
 pub struct LockstepClock {
     pub control: Pub<ControlMsg>,
     pub wake_disturbance: Notifier<ipc::Service>,
-    pub states: Sub<PlantStateMsg>,
+    pub states: StateInbox,
     pub disturbances: Sub<DisturbanceMsg>,
     pub hold_ticks: u64,
     pub timeout: Duration,
     pub flags: Arc<RunFlags>,
     pub disturbance_loss: DisturbanceLoss,
-    /// Wall time spent in the hand-offs so far (ns): from the tick's order to the plant's state,
-    /// and then to the disturbance draw, where one is due. Where a lockstep run's time goes.
+    pub last_command: LastCommand,
+    /// Wall time spent in the hand-offs so far (ns): from the order (the tick, or the command
+    /// that ordered it) to the plant's state, and then to the disturbance draw, where one is
+    /// due. Where a lockstep run's time goes.
     pub plant_wait_ns: u64,
     pub disturbance_wait_ns: u64,
 }
 
 impl LockstepClock {
-    /// Waits until `sub` delivers the sample of `cycle`, checking the run's flags meanwhile
-    /// (and, for the disturbance generator, whether the supervisor found it lost).
-    fn await_cycle<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
-        &self,
-        sub: &Sub<T>,
-        cycle: u64,
-        cycle_of: fn(&T) -> u64,
-        role: Role,
-    ) -> Result<(), Stop> {
+    /// Waits until `arrived` says the sample of `cycle` has come from `role`, checking the
+    /// run's flags meanwhile (and, for the disturbance generator, whether the supervisor found
+    /// it lost).
+    fn await_cycle(&self, mut arrived: impl FnMut() -> bool, cycle: u64, role: Role) -> Result<(), Stop> {
         let participant = role.name();
         let mut backoff = Backoff::new(self.timeout);
         loop {
-            while let Ok(Some(sample)) = sub.receive() {
-                if cycle_of(&sample) == cycle {
-                    return Ok(());
-                }
+            if arrived() {
+                return Ok(());
             }
             self.flags.check(cycle)?;
             if role == Role::Disturbance
@@ -163,17 +157,29 @@ impl Clock for LockstepClock {
     type Stop = Stop;
 
     fn release(&mut self, frame: u64) -> Result<u64, Stop> {
-        let ordered = now_ns();
-        send(&self.control, ControlMsg::tick(frame));
         let draws = frame % self.hold_ticks == 0 && self.disturbance_loss.get().is_none();
+        // Command frame − 1 already ordered the plant on (see the plant's lockstep); a tick goes
+        // where none was sent, and where the generator draws (it counts ticks).
+        let by_command = self.last_command.get().filter(|&(cycle, _)| cycle + 1 == frame);
+        let ordered = by_command.map_or_else(now_ns, |(_, sent_ns)| sent_ns);
+        if by_command.is_none() || draws {
+            send(&self.control, ControlMsg::tick(frame));
+        }
         if draws {
             let _ = self.wake_disturbance.notify();
         }
-        self.await_cycle(&self.states, frame, |s| s.cycle, Role::Plant)?;
+        self.await_cycle(|| self.states.arrived(frame).is_some_and(|s| s.cycle == frame), frame, Role::Plant)?;
         let mut now = now_ns();
         self.plant_wait_ns += now - ordered;
         if draws {
-            match self.await_cycle(&self.disturbances, frame, |d| d.cycle, Role::Disturbance) {
+            let drawn = || {
+                let mut found = false;
+                while let Ok(Some(d)) = self.disturbances.receive() {
+                    found |= d.cycle == frame;
+                }
+                found
+            };
+            match self.await_cycle(drawn, frame, Role::Disturbance) {
                 Err(Stop::ParticipantLost { participant, reason, .. }) if participant == Role::Disturbance.name() => {
                     self.disturbance_loss.declare(frame, reason);
                 }

@@ -9,6 +9,7 @@
 pub mod clocks;
 pub mod faults;
 pub mod flags;
+pub mod inbox;
 pub mod participants;
 pub mod report;
 pub mod stop;
@@ -31,12 +32,13 @@ use bus::time::now_ns;
 use bus::wait::Backoff;
 use bus::{Bus, RunId, TELEMETRY_ROLE, Topic};
 use clocks::{LockstepClock, RealtimeClock, SensorClock};
+use inbox::StateInbox;
 use flags::RunFlags;
 use participants::Losses;
 use stop::Stop;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tasks::{DisturbanceLoss, ExecutiveTasks, MissFeed, MonitorStats, TaskPorts, Watch};
+use tasks::{ExecutiveTasks, MonitorStats, TaskFeeds, TaskPorts, Watch};
 
 /// How time is kept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -262,17 +264,15 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let bus = Bus::new(&run, "executive").map_err(|e| e.to_string())?;
     let err = |e: bus::BusError| e.to_string();
     let control = bus.publisher::<ControlMsg>(Topic::Control).map_err(err)?;
+    let states = StateInbox::new(bus.subscriber(Topic::PlantState).map_err(err)?);
     let ports = TaskPorts {
-        position_state: bus.subscriber(Topic::PlantState).map_err(err)?,
+        states: states.clone(),
         setpoint_out: bus.publisher(Topic::AttitudeSetpoint).map_err(err)?,
         reference_out: bus.publisher(Topic::Reference).map_err(err)?,
-        attitude_state: bus.subscriber(Topic::PlantState).map_err(err)?,
         setpoint_in: bus.subscriber(Topic::AttitudeSetpoint).map_err(err)?,
         command_out: bus.publisher(Topic::RotorCommand).map_err(err)?,
-        monitor_state: bus.subscriber(Topic::PlantState).map_err(err)?,
         monitor_disturbance: bus.subscriber(Topic::Disturbance).map_err(err)?,
     };
-    let clock_states = bus.subscriber(Topic::PlantState).map_err(err)?;
     let clock_disturbances = bus.subscriber(Topic::Disturbance).map_err(err)?;
     let wake = bus.notifier(Topic::DisturbanceWake).map_err(err)?;
     let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
@@ -284,7 +284,6 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     );
     let joined = await_participants(&bus, run_spec(&plan, mode), &flags, join_timeout).inspect_err(|_| stop_participants(&control))?;
     ports.connect();
-    bus::port::connect(&clock_states);
     bus::port::connect(&clock_disturbances);
     bus::port::connect(&control);
     let mut event_seq = 0;
@@ -324,8 +323,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let pid_of = |role: Role| joined.iter().find(|j| j.role == role as u32).map_or(0, |j| j.pid);
     let watch = Watch { disturbance_pid: pid_of(Role::Disturbance), ..watch };
     let targets = faults::FaultTargets { plant: pid_of(Role::Plant), disturbance: pid_of(Role::Disturbance), bridge: bridge_pid };
-    let (misses, disturbance_loss) = (MissFeed::default(), DisturbanceLoss::default());
-    let feeds = (misses.clone(), disturbance_loss.clone());
+    let feeds = TaskFeeds::default();
+    let (misses, disturbance_loss, last_command) = (feeds.misses.clone(), feeds.disturbance_loss.clone(), feeds.last_command.clone());
     let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), watch, faults::Faults::new(fault_list.clone(), targets), feeds);
     let mut timing = TimingStats::new(plan.schedule.tasks().len());
     let mut releases = vec![0u64; plan.schedule.tasks().len()];
@@ -338,12 +337,13 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             let mut clock = LockstepClock {
                 control,
                 wake_disturbance: wake,
-                states: clock_states,
+                states,
                 disturbances: clock_disturbances,
                 hold_ticks: u64::from(plan.disturbance.hold_ticks),
                 timeout: Duration::from_millis(u64::from(plan.config.lockstep.hand_off_timeout_ms)),
                 flags: flags.clone(),
                 disturbance_loss,
+                last_command,
                 plant_wait_ns: 0,
                 disturbance_wait_ns: 0,
             };
@@ -373,7 +373,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 }
                 ReleaseKind::Sensor => {
                     let mut clock = SensorClock {
-                        states: clock_states,
+                        states,
                         epoch_ns,
                         minor_ns,
                         margin_ns: u64::from(r.sensor_margin_us) * 1000,

@@ -49,6 +49,9 @@ pub struct Timing {
     pub state_to_command_us: Option<Distribution>,
     /// Attitude releases that found no state newer than at the previous release.
     pub stale_inputs: u64,
+    /// States that came but were never recorded: the dispatcher stalled for longer than the
+    /// state queue lasts (512 states), and the oldest went.
+    pub states_unrecorded: u64,
     /// Samples the executive could not send.
     pub send_failures: u64,
     /// Frames skipped by the overrun policy (no deadline could be met), and frames it ran late
@@ -287,6 +290,7 @@ impl RunReport {
                 sensor_to_actuator_us: d.monitor.sensor_to_actuator.distribution(),
                 state_to_command_us: d.monitor.state_to_command.distribution(),
                 stale_inputs: d.monitor.stale_inputs,
+                states_unrecorded: d.monitor.states_unrecorded,
                 send_failures: d.monitor.send_failures,
                 frames_skipped: d.summary.frames_skipped,
                 frames_run_late: d.summary.frames_run_late,
@@ -406,11 +410,12 @@ pub fn summary(r: &RunReport) -> String {
     if let (Some(spin), Some(missed)) = (r.timing.sensor_spin_ms_per_s, r.timing.sensor_misses) {
         let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
     }
-    if r.timing.stale_inputs > 0 || r.timing.send_failures > 0 || r.timing.frames_run_late > 0 {
+    let t = &r.timing;
+    if t.stale_inputs > 0 || t.states_unrecorded > 0 || t.send_failures > 0 || t.frames_run_late > 0 {
         let _ = writeln!(
             out,
-            "  stale inputs {} | send failures {} | frames run late within their deadline {}",
-            r.timing.stale_inputs, r.timing.send_failures, r.timing.frames_run_late
+            "  stale inputs {} | states unrecorded {} | send failures {} | frames run late within their deadline {}",
+            t.stale_inputs, t.states_unrecorded, t.send_failures, t.frames_run_late
         );
     }
     let s = &r.system;

@@ -13,6 +13,7 @@
 
 use super::faults::{FaultKind, Faults};
 use super::flags::RunFlags;
+use super::inbox::{Seen, StateInbox};
 use super::stop::{LostReason, Stop};
 use crate::scheduling::dispatch::{ReleaseRecord, TaskSet, TimingSink, flags as release_flags};
 use crate::failsafe::{Action, Cause, Failsafe};
@@ -46,13 +47,12 @@ pub fn plant_state(m: &PlantStateMsg) -> PlantState {
 /// The ports the tasks and the monitor own.
 #[derive(Debug)]
 pub struct TaskPorts {
-    pub position_state: Sub<PlantStateMsg>,
+    /// The plant's state, read by both tasks and the monitor (and by the clock).
+    pub states: StateInbox,
     pub setpoint_out: Pub<AttitudeSetpointMsg>,
     pub reference_out: Pub<ReferenceMsg>,
-    pub attitude_state: Sub<PlantStateMsg>,
     pub setpoint_in: Sub<AttitudeSetpointMsg>,
     pub command_out: Pub<RotorCommandMsg>,
-    pub monitor_state: Sub<PlantStateMsg>,
     pub monitor_disturbance: Sub<DisturbanceMsg>,
 }
 
@@ -60,13 +60,11 @@ impl TaskPorts {
     /// Connects every port to the participants' (see [`bus::port::connect`]).
     pub fn connect(&self) {
         use bus::port::connect;
-        connect(&self.position_state);
+        self.states.subscriber_connect();
         connect(&self.setpoint_out);
         connect(&self.reference_out);
-        connect(&self.attitude_state);
         connect(&self.setpoint_in);
         connect(&self.command_out);
-        connect(&self.monitor_state);
         connect(&self.monitor_disturbance);
     }
 }
@@ -83,6 +81,8 @@ pub struct MonitorStats {
     pub newest_cycle: Option<u64>,
     /// Attitude releases that found no state newer than the previous frame's.
     pub stale_inputs: u64,
+    /// States dropped from the inbox before the monitor recorded them.
+    pub states_unrecorded: u64,
     /// Samples that could not be sent.
     pub send_failures: u64,
     /// Setpoints and rotor commands sent (their sequence numbers).
@@ -146,6 +146,27 @@ impl DisturbanceLoss {
     }
 }
 
+/// The newest rotor command the attitude task sent: its cycle and when (ns). In lockstep,
+/// command k is also the plant's order to step to k + 1, so the clock sends no tick of its own
+/// after one.
+#[derive(Debug, Clone, Default)]
+pub struct LastCommand(Rc<Cell<Option<(u64, u64)>>>);
+
+impl LastCommand {
+    #[inline]
+    pub fn get(&self) -> Option<(u64, u64)> {
+        self.0.get()
+    }
+}
+
+/// The cells the tasks share with the clock and the timing sinks, all on the dispatcher thread.
+#[derive(Debug, Clone, Default)]
+pub struct TaskFeeds {
+    pub misses: MissFeed,
+    pub disturbance_loss: DisturbanceLoss,
+    pub last_command: LastCommand,
+}
+
 /// What the tasks watch besides the plant, and how.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Watch {
@@ -185,8 +206,11 @@ pub struct ExecutiveTasks<S: FlightSink> {
     faults: Faults,
     misses: MissFeed,
     disturbance_loss: DisturbanceLoss,
+    last_command_sent: LastCommand,
     position_input: Option<PlantStateMsg>,
     attitude_input: Option<PlantStateMsg>,
+    position_seen: Seen,
+    attitude_seen: Seen,
     last_position: Option<(u64, PositionOutput)>,
     last_command: Option<SentCommand>,
     /// The disturbance sample in force, and the next one (real time publishes each half a hold
@@ -209,7 +233,7 @@ fn flight_values(m: &PlantStateMsg) -> [f64; 9] {
 }
 
 impl<S: FlightSink> ExecutiveTasks<S> {
-    pub fn new(plan: &Plan, ports: TaskPorts, sink: S, flags: Arc<RunFlags>, watch: Watch, faults: Faults, feeds: (MissFeed, DisturbanceLoss)) -> Self {
+    pub fn new(plan: &Plan, ports: TaskPorts, sink: S, flags: Arc<RunFlags>, watch: Watch, faults: Faults, feeds: TaskFeeds) -> Self {
         let hover = plan.airframe.hover_rotor_speed();
         let now = now_ns();
         Self {
@@ -221,10 +245,13 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             watch,
             failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
             faults,
-            misses: feeds.0,
-            disturbance_loss: feeds.1,
+            misses: feeds.misses,
+            disturbance_loss: feeds.disturbance_loss,
+            last_command_sent: feeds.last_command,
             position_input: None,
             attitude_input: None,
+            position_seen: Seen::default(),
+            attitude_seen: Seen::default(),
             last_position: None,
             last_command: None,
             disturbance: [DisturbanceMsg::default(); 2],
@@ -239,12 +266,13 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         self.faults.resume_all();
     }
 
-    pub fn into_sink(self) -> (S, MonitorStats) {
+    pub fn into_sink(mut self) -> (S, MonitorStats) {
+        self.stats.states_unrecorded = self.ports.states.overflowed();
         (self.sink, self.stats)
     }
 
     fn run_position(&mut self, frame: u64) {
-        if let Some(s) = latest(&self.ports.position_state) {
+        if let Some(s) = self.ports.states.newest_since(&mut self.position_seen) {
             self.position_input = Some(if self.faults.active(FaultKind::NanState, frame) { corrupted(s) } else { s });
         }
         let Some(input) = self.position_input else { return };
@@ -288,7 +316,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
 
     fn run_attitude(&mut self, frame: u64) {
         self.faults.at_frame(frame);
-        match latest(&self.ports.attitude_state) {
+        match self.ports.states.newest_since(&mut self.attitude_seen) {
             Some(s) => self.attitude_input = Some(if self.faults.active(FaultKind::NanState, frame) { corrupted(s) } else { s }),
             None => self.stats.stale_inputs += 1,
         }
@@ -333,7 +361,9 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         };
         if !self.faults.active(FaultKind::DropCommands, frame) {
             self.stats.commands += 1;
-            if !send(&self.ports.command_out, msg) {
+            if send(&self.ports.command_out, msg) {
+                self.last_command_sent.0.set(Some((input.cycle, published_ns)));
+            } else {
                 self.stats.send_failures += 1;
             }
         }
@@ -350,8 +380,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             self.last_disturbance_ns = now;
         }
         let mut got_new = false;
-        while let Ok(Some(sample)) = self.ports.monitor_state.receive() {
-            let m = *sample;
+        while let Some(m) = self.ports.states.take_unread() {
             got_new = true;
             self.stats.states += 1;
             self.stats.newest_cycle = Some(m.cycle);

@@ -1,7 +1,8 @@
 //! `plant`: the quadrotor as a participant of a run.
 //!
-//! Lockstep: each `Tick(n)` from the executive advances the plant from cycle n−1 to n with the
-//! rotor command computed from state n−1 and the disturbance held at n−1, then publishes state n.
+//! Lockstep: each order from the executive (`Tick(n)`, or rotor command n−1 itself) advances the
+//! plant from cycle n−1 to n with that command and the disturbance held at n−1, then publishes
+//! state n.
 //! Real time: from the run's epoch the plant runs its own absolute 1 kHz clock, like hardware:
 //! at each tick k it publishes state k, and integrates one tick with the disturbance drawn for
 //! the cycle. With scheduled actuation (the spec's `actuation_delay_s` > 0) it applies command k
@@ -143,6 +144,47 @@ struct Ports {
     disturbance: Sub<DisturbanceMsg>,
 }
 
+/// What the plant does next in lockstep.
+enum Order {
+    Stop,
+    /// Step to cycle n, with rotor command n − 1 if the executive sent one.
+    Step(u64, Option<RotorCommandMsg>),
+}
+
+/// Waits for the order to step past `published` (the newest state published; `None` before
+/// state 0). It comes as a `Tick(n)`, or, most cycles, as rotor command n − 1 itself: in lockstep
+/// the command for the state just published is the order for the next tick, so the plant steps
+/// while the executive is still recording the frame. The executive ticks explicitly for cycle 0,
+/// where no command was sent, and where a disturbance is drawn (the generator counts ticks), so
+/// a tick for a cycle already stepped to is ignored. Command n − 1 is always sent before
+/// `Tick(n)`, so either order finds it queued.
+fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::lifecycle::ExecutiveWatch, published: Option<u64>, mut pending: Option<ControlMsg>) -> Result<Order, ParticipantError> {
+    let next = published.map_or(0, |c| c + 1);
+    let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
+    loop {
+        if let Some(c) = pending.take().map_or_else(|| joined.next_order(watch), |c| Ok(Some(c)))? {
+            match c.kind {
+                ControlMsg::STOP => return Ok(Order::Stop),
+                ControlMsg::TICK if c.cycle == next => {
+                    let command = latest(&ports.command).filter(|m| Some(m.cycle) == published);
+                    return Ok(Order::Step(next, command));
+                }
+                ControlMsg::TICK if c.cycle < next => {}
+                other => return Err(ParticipantError::Protocol(format!("unexpected control message {other} in lockstep"))),
+            }
+        }
+        if published.is_some()
+            && let Some(command) = latest(&ports.command)
+        {
+            watch.heard(now_ns());
+            if Some(command.cycle) == published {
+                return Ok(Order::Step(next, Some(command)));
+            }
+        }
+        backoff.pause();
+    }
+}
+
 fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: ControlMsg) -> Result<(), ParticipantError> {
     let spec = &joined.spec;
     let dt = spec.tick_ns as f64 * 1e-9;
@@ -152,31 +194,17 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
     // next one (scheduled actuation; with none the switch is at the tick's start).
     let mut before = esc.output(0);
     let mut watch = joined.executive_watch();
+    let mut published = None;
     let mut pending = Some(first);
     loop {
-        let control = match pending.take() {
-            Some(c) => c,
-            None => {
-                // The executive sends tick n + 1 only after state n: one order at most is queued.
-                let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
-                loop {
-                    if let Some(c) = joined.next_order(&mut watch)? {
-                        break c;
-                    }
-                    backoff.pause();
-                }
-            }
-        };
-        match control.kind {
-            ControlMsg::STOP => return Ok(()),
-            ControlMsg::TICK if control.cycle == 0 => {
+        match next_step(joined, ports, &mut watch, published, pending.take())? {
+            Order::Stop => return Ok(()),
+            Order::Step(0, _) => {
                 send(&ports.state, message(quad.state(), 0, spec.tick_ns, None, &esc, &Timeliness::ON_TIME));
+                published = Some(0);
             }
-            ControlMsg::TICK => {
-                let n = control.cycle;
-                // The command for n − 1, if the executive sent one, was sent before tick n, so it
-                // is already queued; without it the ESCs hold the last one until they time out.
-                let command = latest(&ports.command).filter(|c| c.cycle == n - 1);
+            Order::Step(n, command) => {
+                // Without the command for n − 1 the ESCs hold the last one until they time out.
                 if let Some(c) = &command {
                     esc.receive(n, c.rotor_speeds);
                 }
@@ -190,8 +218,8 @@ fn lockstep(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
                     slack_ns: 0,
                 });
                 send(&ports.state, message(quad.state(), n, spec.tick_ns, applied, &esc, &Timeliness::ON_TIME));
+                published = Some(n);
             }
-            other => return Err(ParticipantError::Protocol(format!("unexpected control message {other} in lockstep"))),
         }
     }
 }
