@@ -46,7 +46,7 @@ cat > "$out/sensor-hybrid.toml" <<EOF
 participant_spin_us = $spin
 EOF
 
-for i in 1 2 3; do
+for i in 1 2 3 4 5; do
   "$exe" sim --scenario helix --disturbance --json > "$out/sim$i.json"
   start=$(date +%s%N); "$exe" sim --scenario helix --disturbance --json > /dev/null; end=$(date +%s%N)
   echo $(( (end - start) / 1000 )) > "$out/sim$i.us"
@@ -69,10 +69,10 @@ load = lambda name: json.load(open(os.path.join(out, name)))
 result = {"seconds_per_run": secs, "spin_us": spin}
 
 print("== speed, 30 s disturbed helix")
-sims = [int(open(os.path.join(out, "sim%d.us" % i)).read()) for i in (1, 2, 3)]
+sims = [int(open(os.path.join(out, "sim%d.us" % i)).read()) for i in range(1, 6)]
 result["in_process_x_realtime"] = [30e6 / us for us in sims]
 print("  in-process (executive sim, whole process): %s x real time" % ", ".join("%.0f" % (30e6 / us) for us in sims))
-lock = [load("lockstep%d.json" % i) for i in (1, 2, 3)]
+lock = [load("lockstep%d.json" % i) for i in range(1, 6)]
 result["lockstep_x_realtime"] = [r["speed_x_realtime"] for r in lock]
 same = all(r["trajectory_digest"] == load("sim1.json")["trajectory_digest"] for r in lock)
 print("  multi-process lockstep: %s x real time (digest %s sim's)"
