@@ -2,6 +2,7 @@
 //! every failure becomes an exit code and a message (2: bad input, 1: could not finish).
 
 use crate::{
+    compare,
     config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
     jitter,
     run::{Mode, RunOptions, report::{RunReport, summary as run_summary}, telemetry_children::TelemetryOptions},
@@ -39,6 +40,9 @@ pub enum Command {
     Baseline(BaselineArgs),
     /// Drive the plant open loop from a CSV of rotor speed commands and write its states.
     PlantReplay(ReplayArgs),
+    /// Two runs side by side: per task and figure A, B and B/A (the reports' `report.json`, or
+    /// the run folders holding them).
+    Compare(CompareArgs),
     /// Show the configuration.
     Config(ConfigArgs),
 }
@@ -155,6 +159,21 @@ pub struct ReplayArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The first run: its report.json or its folder (`executive run --out`).
+    pub a: PathBuf,
+    /// The second run, compared against the first.
+    pub b: PathBuf,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write compare.svg, the two attitude release latency histograms overlaid, to this folder
+    /// (needs each run's histogram.txt beside its report).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -386,6 +405,25 @@ fn run_baseline(args: BaselineArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
+fn run_compare(args: CompareArgs) -> Result<i32, CliError> {
+    let a = compare::Side::load("A", &args.a).map_err(CliError::Input)?;
+    let b = compare::Side::load("B", &args.b).map_err(CliError::Input)?;
+    let plot = match &args.out {
+        Some(dir) => Some(compare::write_plot(dir, &a, &b).map_err(CliError::Input)?),
+        None => None,
+    };
+    let c = compare::compare(&a, &b);
+    if args.json {
+        println!("{}", serde_json::to_string(&c).expect("comparison serialises"));
+    } else {
+        print!("{}", compare::table(&c));
+    }
+    if let Some(path) = plot {
+        bus::diag!("compare: wrote {}", path.display());
+    }
+    Ok(0)
+}
+
 /// Runs the parsed command line; returns the exit code.
 pub fn run(cli: Cli) -> Result<i32, CliError> {
     match cli.command {
@@ -394,6 +432,7 @@ pub fn run(cli: Cli) -> Result<i32, CliError> {
         Command::Reproduce(a) => run_reproduce(a),
         Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
+        Command::Compare(a) => run_compare(a),
         Command::Config(_) => {
             print!("{DEFAULT_TOML}");
             Ok(0)

@@ -184,3 +184,44 @@ fn plant_replay_writes_one_state_per_row_after_the_first() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("header"));
 }
+
+#[test]
+fn compare_puts_two_runs_side_by_side_and_refuses_what_is_not_a_report() {
+    let dir = temp_dir("compare");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    for (out, extra) in [(&a, None), (&b, Some("--disturbance"))] {
+        let mut args = vec!["sim", "--scenario", "helix", "--duration", "8", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        assert!(executive(&args).status.success());
+    }
+    let c = json(&executive(&["compare", a.to_str().unwrap(), b.join("report.json").to_str().unwrap(), "--json"]));
+    assert_eq!(c["same_trajectory"], false);
+    let report = |d: &Path| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap() };
+    let (ra, rb) = (report(&a), report(&b));
+    let row = c["figures"].as_array().unwrap().iter().find(|r| r["figure"] == "rmse_m y").expect("the helix's tracking error is compared").clone();
+    let (ya, yb) = (ra["metrics"]["rmse_m"]["y"].as_f64().unwrap(), rb["metrics"]["rmse_m"]["y"].as_f64().unwrap());
+    assert_eq!((row["a"].as_f64(), row["b"].as_f64()), (Some(ya), Some(yb)));
+    assert!((row["ratio"].as_f64().unwrap() - yb / ya).abs() < 1e-12);
+    assert!(c["figures"].as_array().unwrap().iter().all(|r| r["figure"] != "attitude release latency p99 (µs)"), "a sim has no timing: {c}");
+    let table = stdout(&executive(&["compare", a.to_str().unwrap(), a.to_str().unwrap()]));
+    assert!(table.contains("trajectory: the same, bit for bit") && table.contains("B/A"), "{table}");
+
+    // --out draws the runs' attitude histograms: a sim folder has none, a run folder has one.
+    let no_histogram = executive(&["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--out", dir.join("plot").to_str().unwrap()]);
+    assert_eq!(no_histogram.status.code(), Some(2));
+    assert!(stderr(&no_histogram).contains("histogram.txt"), "{}", stderr(&no_histogram));
+    for (d, counts) in [(&a, "000003 000900 000180\n000004 000100 000020\n"), (&b, "000010 000990 000200\n000600 000010 000000\n")] {
+        std::fs::write(d.join("histogram.txt"), format!("# release latency histogram, 1 µs buckets; columns: attitude position\n# Histogram\n{counts}# Total: 000001000 000000200\n")).unwrap();
+    }
+    let plotted = executive(&["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--out", dir.join("plot").to_str().unwrap()]);
+    assert!(plotted.status.success(), "{}", stderr(&plotted));
+    assert!(std::fs::read_to_string(dir.join("plot/compare.svg")).unwrap().contains("<svg"));
+
+    let missing = executive(&["compare", a.to_str().unwrap(), dir.join("nowhere").to_str().unwrap()]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(stderr(&missing).contains("B: cannot read") && stderr(&missing).contains("nowhere"), "{}", stderr(&missing));
+    std::fs::write(dir.join("garbage.json"), "{\"not\": \"a report\"}").unwrap();
+    let garbage = executive(&["compare", dir.join("garbage.json").to_str().unwrap(), a.to_str().unwrap()]);
+    assert_eq!(garbage.status.code(), Some(2));
+    assert!(stderr(&garbage).contains("A:") && stderr(&garbage).contains("not a report"), "{}", stderr(&garbage));
+}

@@ -1,0 +1,218 @@
+//! `executive compare A B`: two runs side by side, per figure A, B and B/A.
+//!
+//! For the question a bench user asks all day: did isolating a CPU, changing the governor, or
+//! the new build make it better? The reports are read as JSON, not as this build's report type,
+//! so a report written by an older build still compares; a figure one report lacks (a `sim`
+//! report has no timing) shows as "-". With `--out`, the attitude task's release latency
+//! histograms of the two run folders (`histogram.txt`) are drawn over each other.
+
+use plotters::prelude::*;
+use serde::Serialize;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A report to compare, and where it came from.
+#[derive(Debug)]
+pub struct Side {
+    pub report_path: PathBuf,
+    pub report: Value,
+}
+
+impl Side {
+    /// Reads `path`: a `report.json`, or a run folder holding one.
+    pub fn load(label: &str, path: &Path) -> Result<Self, String> {
+        let report_path = if path.is_dir() { path.join("report.json") } else { path.to_path_buf() };
+        let text = std::fs::read_to_string(&report_path).map_err(|e| format!("{label}: cannot read {}: {e}", report_path.display()))?;
+        let report: Value = serde_json::from_str(&text).map_err(|e| format!("{label}: {} is not JSON: {e}", report_path.display()))?;
+        if report.get("trajectory_digest").is_none() || report.get("metrics").is_none() {
+            return Err(format!("{label}: {} is not a report of `executive run` or `sim` (no trajectory_digest or metrics)", report_path.display()));
+        }
+        Ok(Self { report_path, report })
+    }
+
+    /// One line on what was run: mode, release, scenario, controller, duration.
+    fn describe(&self) -> String {
+        let r = &self.report;
+        let text = |key: &str| r[key].as_str().unwrap_or("-").to_owned();
+        let mode = r["mode"].as_str().unwrap_or("sim");
+        let release = r["timing"]["release"].as_str().map_or(String::new(), |k| format!(", {k} release"));
+        let disturbed = if r["disturbance"] == true { ", disturbed" } else { "" };
+        let duration = r["duration_s"].as_f64().map_or("-".to_owned(), |d| format!("{d} s"));
+        format!("{mode}{release}, {}/{}{disturbed}, {duration}", text("scenario"), text("controller"))
+    }
+}
+
+/// One compared figure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub figure: String,
+    pub a: Option<f64>,
+    pub b: Option<f64>,
+    /// B / A, where both are there and A is not 0.
+    pub ratio: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Comparison {
+    pub a: String,
+    pub b: String,
+    pub a_run: String,
+    pub b_run: String,
+    /// Whether the two flew the same trajectory, bit for bit.
+    pub same_trajectory: bool,
+    pub figures: Vec<Row>,
+}
+
+/// The figures compared: a label and where the value sits in a report.
+fn figures() -> Vec<(String, Vec<&'static str>)> {
+    let mut list = vec![("speed (x real time)".to_owned(), vec!["speed_x_realtime"])];
+    for task in ["attitude", "position"] {
+        for (what, key) in [("release latency", "release_latency_us"), ("response", "response_us")] {
+            for (stat, name) in [("p50", "p50"), ("p99", "p99"), ("p99.9", "p999"), ("max", "max")] {
+                list.push((format!("{task} {what} {stat} (µs)"), vec!["timing", task, key, name]));
+            }
+        }
+        list.push((format!("{task} exec p99 (µs)"), vec!["timing", task, "exec_us", "p99"]));
+        for count in ["releases", "deadline_misses", "skipped"] {
+            list.push((format!("{task} {}", count.replace('_', " ")), vec!["timing", task, count]));
+        }
+    }
+    for (what, key) in [("state -> command", "state_to_command_us"), ("sensor -> actuator", "sensor_to_actuator_us")] {
+        for stat in ["p50", "p99"] {
+            list.push((format!("{what} {stat} (µs)"), vec!["timing", key, stat]));
+        }
+    }
+    for (what, path) in [
+        ("frames skipped", vec!["timing", "frames_skipped"]),
+        ("frames run late", vec!["timing", "frames_run_late"]),
+        ("sensor spin (ms/s)", vec!["timing", "sensor_spin_ms_per_s"]),
+        ("late commands", vec!["actuation", "late_commands"]),
+    ] {
+        list.push((what.to_owned(), path));
+    }
+    list
+}
+
+/// The flight metrics either report has (they differ by scenario: settling times for the
+/// set-point, tracking errors for the helix), as label and path, A's order first.
+fn metrics<'a>(a: &'a Value, b: &'a Value) -> Vec<(String, Vec<&'a str>)> {
+    let mut list: Vec<(String, Vec<&str>)> = Vec::new();
+    for report in [a, b] {
+        for (metric, value) in report["metrics"].as_object().into_iter().flatten() {
+            let paths: Vec<(String, Vec<&str>)> = match value.as_object() {
+                Some(parts) => parts.keys().map(|part| (format!("{metric} {part}"), vec!["metrics", metric.as_str(), part.as_str()])).collect(),
+                None => vec![(metric.clone(), vec!["metrics", metric.as_str()])],
+            };
+            for entry in paths {
+                if !list.iter().any(|(label, _)| *label == entry.0) {
+                    list.push(entry);
+                }
+            }
+        }
+    }
+    list
+}
+
+fn at<'a>(v: &'a Value, path: &[&str]) -> &'a Value {
+    path.iter().fold(v, |v, key| &v[*key])
+}
+
+pub fn compare(a: &Side, b: &Side) -> Comparison {
+    let figures = figures()
+        .into_iter()
+        .chain(metrics(&a.report, &b.report))
+        .filter_map(|(figure, path)| {
+            let (va, vb) = (at(&a.report, &path).as_f64(), at(&b.report, &path).as_f64());
+            (va.is_some() || vb.is_some()).then(|| Row { figure, a: va, b: vb, ratio: va.zip(vb).filter(|(a, _)| *a != 0.0).map(|(a, b)| b / a) })
+        })
+        .collect();
+    Comparison {
+        a: a.report_path.display().to_string(),
+        b: b.report_path.display().to_string(),
+        a_run: a.describe(),
+        b_run: b.describe(),
+        same_trajectory: a.report["trajectory_digest"] == b.report["trajectory_digest"],
+        figures,
+    }
+}
+
+/// The comparison as a table.
+pub fn table(c: &Comparison) -> String {
+    let number = |v: Option<f64>| v.map_or("-".to_owned(), |v| if v.fract() == 0.0 && v.abs() < 1e12 { format!("{v:.0}") } else { format!("{v:.3}") });
+    let mut out = format!("A: {} ({})\nB: {} ({})\n", c.a, c.a_run, c.b, c.b_run);
+    out += &format!("trajectory: {}\n", if c.same_trajectory { "the same, bit for bit" } else { "different" });
+    out += &format!("{:<36} {:>12} {:>12} {:>8}\n", "figure", "A", "B", "B/A");
+    for r in &c.figures {
+        out += &format!("{:<36} {:>12} {:>12} {:>8}\n", r.figure, number(r.a), number(r.b), r.ratio.map_or("-".to_owned(), |x| format!("{x:.2}")));
+    }
+    out
+}
+
+/// The first task's column of a `histogram.txt` (cyclictest's layout): count per microsecond.
+fn first_column(path: &Path) -> Result<Vec<(u32, u64)>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e} (`executive run --out` writes it)", path.display()))?;
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let mut fields = l.split_whitespace();
+            let bucket = fields.next().and_then(|f| f.parse().ok());
+            let count = fields.next().and_then(|f| f.parse().ok());
+            bucket.zip(count).ok_or_else(|| format!("{}: not a histogram line: {l:?}", path.display()))
+        })
+        .collect()
+}
+
+/// Writes `compare.svg` into `dir`: the two runs' attitude release latency histograms, overlaid.
+pub fn write_plot(dir: &Path, a: &Side, b: &Side) -> Result<PathBuf, String> {
+    let histogram = |s: &Side| first_column(&s.report_path.with_file_name("histogram.txt"));
+    let columns = [("A", histogram(a)?), ("B", histogram(b)?)];
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let path = dir.join("compare.svg");
+    let last = columns.iter().flat_map(|(_, c)| c.iter().map(|(us, _)| *us)).max().unwrap_or(10).max(10);
+    let peak = columns.iter().flat_map(|(_, c)| c.iter().map(|(_, n)| *n)).max().unwrap_or(1).max(1);
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = SVGBackend::new(&path, (960, 480)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("attitude release latency: A against B", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..f64::from(last + 1), (0.8f64..peak as f64 * 2.0).log_scale())?;
+        chart.configure_mesh().x_desc("latency (µs)").y_desc("releases").draw()?;
+        for ((label, column), color) in columns.iter().zip([RGBColor(220, 50, 32), RGBColor(0, 90, 181)]) {
+            let bars = column.iter().filter(|(_, n)| *n > 0).map(|&(us, n)| Rectangle::new([(f64::from(us), 0.8), (f64::from(us) + 0.9, n as f64)], color.mix(0.5).filled()));
+            chart.draw_series(bars)?.label(*label).legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.mix(0.5).filled()));
+        }
+        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn side(report: Value) -> Side {
+        Side { report_path: PathBuf::from("r/report.json"), report }
+    }
+
+    #[test]
+    fn each_figure_is_compared_as_b_over_a_and_a_missing_one_shows_on_its_side_only() {
+        let a = side(json!({"trajectory_digest": "x", "metrics": {"rmse_m": {"x": 0.2}}, "mode": "realtime",
+            "timing": {"attitude": {"release_latency_us": {"p99": 40.0}, "deadline_misses": 0}}}));
+        let b = side(json!({"trajectory_digest": "x", "metrics": {"rmse_m": {"x": 0.1}}}));
+        let c = compare(&a, &b);
+        let row = |name: &str| c.figures.iter().find(|r| r.figure == name).unwrap_or_else(|| panic!("no {name}")).clone();
+        assert_eq!(row("rmse_m x"), Row { figure: "rmse_m x".into(), a: Some(0.2), b: Some(0.1), ratio: Some(0.5) });
+        assert_eq!(row("attitude release latency p99 (µs)"), Row { figure: "attitude release latency p99 (µs)".into(), a: Some(40.0), b: None, ratio: None });
+        assert_eq!(row("attitude deadline misses").ratio, None, "no ratio to a zero");
+        assert!(c.figures.iter().all(|r| r.a.is_some() || r.b.is_some()), "figures neither has are left out");
+        assert!(c.same_trajectory);
+        assert!(table(&c).contains("sim, -/-, -"), "{}", table(&c));
+    }
+}
