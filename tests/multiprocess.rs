@@ -40,6 +40,7 @@ fn lockstep_runs_reproduce_the_in_process_flight_bit_for_bit() {
         assert_eq!(run["timing"]["position"]["releases"], 6_000);
         assert_eq!(run["cycle_allocations"]["heap"], 0, "the cycle stays off the heap");
         assert!(num(&run["cycle_allocations"]["pool_peak"]) < 64.0);
+        assert_eq!(run["readiness"]["checks"].as_array().map(Vec::len), Some(12), "the report says what machine it ran on");
     }
 }
 

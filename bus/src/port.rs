@@ -185,6 +185,22 @@ impl Bus {
         nodes
     }
 
+    /// The names of the dead nodes of every run of this user (killed processes leave their
+    /// iceoryx2 resources behind); with `remove`, their resources are removed.
+    pub fn dead_nodes(remove: bool) -> Vec<String> {
+        let mut dead = Vec::new();
+        let _ = Node::<ipc::Service>::list(&iceoryx_config(), |state| {
+            if let NodeState::Dead(view) = state {
+                dead.push(view.details().as_ref().map_or_else(|| format!("{:?}", view.id()), |d| d.name().as_str().to_owned()));
+                if remove {
+                    let _ = view.try_remove_stale_resources();
+                }
+            }
+            CallbackProgression::Continue
+        });
+        dead
+    }
+
     /// Removes the resources of every dead node (of any run), and returns the names of those that
     /// belonged to this run.
     pub fn clean_up_dead_nodes(&self) -> Vec<String> {

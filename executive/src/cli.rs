@@ -3,6 +3,7 @@
 
 use crate::{
     compare,
+    doctor,
     config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
     jitter,
     run::{Mode, RunOptions, report::{RunReport, summary as run_summary}, telemetry_children::TelemetryOptions},
@@ -43,6 +44,9 @@ pub enum Command {
     /// Two runs side by side: per task and figure A, B and B/A (the reports' `report.json`, or
     /// the run folders holding them).
     Compare(CompareArgs),
+    /// Is this machine ready for real-time runs? Each item pass / warn / fail, with its evidence
+    /// and the fix; exit code 1 when a must-have fails.
+    Doctor(DoctorArgs),
     /// Show the configuration.
     Config(ConfigArgs),
 }
@@ -174,6 +178,19 @@ pub struct CompareArgs {
     /// (needs each run's histogram.txt beside its report).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct DoctorArgs {
+    /// TOML configuration file: its real-time CPUs and priority are what is checked.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Print one JSON object instead of the list.
+    #[arg(long)]
+    pub json: bool,
+    /// Remove the iceoryx2 resources dead runs left behind.
+    #[arg(long)]
+    pub clean: bool,
 }
 
 #[derive(Debug, Args)]
@@ -325,8 +342,11 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             plan.controller.name()
         );
     }
+    let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));
+    bus::diag!("executive: {}", readiness.one_line());
     let mut outcome = crate::run::run(&plan, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
     let mut report = RunReport::new(&plan, &outcome);
+    report.readiness = Some(readiness);
     report.telemetry = outcome.finish_telemetry(&serde_json::to_string(&report).expect("report serialises"));
     let json = serde_json::to_string(&report).expect("report serialises");
     if args.json {
@@ -424,6 +444,31 @@ fn run_compare(args: CompareArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
+/// What `doctor` checks for a plan: the CPUs its real-time threads are pinned to, and their
+/// priority.
+pub fn doctor_target(plan: &Plan) -> doctor::Target {
+    let r = &plan.config.realtime;
+    let mut cpus: Vec<usize> = [r.cpu, r.participant_cpu].into_iter().filter_map(|c| usize::try_from(c).ok()).collect();
+    cpus.sort_unstable();
+    cpus.dedup();
+    doctor::Target { cpus, priority: r.priority.max(r.participant_priority).clamp(0, 99) as u8 }
+}
+
+fn run_doctor(args: DoctorArgs) -> Result<i32, CliError> {
+    let plan = Plan::new(load_config(args.config.as_deref())?).map_err(|e| CliError::Input(e.to_string()))?;
+    let dead = bus::Bus::dead_nodes(args.clean);
+    if args.clean && !dead.is_empty() {
+        bus::diag!("doctor: removed what {} dead node(s) left: {}", dead.len(), dead.join(", "));
+    }
+    let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), if args.clean { &[] } else { &dead });
+    if args.json {
+        println!("{}", serde_json::to_string(&readiness).expect("readiness serialises"));
+    } else {
+        print!("{}", doctor::text(&readiness));
+    }
+    Ok(if readiness.fail > 0 { 1 } else { 0 })
+}
+
 /// Runs the parsed command line; returns the exit code.
 pub fn run(cli: Cli) -> Result<i32, CliError> {
     match cli.command {
@@ -433,6 +478,7 @@ pub fn run(cli: Cli) -> Result<i32, CliError> {
         Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
         Command::Compare(a) => run_compare(a),
+        Command::Doctor(a) => run_doctor(a),
         Command::Config(_) => {
             print!("{DEFAULT_TOML}");
             Ok(0)

@@ -9,6 +9,7 @@ pub mod baseline;
 pub mod cli;
 pub mod compare;
 pub mod config;
+pub mod doctor;
 pub mod failsafe;
 pub mod flight;
 pub mod jitter;

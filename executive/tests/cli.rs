@@ -225,3 +225,37 @@ fn compare_puts_two_runs_side_by_side_and_refuses_what_is_not_a_report() {
     assert_eq!(garbage.status.code(), Some(2));
     assert!(stderr(&garbage).contains("A:") && stderr(&garbage).contains("not a report"), "{}", stderr(&garbage));
 }
+
+#[test]
+fn doctor_names_each_check_with_its_evidence_and_fails_only_on_a_must_have() {
+    let out = executive(&["doctor", "--json"]);
+    let r: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("one JSON object on stdout");
+    let checks = r["checks"].as_array().unwrap();
+    assert_eq!(checks.len(), 12);
+    for c in checks {
+        assert!(matches!(c["status"].as_str(), Some("pass" | "warn" | "fail")), "{c}");
+        assert!(!c["evidence"].as_str().unwrap().is_empty(), "{c}");
+        assert_eq!(c["fix"].is_null(), c["status"] == "pass", "a fix for each warn and fail, none for a pass: {c}");
+    }
+    let fails = checks.iter().filter(|c| c["status"] == "fail").count();
+    assert_eq!(r["fail"].as_u64(), Some(fails as u64));
+    assert_eq!(out.status.code(), Some(if fails > 0 { 1 } else { 0 }));
+    // SAFETY: geteuid has no preconditions.
+    #[allow(unsafe_code)]
+    let root = unsafe { libc::geteuid() } == 0;
+    if root {
+        assert_eq!(out.status.code(), Some(0), "root may run SCHED_FIFO and mlockall: {}", stdout(&out));
+        // The same machine for a user without those rights: the must-have fails, exit 1.
+        let nobody = Command::new("setpriv")
+            .args(["--reuid=65534", "--regid=65534", "--clear-groups", env!("CARGO_BIN_EXE_executive"), "doctor"])
+            .output()
+            .expect("setpriv runs");
+        assert_eq!(nobody.status.code(), Some(1), "{}", stdout(&nobody));
+        let text = stdout(&nobody);
+        let line = text.lines().find(|l| l.contains("privileges")).unwrap();
+        assert!(line.trim_start().starts_with("fail") && line.contains("uid 65534"), "{text}");
+        assert!(text.contains("fix: run as root; or in /etc/security/limits.conf"), "{text}");
+    }
+    let bad = executive(&["doctor", "--config", "/nonexistent.toml"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

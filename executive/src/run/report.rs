@@ -220,6 +220,9 @@ pub struct RunReport {
     pub cycle_allocations: Option<crate::scheduling::cycle_alloc::CycleAllocations>,
     /// Dead participant nodes whose shared-memory resources were removed.
     pub cleaned_up_nodes: Vec<String>,
+    /// `executive doctor`'s checks of this machine, taken before the run: on what kind of
+    /// machine these numbers were measured.
+    pub readiness: Option<crate::doctor::Readiness>,
     /// Telemetry samples published, dropped and recorded (`--telemetry`, `--record`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub telemetry: Option<super::telemetry_children::TelemetryCounts>,
@@ -305,6 +308,7 @@ impl RunReport {
             epoch_monotonic_ns: d.epoch_ns,
             cycle_allocations: d.cycle_allocations,
             cleaned_up_nodes: o.losses.cleaned.clone(),
+            readiness: None,
             telemetry: None,
         }
     }
