@@ -259,3 +259,47 @@ fn a_second_executive_cannot_take_over_a_run_in_progress() {
     let (out, _) = wait_for(first, Duration::from_secs(10));
     assert_ne!(out.status.code(), Some(0), "interrupted while waiting for participants");
 }
+
+/// `trace.json` of a run folder: the count of each (phase, name) of its events, and its counts.
+fn timeline(dir: &std::path::Path) -> (std::collections::HashMap<(String, String), u64>, serde_json::Value) {
+    let trace: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("trace.json")).unwrap()).expect("trace.json is JSON");
+    let mut counts = std::collections::HashMap::new();
+    for e in trace["traceEvents"].as_array().expect("a traceEvents array") {
+        let key = (e["ph"].as_str().unwrap().to_owned(), e["name"].as_str().unwrap().to_owned());
+        assert!(e["ph"] == "M" || e["ts"].as_f64().is_some_and(|t| t >= 0.0), "{e}");
+        *counts.entry(key).or_insert(0) += 1;
+    }
+    (counts, trace["otherData"].clone())
+}
+
+#[test]
+fn the_trace_holds_every_release_every_state_and_the_hops_between_them() {
+    let _machine = exclusive();
+    let count = |c: &std::collections::HashMap<(String, String), u64>, ph: &str, name: &str| c.get(&(ph.to_owned(), name.to_owned())).copied().unwrap_or(0);
+    // Lockstep, exactly: 3000 attitude and 600 position releases, states 0..=3000, a state hop
+    // into every attitude release, and every command k applied by the step to state k + 1.
+    let dir = temp_dir("timeline-lockstep");
+    let out = executive(&["run", "--mode", "lockstep", "--duration", "3", "--run", &run_name("timeline"), "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", failure(&out));
+    let (c, other) = timeline(&dir);
+    assert_eq!((count(&c, "X", "attitude"), count(&c, "i", "attitude released")), (3000, 3000));
+    assert_eq!((count(&c, "X", "position"), count(&c, "i", "position released")), (600, 600));
+    assert_eq!(count(&c, "X", "state"), 3001);
+    assert_eq!((count(&c, "s", "state hop"), count(&c, "f", "state hop")), (3000, 3000));
+    assert_eq!((count(&c, "s", "command hop"), count(&c, "f", "command hop")), (3000, 3000));
+    assert_eq!((count(&c, "M", "process_name"), count(&c, "M", "thread_name")), (2, 2));
+    assert_eq!(other["releases_not_kept"], 0);
+
+    // Real time: the same accounting, against the run's own report.
+    let dir = temp_dir("timeline-realtime");
+    let config = config_file("timeline", FAILSAFE_OFF);
+    let out = executive(&["run", "--duration", "2", "--json", "--run", &run_name("timeline-rt"), "--config", &config, "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", failure(&out));
+    let a = &json(&out)["timing"]["attitude"];
+    let (c, other) = timeline(&dir);
+    assert_eq!(count(&c, "X", "attitude") + count(&c, "i", "attitude skipped"), a["releases"].as_u64().unwrap());
+    assert_eq!(count(&c, "i", "attitude skipped"), a["skipped"].as_u64().unwrap());
+    assert_eq!(other["states"].as_u64(), Some(count(&c, "X", "state")));
+    assert!(count(&c, "X", "state") >= 1990, "{other}");
+    assert!(count(&c, "f", "state hop") >= count(&c, "X", "attitude") * 9 / 10, "{other}");
+}

@@ -332,7 +332,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
         });
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults };
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some() };
     if !args.json {
         bus::diag!(
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
@@ -360,8 +360,13 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             .map_err(|e| failed(&dir.join("histogram.txt"), e))?;
         jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &plan)
             .map_err(|e| CliError::Failed(format!("cannot draw jitter.svg: {e}")))?;
+        let timeline = dir.join("trace.json");
+        let kept = crate::run::timeline::write_trace_json(&timeline, &plan, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
+        if kept.releases_not_kept > 0 {
+            bus::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
+        }
         if !args.json {
-            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt and jitter.svg to {}", dir.display());
+            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt, jitter.svg and trace.json to {}", dir.display());
         }
     }
     Ok(report.exit_code())

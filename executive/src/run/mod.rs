@@ -15,6 +15,7 @@ pub mod report;
 pub mod stop;
 pub mod tasks;
 pub mod telemetry_children;
+pub mod timeline;
 
 use crate::scheduling::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
 use crate::scheduling::dispatch::{Clock, DispatchSummary, TimingSink, dispatch};
@@ -38,7 +39,9 @@ use participants::Losses;
 use stop::Stop;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tasks::{ExecutiveTasks, MonitorStats, TaskFeeds, TaskPorts, Watch};
+use tasks::{ExecutiveTasks, MonitorStats, StateSeen, TaskFeeds, TaskPorts, Watch};
+use crate::scheduling::bounded_log::BoundedLog;
+use crate::scheduling::dispatch::ReleaseRecord;
 
 /// How time is kept.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -73,7 +76,13 @@ pub struct RunOptions {
     pub telemetry: Option<telemetry_children::TelemetryOptions>,
     /// Faults to inject (`--fault`), on the plan's cycles.
     pub faults: Vec<faults::Fault>,
+    /// Keep every release and every state (up to [`TIMELINE_RELEASES`]) for `trace.json`.
+    pub timeline: bool,
 }
+
+/// The most releases a run keeps for its trace (about 8 minutes of the default schedule, 38 MB);
+/// states the same in proportion. Later ones are counted, not kept.
+pub const TIMELINE_RELEASES: usize = 600_000;
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
 #[derive(Debug, thiserror::Error)]
@@ -113,6 +122,9 @@ pub struct DispatchOutcome {
     /// The failsafe at the end of the run, and the faults injected.
     pub failsafe: Failsafe,
     pub faults: Vec<faults::Fault>,
+    /// Every release and every state the monitor saw, when the run keeps its timeline.
+    pub releases_log: BoundedLog<ReleaseRecord>,
+    pub states_log: BoundedLog<StateSeen>,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -260,7 +272,7 @@ pub fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
     (grants, dma)
 }
 
-fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fault_list: Vec<faults::Fault>, bridge_pid: u32) -> Result<DispatchOutcome, String> {
+fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fault_list: Vec<faults::Fault>, bridge_pid: u32, timeline: bool) -> Result<DispatchOutcome, String> {
     let bus = Bus::new(&run, "executive").map_err(|e| e.to_string())?;
     let err = |e: bus::BusError| e.to_string();
     let control = bus.publisher::<ControlMsg>(Topic::Control).map_err(err)?;
@@ -326,6 +338,10 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let feeds = TaskFeeds::default();
     let (misses, disturbance_loss, last_command) = (feeds.misses.clone(), feeds.disturbance_loss.clone(), feeds.last_command.clone());
     let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), watch, faults::Faults::new(fault_list.clone(), targets), feeds);
+    let expected_releases: u64 = plan.schedule.tasks().iter().map(|t| ticks * u64::from(plan.schedule.minor_us()) / u64::from(t.period_us)).sum();
+    let kept = if timeline { (expected_releases as usize).min(TIMELINE_RELEASES) } else { 0 };
+    let mut releases_log = BoundedLog::with_capacity(kept);
+    tasks.keep_states(if timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) } else { 0 });
     let mut timing = TimingStats::new(plan.schedule.tasks().len());
     let mut releases = vec![0u64; plan.schedule.tasks().len()];
     let started = now_ns();
@@ -347,7 +363,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 plant_wait_ns: 0,
                 disturbance_wait_ns: 0,
             };
-            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, misses)), &mut releases, ticks);
+            let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, (misses, &mut releases_log))), &mut releases, ticks);
             tasks.end_faults();
             stop_participants(&clock.control);
             lockstep_waits = Some((clock.plant_wait_ns, clock.disturbance_wait_ns));
@@ -359,7 +375,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             send(&control, ControlMsg::start(epoch_ns));
             epoch = Some(epoch_ns);
             let minor_ns = u64::from(plan.schedule.minor_us()) * 1000;
-            let timing_sinks = &mut (&mut timing, (&mut publisher, misses));
+            let timing_sinks = &mut (&mut timing, (&mut publisher, (misses, &mut releases_log)));
             let outcome = match plan.config.schedule.release {
                 ReleaseKind::Time => {
                     let mut clock = RealtimeClock {
@@ -413,7 +429,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     };
     let events_sent = event_seq;
     let failsafe = tasks.failsafe.clone();
-    let ((digest, (metrics, trace)), monitor) = tasks.into_sink();
+    let ((digest, (metrics, trace)), monitor, states_log) = tasks.into_sink();
     Ok(DispatchOutcome {
         digest,
         metrics,
@@ -436,6 +452,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         telemetry_send_failures: publisher.send_failures,
         failsafe,
         faults: fault_list,
+        releases_log,
+        states_log,
     })
 }
 
@@ -515,11 +533,11 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     };
     let bridge_pid = telemetry.as_ref().map_or(0, telemetry_children::Telemetry::bridge_pid);
     let dispatcher = {
-        let (plan, run, flags, mode, fault_list) = (plan.clone(), run.clone(), flags.clone(), opts.mode, opts.faults.clone());
+        let (plan, run, flags, mode, fault_list, timeline) = (plan.clone(), run.clone(), flags.clone(), opts.mode, opts.faults.clone(), opts.timeline);
         std::thread::Builder::new()
             .name("dispatcher".into())
             .stack_size(8 << 20)
-            .spawn(move || dispatcher_main(plan, run, mode, flags, fault_list, bridge_pid))
+            .spawn(move || dispatcher_main(plan, run, mode, flags, fault_list, bridge_pid, timeline))
             .map_err(|e| RunError(format!("cannot start the dispatcher: {e}")))?
     };
     let (tick_s, ticks) = (plan.tick_s, plan.scenario.ticks);

@@ -19,6 +19,7 @@ use crate::scheduling::dispatch::{ReleaseRecord, TaskSet, TimingSink, flags as r
 use crate::failsafe::{Action, Cause, Failsafe};
 use crate::flight::{AttitudeCore, Control, FlightSink, PositionCore, Sample};
 use crate::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
+use crate::scheduling::bounded_log::BoundedLog;
 use crate::scheduling::schedule::TaskId;
 use crate::scheduling::timing::LatencyHistogram;
 use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, ReferenceMsg, RotorCommandMsg};
@@ -183,6 +184,15 @@ pub struct Watch {
     pub disturbance_pid: u32,
 }
 
+/// A state the monitor saw, for the run's trace: when the plant published it, and the cycle of
+/// the command it had applied over the step that led to it ([`NO_CYCLE`]: none).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StateSeen {
+    pub cycle: u64,
+    pub published_ns: u64,
+    pub applied_command_cycle: u64,
+}
+
 /// The attitude task's latest command, for the flight sinks.
 #[derive(Debug, Clone, Copy)]
 struct SentCommand {
@@ -218,6 +228,7 @@ pub struct ExecutiveTasks<S: FlightSink> {
     disturbance: [DisturbanceMsg; 2],
     last_new_state_ns: u64,
     last_disturbance_ns: u64,
+    states_seen: BoundedLog<StateSeen>,
     pub stats: MonitorStats,
 }
 
@@ -257,6 +268,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
             disturbance: [DisturbanceMsg::default(); 2],
             last_new_state_ns: now,
             last_disturbance_ns: now,
+            states_seen: BoundedLog::with_capacity(0),
             stats: MonitorStats::default(),
         }
     }
@@ -266,9 +278,15 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         self.faults.resume_all();
     }
 
-    pub fn into_sink(mut self) -> (S, MonitorStats) {
+    /// Keeps the first `capacity` states the monitor sees, for the run's trace (allocated now,
+    /// before the cycle).
+    pub fn keep_states(&mut self, capacity: usize) {
+        self.states_seen = BoundedLog::with_capacity(capacity);
+    }
+
+    pub fn into_sink(mut self) -> (S, MonitorStats, BoundedLog<StateSeen>) {
         self.stats.states_unrecorded = self.ports.states.overflowed();
-        (self.sink, self.stats)
+        (self.sink, self.stats, self.states_seen)
     }
 
     fn run_position(&mut self, frame: u64) {
@@ -381,6 +399,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
         }
         let mut got_new = false;
         while let Some(m) = self.ports.states.take_unread() {
+            self.states_seen.push(StateSeen { cycle: m.cycle, published_ns: m.published_ns, applied_command_cycle: m.applied_command_cycle });
             got_new = true;
             self.stats.states += 1;
             self.stats.newest_cycle = Some(m.cycle);

@@ -4,6 +4,7 @@
 //! (lockstep, sensor-triggered, time-triggered) and the tasks live with the run that uses them
 //! (`crate::run`), and tell the dispatcher why a run stops in a type of their own.
 
+pub mod bounded_log;
 pub mod cycle_alloc;
 pub mod dispatch;
 pub mod schedule;

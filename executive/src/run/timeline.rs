@@ -1,0 +1,115 @@
+//! `trace.json`: a run's timeline in the Chrome trace-event format, which Perfetto's UI and
+//! `chrome://tracing` open.
+//!
+//! On the executive's dispatcher thread, every release (an instant at the release, a slice from
+//! the task's start to its end, or an instant where the frame was skipped); on the plant, the
+//! publication of every state the monitor saw; between them the message hops as flows: state k
+//! to the attitude task of frame k, and rotor command k to the plant state whose step applied
+//! it. Times are CLOCK_MONOTONIC, in µs from the first event. Written after the run, from the
+//! logs the cycle filled ([`super::DispatchOutcome::releases_log`], `states_log`).
+
+use super::DispatchOutcome;
+use super::tasks::StateSeen;
+use crate::plan::{ATTITUDE_TASK, Plan};
+use crate::scheduling::dispatch::{ReleaseRecord, flags};
+use bus::msg::{NO_CYCLE, Role};
+use serde::Serialize;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+
+/// What the trace holds, per kind of event.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct TimelineCounts {
+    pub releases: u64,
+    pub skipped: u64,
+    pub states: u64,
+    pub state_hops: u64,
+    pub command_hops: u64,
+    /// Releases and states that came after the logs were full (not in the trace).
+    pub releases_not_kept: u64,
+    pub states_not_kept: u64,
+}
+
+const DISPATCHER_TID: u32 = 1;
+const PLANT_TID: u32 = 1;
+
+pub fn write_trace_json(path: &Path, plan: &Plan, d: &DispatchOutcome) -> std::io::Result<TimelineCounts> {
+    let tasks = plan.schedule.tasks();
+    let releases: &[ReleaseRecord] = d.releases_log.entries();
+    let states: &[StateSeen] = d.states_log.entries();
+    let executive_pid = std::process::id();
+    let plant_pid = d.joined.iter().find(|j| j.role == Role::Plant as u32).map_or(0, |j| j.pid);
+    let first_ns = releases.iter().map(|r| r.release_ns).chain(states.iter().map(|s| s.published_ns)).filter(|&t| t > 0).min().unwrap_or(0);
+    let us = |ns: u64| ns.saturating_sub(first_ns) as f64 / 1000.0;
+    let mut counts = TimelineCounts { releases_not_kept: d.releases_log.dropped, states_not_kept: d.states_log.dropped, ..Default::default() };
+
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    write!(w, "{{\"displayTimeUnit\":\"ns\",\"traceEvents\":[")?;
+    let mut first = true;
+    let mut event = |w: &mut std::io::BufWriter<std::fs::File>, e: serde_json::Value| -> std::io::Result<()> {
+        if !std::mem::take(&mut first) {
+            writeln!(w, ",")?;
+        }
+        serde_json::to_writer(&mut *w, &e).map_err(std::io::Error::other)
+    };
+    let name = |pid: u32, tid: u32, process: &str, thread: &str| {
+        [
+            serde_json::json!({"ph": "M", "name": "process_name", "pid": pid, "tid": tid, "args": {"name": process}}),
+            serde_json::json!({"ph": "M", "name": "thread_name", "pid": pid, "tid": tid, "args": {"name": thread}}),
+        ]
+    };
+    for e in name(executive_pid, DISPATCHER_TID, "executive", "dispatcher").into_iter().chain(name(plant_pid, PLANT_TID, "plant", "tick")) {
+        event(&mut w, e)?;
+    }
+
+    // The attitude release of each frame: where a state's hop ends and its command's begins.
+    let mut attitude_of_frame: HashMap<u64, &ReleaseRecord> = HashMap::new();
+    for r in releases {
+        let task = tasks[r.task].name;
+        let latency_us = r.start_ns.saturating_sub(r.release_ns) as f64 / 1000.0;
+        if r.flags & flags::SKIPPED != 0 {
+            counts.skipped += 1;
+            event(&mut w, serde_json::json!({"ph": "i", "s": "t", "name": format!("{task} skipped"), "cat": "release", "ts": us(r.release_ns), "pid": executive_pid, "tid": DISPATCHER_TID, "args": {"frame": r.frame}}))?;
+            continue;
+        }
+        counts.releases += 1;
+        event(&mut w, serde_json::json!({"ph": "i", "s": "t", "name": format!("{task} released"), "cat": "release", "ts": us(r.release_ns), "pid": executive_pid, "tid": DISPATCHER_TID, "args": {"frame": r.frame}}))?;
+        event(
+            &mut w,
+            serde_json::json!({
+                "ph": "X", "name": task, "cat": "task", "ts": us(r.start_ns), "dur": r.end_ns.saturating_sub(r.start_ns) as f64 / 1000.0,
+                "pid": executive_pid, "tid": DISPATCHER_TID,
+                "args": {"frame": r.frame, "release_latency_us": latency_us, "deadline_miss": r.flags & flags::DEADLINE_MISS != 0, "overrun": r.flags & flags::OVERRUN != 0},
+            }),
+        )?;
+        if r.task == ATTITUDE_TASK {
+            attitude_of_frame.insert(r.frame, r);
+        }
+    }
+    for s in states {
+        counts.states += 1;
+        let at = us(s.published_ns);
+        event(&mut w, serde_json::json!({"ph": "X", "name": "state", "cat": "plant", "ts": at, "dur": 1.0, "pid": plant_pid, "tid": PLANT_TID, "args": {"cycle": s.cycle}}))?;
+        if let Some(r) = attitude_of_frame.get(&s.cycle) {
+            counts.state_hops += 1;
+            event(&mut w, serde_json::json!({"ph": "s", "id": 2 * s.cycle, "name": "state hop", "cat": "hop", "ts": at, "pid": plant_pid, "tid": PLANT_TID}))?;
+            event(&mut w, serde_json::json!({"ph": "f", "bp": "e", "id": 2 * s.cycle, "name": "state hop", "cat": "hop", "ts": us(r.start_ns), "pid": executive_pid, "tid": DISPATCHER_TID}))?;
+        }
+        if s.applied_command_cycle != NO_CYCLE
+            && let Some(r) = attitude_of_frame.get(&s.applied_command_cycle)
+        {
+            counts.command_hops += 1;
+            let id = 2 * s.applied_command_cycle + 1;
+            // The flow starts inside the attitude slice, at its end, where the command was sent.
+            let sent = (us(r.end_ns) - 0.001).max(us(r.start_ns));
+            event(&mut w, serde_json::json!({"ph": "s", "id": id, "name": "command hop", "cat": "hop", "ts": sent, "pid": executive_pid, "tid": DISPATCHER_TID}))?;
+            event(&mut w, serde_json::json!({"ph": "f", "bp": "e", "id": id, "name": "command hop", "cat": "hop", "ts": at, "pid": plant_pid, "tid": PLANT_TID}))?;
+        }
+    }
+    write!(w, "],\"otherData\":")?;
+    serde_json::to_writer(&mut w, &counts).map_err(std::io::Error::other)?;
+    writeln!(w, "}}")?;
+    w.flush()?;
+    Ok(counts)
+}
