@@ -13,17 +13,24 @@
 #                 (the defaults); and the same with the plant's hybrid wait;
 #      with, per mode, state k published -> command k sent, sensor -> actuator, the CPU time the
 #      dispatcher spends spinning, and the commands that missed their actuation instant.
+#   4. with a third argument `load`: the latency rows again, with stress-ng loading CPU 0 (one
+#      CPU hog, one memory thrasher, one I/O syncer: the other CPU than the dispatcher's, as
+#      cyclictest users profile under load; apt-get install stress-ng), beside the quiet ones.
 # Prints a table and writes the same as JSON (TIMING_JSON, default target/timing.json).
-# Usage: executive/benches/timing.sh [seconds per latency run, default 10] [spin us, default 100]
+# Usage: executive/benches/timing.sh [seconds per latency run, default 10] [spin us, default 100] [load]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 secs=${1:-10}
 spin=${2:-100}
+under_load=${3:-}
+if [ -n "$under_load" ] && [ "$under_load" != load ]; then echo "timing.sh: third argument: \`load\` or nothing, not \`$under_load\`" >&2; exit 2; fi
+if [ -n "$under_load" ] && ! command -v stress-ng > /dev/null; then echo "timing.sh: load needs stress-ng (apt-get install stress-ng)" >&2; exit 2; fi
 json_out=${TIMING_JSON:-target/timing.json}
 cargo build --release -p executive -p plant --quiet
 exe=target/release/executive
 out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
+stress=
+trap '[ -n "$stress" ] && kill "$stress" 2> /dev/null; rm -rf "$out"' EXIT
 
 cat > "$out/time.toml" <<EOF
 [plant]
@@ -53,18 +60,29 @@ for i in 1 2 3 4 5; do
   "$exe" run --mode lockstep --scenario helix --disturbance --json > "$out/lockstep$i.json"
 done
 cargo bench -p bus --bench hop --quiet -- --warm-up-time 1 --measurement-time 3 > "$out/hop.txt" 2>&1 || true
-if command -v cyclictest > /dev/null; then
-  cyclictest --mlockall --priority=80 --affinity=1 --threads=1 --interval=1000 --loops=$((secs * 1000)) \
-    --quiet --histogram=10000 > "$out/cyclictest.txt" 2> /dev/null
+# The latency rows, their files named with suffix $1.
+latency_rows() {
+  if command -v cyclictest > /dev/null; then
+    cyclictest --mlockall --priority=80 --affinity=1 --threads=1 --interval=1000 --loops=$((secs * 1000)) \
+      --quiet --histogram=10000 > "$out/cyclictest$1.txt" 2> /dev/null
+  fi
+  "$exe" baseline --duration "$secs" --json > "$out/baseline$1.json"
+  for mode in time hybrid sensor sensor-hybrid; do
+    "$exe" run --mode realtime --duration "$secs" --config "$out/$mode.toml" --json > "$out/run-$mode$1.json" || true
+  done
+}
+latency_rows ""
+if [ -n "$under_load" ]; then
+  stress-ng --cpu 1 --vm 1 --vm-bytes 256M --io 1 --taskset 0 --timeout $((secs * 10))s --quiet &
+  stress=$!
+  sleep 1
+  latency_rows -load
+  kill "$stress" 2> /dev/null; wait "$stress" 2> /dev/null || true; stress=
 fi
-"$exe" baseline --duration "$secs" --json > "$out/baseline.json"
-for mode in time hybrid sensor sensor-hybrid; do
-  "$exe" run --mode realtime --duration "$secs" --config "$out/$mode.toml" --json > "$out/run-$mode.json" || true
-done
 
-python3 - "$out" "$secs" "$spin" "$json_out" <<'PY'
+python3 - "$out" "$secs" "$spin" "$json_out" "$under_load" <<'PY'
 import json, os, re, sys
-out, secs, spin, json_out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+out, secs, spin, json_out, under_load = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
 load = lambda name: json.load(open(os.path.join(out, name)))
 result = {"seconds_per_run": secs, "spin_us": spin}
 
@@ -88,59 +106,66 @@ else:
     print("== raw iceoryx2 round trip: not measured (cargo bench -p bus --bench hop failed)")
 
 row = "  %-34s %8s %8s %8s %9s  %s"
-print("== latency at 1 kHz, %d s each (us)" % secs)
-print(row % ("", "p50", "p99", "p99.9", "max", ""))
-path = os.path.join(out, "cyclictest.txt")
-if os.path.exists(path):
-    counts = {}
-    for line in open(path):
-        parts = line.split()
-        if len(parts) == 2 and parts[0].isdigit():
-            counts[int(parts[0])] = int(parts[1])
-    total, seen, q = sum(counts.values()), 0, {}
-    for us in sorted(counts):
-        seen += counts[us]
-        for name, f in (("p50", .5), ("p99", .99), ("p999", .999)):
-            if name not in q and seen >= f * total:
-                q[name] = us
-    q["max"] = max(u for u, n in counts.items() if n)
-    result["cyclictest_us"] = q
-    print(row % ("cyclictest (SCHED_FIFO 80, CPU 1)", q["p50"], q["p99"], q["p999"], q["max"], "wake-up latency"))
-else:
-    print("  cyclictest: not installed (apt-get install rt-tests)")
-b = load("baseline.json"); d = b["latency_us"]
-result["bare_loop_us"] = d
-print(row % ("bare clock_nanosleep loop", "%.1f" % d["p50"], "%.1f" % d["p99"], "%.1f" % d["p999"], "%.1f" % d["max"], "wake-up latency"))
-f = lambda d, k: "%.1f" % d[k] if d else "-"
-result["modes"] = {}
-for mode in ("time", "hybrid", "sensor", "sensor-hybrid"):
-    try:
-        r = load("run-%s.json" % mode)
-    except (ValueError, FileNotFoundError):
-        print("  %s: the run failed" % mode)
-        continue
-    t, a = r["timing"], r["actuation"]
-    att = t["attitude"]
-    m = {
-        "release_latency_us": att["release_latency_us"],
-        "deadline_misses": att["deadline_misses"], "skipped": att["skipped"], "releases": att["releases"],
-        "state_to_command_us": t["state_to_command_us"], "sensor_to_actuator_us": t["sensor_to_actuator_us"],
-        "dispatcher_spin_ms_per_s": t["sensor_spin_ms_per_s"] if t["sensor_spin_ms_per_s"] is not None else (spin if mode == "hybrid" else 0.0),
-        "plant_spin_ms_per_s": spin if mode in ("hybrid", "sensor-hybrid") else 0.0,
-        "late_commands": a["late_commands"], "diverged_at_cycle": a["diverged_at_cycle"],
-    }
-    result["modes"][mode] = m
-    print("  -- %s" % mode)
-    rl = att["release_latency_us"]
-    print(row % ("attitude release latency", f(rl, "p50"), f(rl, "p99"), f(rl, "p999"), f(rl, "max"),
-                 "%d misses, %d skipped of %d" % (att["deadline_misses"], att["skipped"], att["releases"])))
-    d = t["state_to_command_us"]
-    print(row % ("state k published -> command k sent", f(d, "p50"), f(d, "p99"), f(d, "p999"), f(d, "max"), ""))
-    d = t["sensor_to_actuator_us"]
-    late = "" if a["delay_us"] is None else "%d late commands (diverged at %s)" % (a["late_commands"], a["diverged_at_cycle"])
-    print(row % ("sensor -> actuator", f(d, "p50"), f(d, "p99"), f(d, "p999"), f(d, "max"), late))
-    print("  %-34s dispatcher %.1f ms/s (%s), plant %s ms/s (bound: its spin per tick)"
-          % ("CPU time spinning", m["dispatcher_spin_ms_per_s"], "measured" if mode.startswith("sensor") else "bound: its spin per frame", m["plant_spin_ms_per_s"]))
+
+def latency_section(suffix, title, result):
+    print("== latency at 1 kHz, %d s each (us)%s" % (secs, title))
+    print(row % ("", "p50", "p99", "p99.9", "max", ""))
+    path = os.path.join(out, "cyclictest%s.txt" % suffix)
+    if os.path.exists(path):
+        counts = {}
+        for line in open(path):
+            parts = line.split()
+            if len(parts) == 2 and parts[0].isdigit():
+                counts[int(parts[0])] = int(parts[1])
+        total, seen, q = sum(counts.values()), 0, {}
+        for us in sorted(counts):
+            seen += counts[us]
+            for name, f in (("p50", .5), ("p99", .99), ("p999", .999)):
+                if name not in q and seen >= f * total:
+                    q[name] = us
+        q["max"] = max(u for u, n in counts.items() if n)
+        result["cyclictest_us"] = q
+        print(row % ("cyclictest (SCHED_FIFO 80, CPU 1)", q["p50"], q["p99"], q["p999"], q["max"], "wake-up latency"))
+    else:
+        print("  cyclictest: not installed (apt-get install rt-tests)")
+    b = load("baseline%s.json" % suffix); d = b["latency_us"]
+    result["bare_loop_us"] = d
+    print(row % ("bare clock_nanosleep loop", "%.1f" % d["p50"], "%.1f" % d["p99"], "%.1f" % d["p999"], "%.1f" % d["max"], "wake-up latency"))
+    f = lambda d, k: "%.1f" % d[k] if d else "-"
+    result["modes"] = {}
+    for mode in ("time", "hybrid", "sensor", "sensor-hybrid"):
+        try:
+            r = load("run-%s%s.json" % (mode, suffix))
+        except (ValueError, FileNotFoundError):
+            print("  %s: the run failed" % mode)
+            continue
+        t, a = r["timing"], r["actuation"]
+        att = t["attitude"]
+        m = {
+            "release_latency_us": att["release_latency_us"],
+            "deadline_misses": att["deadline_misses"], "skipped": att["skipped"], "releases": att["releases"],
+            "state_to_command_us": t["state_to_command_us"], "sensor_to_actuator_us": t["sensor_to_actuator_us"],
+            "dispatcher_spin_ms_per_s": t["sensor_spin_ms_per_s"] if t["sensor_spin_ms_per_s"] is not None else (spin if mode == "hybrid" else 0.0),
+            "plant_spin_ms_per_s": spin if mode in ("hybrid", "sensor-hybrid") else 0.0,
+            "late_commands": a["late_commands"], "diverged_at_cycle": a["diverged_at_cycle"],
+        }
+        result["modes"][mode] = m
+        print("  -- %s" % mode)
+        rl = att["release_latency_us"]
+        print(row % ("attitude release latency", f(rl, "p50"), f(rl, "p99"), f(rl, "p999"), f(rl, "max"),
+                     "%d misses, %d skipped of %d" % (att["deadline_misses"], att["skipped"], att["releases"])))
+        d = t["state_to_command_us"]
+        print(row % ("state k published -> command k sent", f(d, "p50"), f(d, "p99"), f(d, "p999"), f(d, "max"), ""))
+        d = t["sensor_to_actuator_us"]
+        late = "" if a["delay_us"] is None else "%d late commands (diverged at %s)" % (a["late_commands"], a["diverged_at_cycle"])
+        print(row % ("sensor -> actuator", f(d, "p50"), f(d, "p99"), f(d, "p999"), f(d, "max"), late))
+        print("  %-34s dispatcher %.1f ms/s (%s), plant %s ms/s (bound: its spin per tick)"
+              % ("CPU time spinning", m["dispatcher_spin_ms_per_s"], "measured" if mode.startswith("sensor") else "bound: its spin per frame", m["plant_spin_ms_per_s"]))
+
+latency_section("", "", result)
+if under_load:
+    result["under_load"] = {"load": "stress-ng --cpu 1 --vm 1 --vm-bytes 256M --io 1 --taskset 0"}
+    latency_section("-load", ", under load: stress-ng --cpu 1 --vm 1 --io 1 on CPU 0", result["under_load"])
 json.dump(result, open(json_out, "w"), indent=2)
 print("(the same as JSON: %s)" % json_out)
 PY
