@@ -176,3 +176,11 @@ pub fn iceoryx_nodes_of(run: &str) -> Vec<String> {
     }
     found
 }
+
+/// Whether the tests run as root (CI does; a test that needs root says it skipped otherwise).
+pub fn is_root() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    #[allow(unsafe_code)]
+    let uid = unsafe { libc::geteuid() };
+    uid == 0
+}

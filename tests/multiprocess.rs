@@ -303,3 +303,40 @@ fn the_trace_holds_every_release_every_state_and_the_hops_between_them() {
     assert!(count(&c, "X", "state") >= 1990, "{other}");
     assert!(count(&c, "f", "state hop") >= count(&c, "X", "attitude") * 9 / 10, "{other}");
 }
+
+#[test]
+fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
+    let _machine = exclusive();
+    if !is_root() || bus::rt::online_cpus() < 2 {
+        eprintln!("skipped: needs root (SCHED_FIFO) and two CPUs");
+        return;
+    }
+    // A busy SCHED_FIFO 90 thread, named, on the dispatcher's CPU (1, the default) for 50 ms in
+    // the middle of a 3 s run: the dispatcher (FIFO 80) waits it out, and about 50 releases are
+    // late or skipped. The sampler must name the thread for them.
+    let run = run_name("blame");
+    let config = config_file("blame", FAILSAFE_OFF);
+    let child = spawn_executive(&["run", "--duration", "3", "--json", "--run", &run, "--config", &config]);
+    await_process("plant", &run, Duration::from_secs(15));
+    std::thread::sleep(Duration::from_millis(1200));
+    let hog = std::thread::Builder::new()
+        .name("hog-test".into())
+        .spawn(|| {
+            assert!(bus::rt::pin_to_cpu(1).granted && bus::rt::set_fifo(90).granted, "root may pin and raise itself");
+            let started = std::time::Instant::now();
+            while started.elapsed() < Duration::from_millis(50) {
+                std::hint::spin_loop();
+            }
+        })
+        .unwrap();
+    hog.join().unwrap();
+    let (out, _) = wait_for(child, Duration::from_secs(30));
+    assert!(out.status.success(), "{}", failure(&out));
+    let causes = &json(&out)["timing"]["causes"];
+    let blamed = causes["table"].as_array().expect("a cause table").iter().find(|c| c["cause"] == "preempted by hog-test").cloned();
+    eprintln!("causes: {causes}");
+    let blamed = blamed.unwrap_or_else(|| panic!("the hog was not named: {causes}"));
+    assert!(num(&blamed["count"]) >= 20.0, "{causes}");
+    assert!(num(&blamed["worst_us"]) >= 30_000.0, "the release that waited the hog out: {causes}");
+    assert_eq!(causes["worst"][0]["cause"], "preempted by hog-test", "{causes}");
+}

@@ -31,9 +31,10 @@ fn os_error(rc: libc::c_int) -> Result<(), String> {
 
 /// Pins the calling thread to `cpu`.
 pub fn pin_to_cpu(cpu: usize) -> Grant {
-    let allowed = core_affinity::get_core_ids().unwrap_or_default();
-    let result = if !allowed.iter().any(|c| c.id == cpu) {
-        Err(format!("cpu {cpu} is not one of this process's {} CPUs", allowed.len()))
+    // The machine's CPUs, not the caller's: a thread spawned by a pinned one may move elsewhere.
+    let online = online_cpus();
+    let result = if cpu >= online {
+        Err(format!("cpu {cpu} is not one of this machine's {online} CPUs"))
     } else if core_affinity::set_for_current(core_affinity::CoreId { id: cpu }) {
         Ok(())
     } else {
@@ -50,6 +51,17 @@ pub fn set_fifo(priority: i32) -> Grant {
     let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
     let result = if rc == 0 { Ok(()) } else { Err(std::io::Error::from_raw_os_error(rc).to_string()) };
     grant("sched_fifo", priority.to_string(), result)
+}
+
+/// Moves the calling thread back to SCHED_OTHER (a thread a real-time one spawns inherits its
+/// policy).
+pub fn set_normal() -> Grant {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is valid for the call; pthread_self() is the calling thread.
+    #[allow(unsafe_code)]
+    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param) };
+    let result = if rc == 0 { Ok(()) } else { Err(std::io::Error::from_raw_os_error(rc).to_string()) };
+    grant("sched_other", "0".to_string(), result)
 }
 
 /// The calling thread's scheduling policy name and priority.
@@ -150,6 +162,22 @@ pub fn cpu_dma_latency(us: i32) -> (Grant, Option<File>) {
 /// Number of CPUs this process may run on.
 pub fn available_cpus() -> usize {
     core_affinity::get_core_ids().map_or(1, |c| c.len())
+}
+
+/// The CPUs online on this machine.
+pub fn online_cpus() -> usize {
+    // SAFETY: sysconf has no preconditions.
+    #[allow(unsafe_code)]
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    usize::try_from(n).unwrap_or(1).max(1)
+}
+
+/// The calling thread's id (what `/proc/self/task/<tid>` names).
+pub fn thread_id() -> u32 {
+    // SAFETY: gettid has no preconditions and cannot fail.
+    #[allow(unsafe_code)]
+    let tid = unsafe { libc::gettid() };
+    tid as u32
 }
 
 /// Kernel release and whether it is PREEMPT_RT.

@@ -173,6 +173,9 @@ pub struct RealtimeConfig {
     /// plant is noticed sooner, by the supervisor; this catches one that hangs. It is well above
     /// the VM's stalls of several milliseconds.
     pub plant_silence_ms: u32,
+    /// Sample, beside the cycle, what can make a release late, and give each late release its
+    /// likeliest cause (needs the dispatcher pinned: `cpu` ≥ 0).
+    pub cause_sampler: bool,
 }
 
 impl Default for RealtimeConfig {
@@ -191,6 +194,7 @@ impl Default for RealtimeConfig {
             sensor_window_us: 500,
             overrun_policy: crate::scheduling::dispatch::OverrunPolicy::Skip,
             plant_silence_ms: 250,
+            cause_sampler: true,
         }
     }
 }

@@ -12,6 +12,7 @@ pub mod flags;
 pub mod inbox;
 pub mod participants;
 pub mod report;
+pub mod sampler;
 pub mod stop;
 pub mod tasks;
 pub mod telemetry_children;
@@ -38,6 +39,7 @@ use flags::RunFlags;
 use participants::Losses;
 use stop::Stop;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use tasks::{ExecutiveTasks, MonitorStats, StateSeen, TaskFeeds, TaskPorts, Watch};
 use crate::scheduling::bounded_log::BoundedLog;
@@ -125,6 +127,8 @@ pub struct DispatchOutcome {
     /// Every release and every state the monitor saw, when the run keeps its timeline.
     pub releases_log: BoundedLog<ReleaseRecord>,
     pub states_log: BoundedLog<StateSeen>,
+    /// Real time, pinned: the late releases' likeliest causes.
+    pub causes: Option<sampler::Causes>,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -341,13 +345,14 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let expected_releases: u64 = plan.schedule.tasks().iter().map(|t| ticks * u64::from(plan.schedule.minor_us()) / u64::from(t.period_us)).sum();
     let kept = if timeline { (expected_releases as usize).min(TIMELINE_RELEASES) } else { 0 };
     let mut releases_log = BoundedLog::with_capacity(kept);
+    let mut late_log = sampler::LateLog(BoundedLog::with_capacity(if mode == Mode::Realtime { 20_000 } else { 0 }));
     tasks.keep_states(if timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) } else { 0 });
     let mut timing = TimingStats::new(plan.schedule.tasks().len());
     let mut releases = vec![0u64; plan.schedule.tasks().len()];
     let started = now_ns();
     let allocations_before = cycle_allocations();
 
-    let (mut epoch, mut sensor, mut lockstep_waits) = (None, None, None);
+    let (mut epoch, mut sensor, mut lockstep_waits, mut causes) = (None, None, None, None);
     let (summary, stop) = match mode {
         Mode::Lockstep => {
             let mut clock = LockstepClock {
@@ -375,7 +380,26 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             send(&control, ControlMsg::start(epoch_ns));
             epoch = Some(epoch_ns);
             let minor_ns = u64::from(plan.schedule.minor_us()) * 1000;
-            let timing_sinks = &mut (&mut timing, (&mut publisher, (misses, &mut releases_log)));
+            // The cause sampler, beside the cycle, where the dispatcher is pinned to one CPU.
+            let stop_sampling = Arc::new(AtomicBool::new(false));
+            let sampling = cpu.filter(|_| r.cause_sampler).and_then(|cpu| {
+                let (tid, stop) = (bus::rt::thread_id(), stop_sampling.clone());
+                // SCHED_OTHER (it would inherit the dispatcher's FIFO), and never on the
+                // dispatcher's CPU: its reads of /proc run in the kernel, where even a real-time
+                // thread waits for them.
+                let elsewhere = (0..bus::rt::online_cpus()).find(|&c| c != cpu);
+                std::thread::Builder::new()
+                    .name("sampler".into())
+                    .spawn(move || {
+                        let _ = bus::rt::set_normal();
+                        if let Some(c) = elsewhere {
+                            let _ = bus::rt::pin_to_cpu(c);
+                        }
+                        sampler::sample(tid, cpu, stop)
+                    })
+                    .ok()
+            });
+            let timing_sinks = &mut (&mut timing, (&mut publisher, (misses, (&mut releases_log, &mut late_log))));
             let outcome = match plan.config.schedule.release {
                 ReleaseKind::Time => {
                     let mut clock = RealtimeClock {
@@ -405,6 +429,11 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             };
             tasks.end_faults();
             stop_participants(&control);
+            stop_sampling.store(true, Ordering::Relaxed);
+            if let Some(sampled) = sampling.and_then(|s| s.join().ok()) {
+                let names: Vec<&'static str> = plan.schedule.tasks().iter().map(|t| t.name).collect();
+                causes = Some(sampler::attribute(late_log.0.entries(), &names, &sampled));
+            }
             outcome
         }
     };
@@ -454,6 +483,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         faults: fault_list,
         releases_log,
         states_log,
+        causes,
     })
 }
 

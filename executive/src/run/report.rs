@@ -52,6 +52,9 @@ pub struct Timing {
     /// States that came but were never recorded: the dispatcher stalled for longer than the
     /// state queue lasts (512 states), and the oldest went.
     pub states_unrecorded: u64,
+    /// Real time with the dispatcher pinned: each release later than its deadline (or skipped)
+    /// matched to the sampler's evidence around it, the causes tabled.
+    pub causes: Option<super::sampler::Causes>,
     /// Samples the executive could not send.
     pub send_failures: u64,
     /// Frames skipped by the overrun policy (no deadline could be met), and frames it ran late
@@ -294,6 +297,7 @@ impl RunReport {
                 state_to_command_us: d.monitor.state_to_command.distribution(),
                 stale_inputs: d.monitor.stale_inputs,
                 states_unrecorded: d.monitor.states_unrecorded,
+                causes: d.causes.clone(),
                 send_failures: d.monitor.send_failures,
                 frames_skipped: d.summary.frames_skipped,
                 frames_run_late: d.summary.frames_run_late,
@@ -415,6 +419,12 @@ pub fn summary(r: &RunReport) -> String {
         let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
     }
     let t = &r.timing;
+    if let Some(c) = t.causes.as_ref().filter(|c| c.late_releases > 0) {
+        let _ = writeln!(out, "  late releases {} (later than their deadline, or skipped), by likeliest cause:", c.late_releases);
+        for row in &c.table {
+            let _ = writeln!(out, "    {:<36} {:>6}  {:>5.1} %  worst {:.0} µs", row.cause, row.count, 100.0 * row.share, row.worst_us);
+        }
+    }
     if t.stale_inputs > 0 || t.states_unrecorded > 0 || t.send_failures > 0 || t.frames_run_late > 0 {
         let _ = writeln!(
             out,
