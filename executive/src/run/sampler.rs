@@ -240,7 +240,7 @@ pub fn attribute(late: &[ReleaseRecord], names: &[&'static str], sampled: &Sampl
     for t in &mut table {
         t.share = t.count as f64 / rows.len().max(1) as f64;
     }
-    table.sort_by(|a, b| b.count.cmp(&a.count));
+    table.sort_by_key(|t| std::cmp::Reverse(t.count));
     rows.sort_by(|a, b| b.late_us.total_cmp(&a.late_us));
     rows.truncate(20);
     let sampler_cpu_ms_per_s = if sampled.span_ns > 0 { sampled.cpu_ns as f64 / sampled.span_ns as f64 * 1000.0 } else { 0.0 };
