@@ -556,9 +556,18 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     };
     let supervisor = {
         let (run, flags) = (run.clone(), flags.clone());
+        let dispatcher_cpu = usize::try_from(plan.config.realtime.cpu).ok().filter(|_| opts.mode == Mode::Realtime);
+        let away_from_dispatcher = dispatcher_cpu.and_then(|d| (0..bus::rt::online_cpus()).find(|&c| c != d));
         std::thread::Builder::new()
             .name("supervisor".into())
-            .spawn(move || participants::supervise(run, children, flags))
+            .spawn(move || {
+                // Off the dispatcher's CPU: its /proc and iceoryx2 reads run in the kernel,
+                // where the dispatcher waits for them (the cause sampler named it).
+                if let Some(c) = away_from_dispatcher {
+                    let _ = bus::rt::pin_to_cpu(c);
+                }
+                participants::supervise(run, children, flags)
+            })
             .map_err(|e| RunError(format!("cannot start the supervisor: {e}")))?
     };
     let bridge_pid = telemetry.as_ref().map_or(0, telemetry_children::Telemetry::bridge_pid);
