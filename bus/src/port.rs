@@ -205,18 +205,7 @@ impl Bus {
     /// belonged to this run.
     pub fn clean_up_dead_nodes(&self) -> Vec<String> {
         let prefix = format!("{}/", self.run);
-        let mut dead = Vec::new();
-        let _ = Node::<ipc::Service>::list(&iceoryx_config(), |state| {
-            if let NodeState::Dead(view) = state {
-                let name = view.details().as_ref().map(|d| d.name().as_str().to_owned()).unwrap_or_default();
-                if let Some(role) = name.strip_prefix(&prefix) {
-                    dead.push(role.to_owned());
-                }
-                let _ = view.try_remove_stale_resources();
-            }
-            CallbackProgression::Continue
-        });
-        dead
+        Self::dead_nodes(true).into_iter().filter_map(|name| name.strip_prefix(&prefix).map(str::to_owned)).collect()
     }
 }
 

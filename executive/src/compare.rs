@@ -6,7 +6,6 @@
 //! report has no timing) shows as "-". With `--out`, the attitude task's release latency
 //! histograms of the two run folders (`histogram.txt`) are drawn over each other.
 
-use plotters::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -165,30 +164,10 @@ fn first_column(path: &Path) -> Result<Vec<(u32, u64)>, String> {
 /// Writes `compare.svg` into `dir`: the two runs' attitude release latency histograms, overlaid.
 pub fn write_plot(dir: &Path, a: &Side, b: &Side) -> Result<PathBuf, String> {
     let histogram = |s: &Side| first_column(&s.report_path.with_file_name("histogram.txt"));
-    let columns = [("A", histogram(a)?), ("B", histogram(b)?)];
+    let series = [("A", histogram(a)?), ("B", histogram(b)?)];
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let path = dir.join("compare.svg");
-    let last = columns.iter().flat_map(|(_, c)| c.iter().map(|(us, _)| *us)).max().unwrap_or(10).max(10);
-    let peak = columns.iter().flat_map(|(_, c)| c.iter().map(|(_, n)| *n)).max().unwrap_or(1).max(1);
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        let root = SVGBackend::new(&path, (960, 480)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption("attitude release latency: A against B", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0f64..f64::from(last + 1), (0.8f64..peak as f64 * 2.0).log_scale())?;
-        chart.configure_mesh().x_desc("latency (µs)").y_desc("releases").draw()?;
-        for ((label, column), color) in columns.iter().zip([RGBColor(220, 50, 32), RGBColor(0, 90, 181)]) {
-            let bars = column.iter().filter(|(_, n)| *n > 0).map(|&(us, n)| Rectangle::new([(f64::from(us), 0.8), (f64::from(us) + 0.9, n as f64)], color.mix(0.5).filled()));
-            chart.draw_series(bars)?.label(*label).legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.mix(0.5).filled()));
-        }
-        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
-        root.present()?;
-        Ok(())
-    };
-    draw().map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    crate::jitter::plot_histograms(&path, "attitude release latency: A against B", &series).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(path)
 }
 

@@ -47,30 +47,42 @@ pub fn write_histogram(path: &Path, timing: &TimingStats, plan: &Plan) -> std::i
 
 /// Writes `jitter.svg`: the release latency histogram of every task, counts on a log scale.
 pub fn write_plot(path: &Path, timing: &TimingStats, plan: &Plan) -> Result<(), String> {
-    let tasks = plan.schedule.tasks();
-    let columns: Vec<Vec<u64>> = timing.tasks.iter().map(|t| t.release_latency.per_microsecond(BUCKETS)).collect();
-    let last = columns.iter().filter_map(|c| c.iter().rposition(|&n| n > 0)).max().unwrap_or(10).max(10);
-    let peak = columns.iter().flat_map(|c| c.iter()).copied().max().unwrap_or(1).max(1);
-    let root = SVGBackend::new(path, (960, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("release latency (start − release) per task", ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0f64..(last + 1) as f64, (0.8f64..peak as f64 * 2.0).log_scale())
-        .map_err(|e| e.to_string())?;
-    chart.configure_mesh().x_desc("latency (µs)").y_desc("releases").draw().map_err(|e| e.to_string())?;
-    let colors = [RGBColor(220, 50, 32), RGBColor(0, 90, 181)];
-    for (i, (column, spec)) in columns.iter().zip(tasks).enumerate() {
-        let color = colors[i % colors.len()];
-        let points = column[..=last].iter().enumerate().filter(|(_, n)| **n > 0).map(|(us, n)| (us as f64, *n as f64));
-        chart
-            .draw_series(points.map(|(x, y)| Rectangle::new([(x, 0.8), (x + 0.9, y)], color.mix(0.5).filled())))
-            .map_err(|e| e.to_string())?
-            .label(spec.name)
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.mix(0.5).filled()));
-    }
-    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    let series: Vec<(&str, Vec<(u32, u64)>)> = timing
+        .tasks
+        .iter()
+        .zip(plan.schedule.tasks())
+        .map(|(t, spec)| {
+            let column = t.release_latency.per_microsecond(BUCKETS);
+            (spec.name, column.iter().enumerate().filter(|(_, n)| **n > 0).map(|(us, n)| (us as u32, *n)).collect())
+        })
+        .collect();
+    plot_histograms(path, "release latency (start − release) per task", &series)
+}
+
+/// Draws latency histograms over each other (bars per microsecond, counts on a log scale): one
+/// series per label, each a list of (µs, count).
+pub fn plot_histograms(path: &Path, caption: &str, series: &[(&str, Vec<(u32, u64)>)]) -> Result<(), String> {
+    let last = series.iter().flat_map(|(_, c)| c.iter().map(|(us, _)| *us)).max().unwrap_or(10).max(10);
+    let peak = series.iter().flat_map(|(_, c)| c.iter().map(|(_, n)| *n)).max().unwrap_or(1).max(1);
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let root = SVGBackend::new(path, (960, 480)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..f64::from(last + 1), (0.8f64..peak as f64 * 2.0).log_scale())?;
+        chart.configure_mesh().x_desc("latency (µs)").y_desc("releases").draw()?;
+        let colors = [RGBColor(220, 50, 32), RGBColor(0, 90, 181)];
+        for (i, (label, column)) in series.iter().enumerate() {
+            let color = colors[i % colors.len()];
+            let bars = column.iter().filter(|(_, n)| *n > 0).map(|&(us, n)| Rectangle::new([(f64::from(us), 0.8), (f64::from(us) + 0.9, n as f64)], color.mix(0.5).filled()));
+            chart.draw_series(bars)?.label(*label).legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.mix(0.5).filled()));
+        }
+        chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| e.to_string())
 }

@@ -199,17 +199,17 @@ pub fn attribute(late: &[ReleaseRecord], names: &[&'static str], sampled: &Sampl
                 }
                 let ran = ran_by_thread.into_iter().map(|(tid, (name, ns))| (name.to_owned(), tid, ns)).max_by_key(|r| r.2);
                 let ran = ran.as_ref();
+                // The wait is accounted when the dispatcher runs again; while it is held off, the
+                // samples see it runnable with its run time standing still.
+                let held_off = samples[a + 1..=b].iter().any(|s| s.held_off);
                 let evidence = format!(
                     "run-queue wait {:.0} µs{}, involuntary switches {}, irqs+softirqs {irqs} (typical {}), steal {steal} ticks, page faults {faults}{}",
                     waited as f64 / 1000.0,
-                    if samples[a + 1..=b].iter().any(|s| s.held_off) { " (held off its CPU while sampled)" } else { "" },
+                    if held_off { " (held off its CPU while sampled)" } else { "" },
                     sb.nonvoluntary.saturating_sub(sa.nonvoluntary),
                     typical_irqs * intervals,
                     ran.map_or(String::new(), |(n, t, ns)| format!(", {n} (tid {t}) ran {:.0} µs on the CPU", *ns as f64 / 1000.0))
                 );
-                // The wait is accounted when the dispatcher runs again; while it is held off, the
-                // samples see it runnable with its run time standing still.
-                let held_off = samples[a + 1..=b].iter().any(|s| s.held_off);
                 let cause = if held_off || (waited * 2 >= late_ns && waited > 0) {
                     ran.filter(|r| held_off || r.2 * 2 >= waited).map_or_else(|| "preempted".to_owned(), |(n, _, _)| format!("preempted by {n}"))
                 } else if steal > 0 {
