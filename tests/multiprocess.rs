@@ -302,6 +302,10 @@ fn the_trace_holds_every_release_every_state_and_the_hops_between_them() {
     assert_eq!(other["states"].as_u64(), Some(count(&c, "X", "state")));
     assert!(count(&c, "X", "state") >= 1990, "{other}");
     assert!(count(&c, "f", "state hop") >= count(&c, "X", "attitude") * 9 / 10, "{other}");
+    // Every late release the cause sampler explained is annotated with its cause.
+    let annotated: u64 = c.iter().filter(|((ph, name), _)| ph == "i" && name.starts_with("late: ")).map(|(_, n)| n).sum();
+    let explained = json(&out)["timing"]["causes"]["late_releases"].as_u64().expect("the cause sampler ran");
+    assert_eq!((annotated, other["causes"].as_u64()), (explained, Some(explained)));
 }
 
 #[test]

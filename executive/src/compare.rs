@@ -3,7 +3,8 @@
 //! For the question a bench user asks all day: did isolating a CPU, changing the governor, or
 //! the new build make it better? The reports are read as JSON, not as this build's report type,
 //! so a report written by an older build still compares; a figure one report lacks (a `sim`
-//! report has no timing) shows as "-". With `--out`, the attitude task's release latency
+//! report has no timing) shows as "-". Real-time reports' cause tables are set side by side
+//! too. With `--out`, the attitude task's release latency
 //! histograms of the two run folders (`histogram.txt`) are drawn over each other.
 
 use serde::Serialize;
@@ -60,6 +61,8 @@ pub struct Comparison {
     /// Whether the two flew the same trajectory, bit for bit.
     pub same_trajectory: bool,
     pub figures: Vec<Row>,
+    /// The late releases of each likeliest cause (real-time reports with the cause sampler).
+    pub causes: Vec<Row>,
 }
 
 /// The figures compared: a label and where the value sits in a report.
@@ -112,6 +115,29 @@ fn metrics<'a>(a: &'a Value, b: &'a Value) -> Vec<(String, Vec<&'a str>)> {
     list
 }
 
+/// Per cause, the late releases of each report: 0 where a report with a cause table lacks that
+/// cause, none where it has no table. The total first.
+fn causes(a: &Value, b: &Value) -> Vec<Row> {
+    let tables = [a, b].map(|r| r["timing"]["causes"].as_object().map(|c| (c["late_releases"].as_f64(), c["table"].as_array().cloned().unwrap_or_default())));
+    if tables.iter().all(Option::is_none) {
+        return Vec::new();
+    }
+    let count = |side: usize, cause: &str| {
+        tables[side].as_ref().map(|(_, rows)| rows.iter().find(|r| r["cause"] == cause).and_then(|r| r["count"].as_f64()).unwrap_or(0.0))
+    };
+    let mut names: Vec<String> = Vec::new();
+    for (_, rows) in tables.iter().flatten() {
+        for name in rows.iter().filter_map(|r| r["cause"].as_str()) {
+            if !names.iter().any(|n| n == name) {
+                names.push(name.to_owned());
+            }
+        }
+    }
+    let row = |figure: String, a: Option<f64>, b: Option<f64>| Row { figure, a, b, ratio: a.zip(b).filter(|(a, _)| *a != 0.0).map(|(a, b)| b / a) };
+    let total = |side: usize| tables[side].as_ref().and_then(|t| t.0);
+    std::iter::once(row("late releases".into(), total(0), total(1))).chain(names.into_iter().map(|n| row(n.clone(), count(0, &n), count(1, &n)))).collect()
+}
+
 fn at<'a>(v: &'a Value, path: &[&str]) -> &'a Value {
     path.iter().fold(v, |v, key| &v[*key])
 }
@@ -132,6 +158,7 @@ pub fn compare(a: &Side, b: &Side) -> Comparison {
         b_run: b.describe(),
         same_trajectory: a.report["trajectory_digest"] == b.report["trajectory_digest"],
         figures,
+        causes: causes(&a.report, &b.report),
     }
 }
 
@@ -140,9 +167,16 @@ pub fn table(c: &Comparison) -> String {
     let number = |v: Option<f64>| v.map_or("-".to_owned(), |v| if v.fract() == 0.0 && v.abs() < 1e12 { format!("{v:.0}") } else { format!("{v:.3}") });
     let mut out = format!("A: {} ({})\nB: {} ({})\n", c.a, c.a_run, c.b, c.b_run);
     out += &format!("trajectory: {}\n", if c.same_trajectory { "the same, bit for bit" } else { "different" });
-    out += &format!("{:<36} {:>12} {:>12} {:>8}\n", "figure", "A", "B", "B/A");
-    for r in &c.figures {
-        out += &format!("{:<36} {:>12} {:>12} {:>8}\n", r.figure, number(r.a), number(r.b), r.ratio.map_or("-".to_owned(), |x| format!("{x:.2}")));
+    out += &format!("{:<44} {:>12} {:>12} {:>8}\n", "figure", "A", "B", "B/A");
+    let rows = |out: &mut String, rows: &[Row]| {
+        for r in rows {
+            *out += &format!("{:<44} {:>12} {:>12} {:>8}\n", r.figure, number(r.a), number(r.b), r.ratio.map_or("-".to_owned(), |x| format!("{x:.2}")));
+        }
+    };
+    rows(&mut out, &c.figures);
+    if !c.causes.is_empty() {
+        out += "late releases by likeliest cause:\n";
+        rows(&mut out, &c.causes);
     }
     out
 }
@@ -193,5 +227,21 @@ mod tests {
         assert!(c.figures.iter().all(|r| r.a.is_some() || r.b.is_some()), "figures neither has are left out");
         assert!(c.same_trajectory);
         assert!(table(&c).contains("sim, -/-, -"), "{}", table(&c));
+        assert!(c.causes.is_empty(), "neither has a cause table");
+    }
+
+    #[test]
+    fn the_cause_tables_are_set_side_by_side_with_a_missing_cause_counted_as_none() {
+        let report = |late: u64, table: Value| json!({"trajectory_digest": "x", "metrics": {}, "timing": {"causes": {"late_releases": late, "table": table}}});
+        let a = side(report(10, json!([{"cause": "steal", "count": 8}, {"cause": "unexplained", "count": 2}])));
+        let b = side(report(4, json!([{"cause": "preempted by kworker/1:0", "count": 4}])));
+        let c = compare(&a, &b);
+        let rows: Vec<(&str, Option<f64>, Option<f64>)> = c.causes.iter().map(|r| (r.figure.as_str(), r.a, r.b)).collect();
+        assert_eq!(rows, [("late releases", Some(10.0), Some(4.0)), ("steal", Some(8.0), Some(0.0)), ("unexplained", Some(2.0), Some(0.0)), ("preempted by kworker/1:0", Some(0.0), Some(4.0))]);
+        assert_eq!(c.causes[0].ratio, Some(0.4));
+        assert!(table(&c).contains("late releases by likeliest cause:"), "{}", table(&c));
+        // A report without the sampler has no counts to set beside the other's.
+        let sim = side(json!({"trajectory_digest": "x", "metrics": {}}));
+        assert_eq!(compare(&a, &sim).causes[1], Row { figure: "steal".into(), a: Some(8.0), b: None, ratio: None });
     }
 }

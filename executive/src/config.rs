@@ -176,6 +176,9 @@ pub struct RealtimeConfig {
     /// Sample, beside the cycle, what can make a release late, and give each late release its
     /// likeliest cause (needs the dispatcher pinned: `cpu` ≥ 0).
     pub cause_sampler: bool,
+    /// A release that starts later than this after it was released is explained (µs; 0: later
+    /// than its task's deadline).
+    pub late_threshold_us: u32,
 }
 
 impl Default for RealtimeConfig {
@@ -195,6 +198,7 @@ impl Default for RealtimeConfig {
             overrun_policy: crate::scheduling::dispatch::OverrunPolicy::Skip,
             plant_silence_ms: 250,
             cause_sampler: true,
+            late_threshold_us: 0,
         }
     }
 }

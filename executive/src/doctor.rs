@@ -337,8 +337,17 @@ fn irqs(host: &dyn Host, cpus: &[usize]) -> Check {
     )
 }
 
+fn guest(host: &dyn Host) -> bool {
+    host.read("/proc/cpuinfo").is_some_and(|c| c.lines().any(|l| l.starts_with("flags") && l.split_whitespace().any(|f| f == "hypervisor")))
+}
+
+/// This machine is a virtual machine (its CPUs have the hypervisor flag).
+pub fn is_virtual_machine() -> bool {
+    guest(&ThisMachine)
+}
+
 fn virtual_machine(host: &dyn Host) -> Check {
-    let guest = host.read("/proc/cpuinfo").is_some_and(|c| c.lines().any(|l| l.starts_with("flags") && l.split_whitespace().any(|f| f == "hypervisor")));
+    let guest = guest(host);
     let steal = host.read("/proc/stat").and_then(|s| {
         let fields: Vec<u64> = s.lines().next()?.split_whitespace().skip(1).filter_map(|f| f.parse().ok()).collect();
         let total: u64 = fields.iter().take(8).sum();

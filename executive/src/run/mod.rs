@@ -12,6 +12,7 @@ pub mod flags;
 pub mod inbox;
 pub mod participants;
 pub mod report;
+pub mod causes;
 pub mod sampler;
 pub mod stop;
 pub mod tasks;
@@ -128,7 +129,7 @@ pub struct DispatchOutcome {
     pub releases_log: BoundedLog<ReleaseRecord>,
     pub states_log: BoundedLog<StateSeen>,
     /// Real time, pinned: the late releases' likeliest causes.
-    pub causes: Option<sampler::Causes>,
+    pub causes: Option<causes::Causes>,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -345,7 +346,8 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
     let expected_releases: u64 = plan.schedule.tasks().iter().map(|t| ticks * u64::from(plan.schedule.minor_us()) / u64::from(t.period_us)).sum();
     let kept = if timeline { (expected_releases as usize).min(TIMELINE_RELEASES) } else { 0 };
     let mut releases_log = BoundedLog::with_capacity(kept);
-    let mut late_log = sampler::LateLog(BoundedLog::with_capacity(if mode == Mode::Realtime { 20_000 } else { 0 }));
+    let late_threshold_ns = Some(u64::from(plan.config.realtime.late_threshold_us) * 1000).filter(|&t| t > 0);
+    let mut late_log = causes::LateLog { log: BoundedLog::with_capacity(if mode == Mode::Realtime { 20_000 } else { 0 }), threshold_ns: late_threshold_ns };
     tasks.keep_states(if timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) } else { 0 });
     let mut timing = TimingStats::new(plan.schedule.tasks().len());
     let mut releases = vec![0u64; plan.schedule.tasks().len()];
@@ -383,7 +385,10 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             // The cause sampler, beside the cycle, where the dispatcher is pinned to one CPU.
             let stop_sampling = Arc::new(AtomicBool::new(false));
             let sampling = cpu.filter(|_| r.cause_sampler).and_then(|cpu| {
-                let (tid, stop) = (bus::rt::thread_id(), stop_sampling.clone());
+                let stop = stop_sampling.clone();
+                let mut watched = vec![sampler::Watched { name: "dispatcher", pid: std::process::id(), tid: bus::rt::thread_id() }];
+                // The plant steps on its main thread; its state releases each frame.
+                watched.extend(joined.iter().filter(|j| j.role == Role::Plant as u32).map(|j| sampler::Watched { name: "plant", pid: j.pid, tid: j.pid }));
                 // SCHED_OTHER (it would inherit the dispatcher's FIFO), and never on the
                 // dispatcher's CPU: its reads of /proc run in the kernel, where even a real-time
                 // thread waits for them.
@@ -395,7 +400,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                         if let Some(c) = elsewhere {
                             let _ = bus::rt::pin_to_cpu(c);
                         }
-                        sampler::sample(tid, cpu, stop)
+                        sampler::sample(watched, stop)
                     })
                     .ok()
             });
@@ -432,7 +437,11 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             stop_sampling.store(true, Ordering::Relaxed);
             if let Some(sampled) = sampling.and_then(|s| s.join().ok()) {
                 let names: Vec<&'static str> = plan.schedule.tasks().iter().map(|t| t.name).collect();
-                causes = Some(sampler::attribute(late_log.0.entries(), &names, &sampled));
+                let release = causes::Release {
+                    sensor_ticks: (plan.config.schedule.release == ReleaseKind::Sensor).then_some((epoch_ns, minor_ns)),
+                    stall: if crate::doctor::is_virtual_machine() { "host stall" } else { "CPU stall" },
+                };
+                causes = Some(causes::attribute(late_log.log.entries(), &names, &sampled, release, late_threshold_ns));
             }
             outcome
         }

@@ -54,7 +54,7 @@ pub struct Timing {
     pub states_unrecorded: u64,
     /// Real time with the dispatcher pinned: each release later than its deadline (or skipped)
     /// matched to the sampler's evidence around it, the causes tabled.
-    pub causes: Option<super::sampler::Causes>,
+    pub causes: Option<super::causes::Causes>,
     /// Samples the executive could not send.
     pub send_failures: u64,
     /// Frames skipped by the overrun policy (no deadline could be met), and frames it ran late
@@ -420,9 +420,10 @@ pub fn summary(r: &RunReport) -> String {
     }
     let t = &r.timing;
     if let Some(c) = t.causes.as_ref().filter(|c| c.late_releases > 0) {
-        let _ = writeln!(out, "  late releases {} (later than their deadline, or skipped), by likeliest cause:", c.late_releases);
+        let later_than = if c.threshold == "deadline" { "their deadline".to_owned() } else { c.threshold.clone() };
+        let _ = writeln!(out, "  late releases {} (later than {later_than}, or skipped), by likeliest cause:", c.late_releases);
         for row in &c.table {
-            let _ = writeln!(out, "    {:<36} {:>6}  {:>5.1} %  worst {:.0} µs", row.cause, row.count, 100.0 * row.share, row.worst_us);
+            let _ = writeln!(out, "    {:<44} {:>6}  {:>5.1} %  worst {:.0} µs", row.cause, row.count, 100.0 * row.share, row.worst_us);
         }
     }
     if t.stale_inputs > 0 || t.states_unrecorded > 0 || t.send_failures > 0 || t.frames_run_late > 0 {

@@ -5,7 +5,8 @@
 //! the task's start to its end, or an instant where the frame was skipped); on the plant, the
 //! publication of every state the monitor saw; between them the message hops as flows: state k
 //! to the attitude task of frame k, and rotor command k to the plant state whose step applied
-//! it. Times are CLOCK_MONOTONIC, in µs from the first event. Written after the run, from the
+//! it. Each late release's likeliest cause is an instant at its release, its evidence in the
+//! args ([`super::causes`]). Times are CLOCK_MONOTONIC, in µs from the first event. Written after the run, from the
 //! logs the cycle filled ([`super::DispatchOutcome::releases_log`], `states_log`).
 
 use super::DispatchOutcome;
@@ -26,6 +27,8 @@ pub struct TimelineCounts {
     pub states: u64,
     pub state_hops: u64,
     pub command_hops: u64,
+    /// Late releases annotated with their likeliest cause (real time, with the cause sampler).
+    pub causes: u64,
     /// Releases and states that came after the logs were full (not in the trace).
     pub releases_not_kept: u64,
     pub states_not_kept: u64,
@@ -106,6 +109,17 @@ pub fn write_trace_json(path: &Path, plan: &Plan, d: &DispatchOutcome) -> std::i
             event(&mut w, serde_json::json!({"ph": "s", "id": id, "name": "command hop", "cat": "hop", "ts": sent, "pid": executive_pid, "tid": DISPATCHER_TID}))?;
             event(&mut w, serde_json::json!({"ph": "f", "bp": "e", "id": id, "name": "command hop", "cat": "hop", "ts": at, "pid": plant_pid, "tid": PLANT_TID}))?;
         }
+    }
+    for late in d.causes.iter().flat_map(|c| &c.each) {
+        counts.causes += 1;
+        event(
+            &mut w,
+            serde_json::json!({
+                "ph": "i", "s": "t", "name": format!("late: {}", late.cause), "cat": "cause", "ts": us(late.release_ns),
+                "pid": executive_pid, "tid": DISPATCHER_TID,
+                "args": {"task": late.task, "frame": late.frame, "late_us": late.late_us, "cause": late.cause, "evidence": late.evidence},
+            }),
+        )?;
     }
     write!(w, "],\"otherData\":")?;
     serde_json::to_writer(&mut w, &counts).map_err(std::io::Error::other)?;
