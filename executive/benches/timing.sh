@@ -13,7 +13,10 @@
 #                 (the defaults); and the same with the plant's hybrid wait;
 #      with, per mode, state k published -> command k sent, sensor -> actuator, the CPU time the
 #      dispatcher spends spinning, and the commands that missed their actuation instant.
-#   4. with a third argument `load`: the latency rows again, with stress-ng loading CPU 0 (one
+#   4. the cause sampler's cost: three runs with it (the default) interleaved with three without
+#      (`realtime.cause_sampler = false`): its CPU time a second, attitude p99 of each, and the
+#      share of late releases it explained;
+#   5. with a third argument `load`: the latency rows again, with stress-ng loading CPU 0 (one
 #      CPU hog, one memory thrasher, one I/O syncer: the other CPU than the dispatcher's, as
 #      cyclictest users profile under load; apt-get install stress-ng), beside the quiet ones.
 # Prints a table and writes the same as JSON (TIMING_JSON, default target/timing.json).
@@ -72,6 +75,11 @@ latency_rows() {
   done
 }
 latency_rows ""
+printf '[realtime]\ncause_sampler = false\n' > "$out/no-sampler.toml"
+for i in 1 2 3; do
+  "$exe" run --mode realtime --duration "$secs" --config "$out/no-sampler.toml" --json > "$out/sampler-off$i.json" || true
+  "$exe" run --mode realtime --duration "$secs" --json > "$out/sampler-on$i.json" || true
+done
 if [ -n "$under_load" ]; then
   stress-ng --cpu 1 --vm 1 --vm-bytes 256M --io 1 --taskset 0 --timeout $((secs * 10))s --quiet &
   stress=$!
@@ -163,6 +171,32 @@ def latency_section(suffix, title, result):
               % ("CPU time spinning", m["dispatcher_spin_ms_per_s"], "measured" if mode.startswith("sensor") else "bound: its spin per frame", m["plant_spin_ms_per_s"]))
 
 latency_section("", "", result)
+
+print("== the cause sampler's cost: %d s runs, three without it interleaved with three with it" % secs)
+def runs(kind):
+    found = []
+    for i in (1, 2, 3):
+        try:
+            found.append(load("sampler-%s%d.json" % (kind, i)))
+        except (ValueError, FileNotFoundError):
+            print("  sampler %s run %d failed" % (kind, i))
+    return found
+off, on = runs("off"), runs("on")
+p99 = lambda rs: [r["timing"]["attitude"]["release_latency_us"]["p99"] for r in rs]
+def explained(c):
+    unexplained = sum(row["count"] for row in c["table"] if row["cause"].endswith("unexplained"))
+    return 100.0 * (1 - unexplained / c["late_releases"]) if c["late_releases"] else 100.0
+causes = [r["timing"]["causes"] for r in on if r["timing"].get("causes")]
+sampler = {"attitude_p99_without_us": p99(off), "attitude_p99_with_us": p99(on),
+           "sampler_cpu_ms_per_s": [c["sampler_cpu_ms_per_s"] for c in causes],
+           "late_releases": [c["late_releases"] for c in causes], "explained_percent": [explained(c) for c in causes]}
+result["cause_sampler"] = sampler
+print("  attitude p99 without: %s us | with: %s us" % (", ".join("%.1f" % v for v in p99(off)), ", ".join("%.1f" % v for v in p99(on))))
+if off and on:
+    med = sorted(p99(on))[len(on) // 2]
+    print("  median with %.1f us, %s the runs without (%.1f to %.1f us)" % (med, "inside" if min(p99(off)) <= med <= max(p99(off)) else ("below" if med < min(p99(off)) else "ABOVE"), min(p99(off)), max(p99(off))))
+print("  sampler CPU: %s ms/s | late releases explained: %s" % (", ".join("%.1f" % v for v in sampler["sampler_cpu_ms_per_s"]),
+      ", ".join("%.1f %% of %d" % (e, n) for e, n in zip(sampler["explained_percent"], sampler["late_releases"]))))
 if under_load:
     result["under_load"] = {"load": "stress-ng --cpu 1 --vm 1 --vm-bytes 256M --io 1 --taskset 0"}
     latency_section("-load", ", under load: stress-ng --cpu 1 --vm 1 --io 1 on CPU 0", result["under_load"])
