@@ -16,6 +16,22 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// System time (CLOCK_REALTIME, ns since the Unix epoch) minus CLOCK_MONOTONIC, now: of five
+/// readings of system time each between two of CLOCK_MONOTONIC, the one bracketed tightest.
+/// ROS 2 stamps are system time; this moves the run's stamps there.
+pub fn system_minus_monotonic_ns() -> i64 {
+    let system_ns = || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64);
+    (0..5)
+        .map(|_| {
+            let before = now_ns() as i64;
+            let system = system_ns();
+            let after = now_ns() as i64;
+            (system - (before + after) / 2, after - before)
+        })
+        .min_by_key(|r| r.1)
+        .map_or(0, |r| r.0)
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (returns at once if it has passed).
 /// Restarts after signals, so only the deadline ends it.
 #[inline]

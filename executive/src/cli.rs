@@ -111,9 +111,17 @@ pub struct RunArgs {
     /// Record the run's telemetry to this MCAP file (starts the bridge too).
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// Loopback endpoint the bridge listens on.
+    /// Loopback endpoint the bridge listens on when no Zenoh flag below says otherwise.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     pub telemetry_endpoint: String,
+    #[command(flatten)]
+    pub zenoh: crate::run::telemetry_children::ZenohFlags,
+    /// ROS domain id of the telemetry: the first segment of every key.
+    #[arg(long, default_value_t = 0)]
+    pub domain: u32,
+    /// This bench's vehicle namespace: the second segment of every key (`0/quad0/**`).
+    #[arg(long, default_value = "quad0")]
+    pub namespace: String,
     /// Start the run only once this many Zenoh subscribers (besides the recorder and the
     /// Foxglove view) are connected, so they see it from the first sample.
     #[arg(long, default_value_t = 0)]
@@ -328,6 +336,9 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
     let telemetry = (args.telemetry || args.record.is_some() || args.foxglove.is_some())
         .then(|| TelemetryOptions {
             endpoint: args.telemetry_endpoint.clone(),
+            zenoh: args.zenoh.clone(),
+            domain: args.domain,
+            namespace: args.namespace.clone(),
             record: args.record.clone(),
             foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
@@ -488,5 +499,26 @@ pub fn run(cli: Cli) -> Result<i32, CliError> {
             print!("{DEFAULT_TOML}");
             Ok(0)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_is_well_formed() {
+        // clap checks names, shorts and ids for clashes only when the parser is built: a clash
+        // would otherwise panic at the first `executive` started.
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn a_run_takes_zenohs_own_flags_and_its_vehicle_namespace() {
+        let cli = Cli::try_parse_from(["executive", "run", "--telemetry", "-m", "client", "-e", "tcp/10.0.0.1:7447", "--domain", "3", "--namespace", "quad1"]).unwrap();
+        let Command::Run(run) = cli.command else { panic!("a run") };
+        assert_eq!((run.zenoh.mode.as_deref(), run.zenoh.connect.as_slice(), run.domain, run.namespace.as_str()), (Some("client"), &["tcp/10.0.0.1:7447".to_owned()][..], 3, "quad1"));
+        assert!(Cli::try_parse_from(["executive", "run", "-m", "router"]).is_err(), "a bench's bridge is a peer or a client");
     }
 }

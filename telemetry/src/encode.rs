@@ -1,6 +1,8 @@
 //! Bus samples to CDR (one function per topic, each writing into a fixed buffer), and CDR back
-//! to one readable line per sample for the subscriber tools. Stamps are CLOCK_MONOTONIC of the
-//! machine that ran the run: the time of the plant state a sample derives from, or of the event.
+//! to one readable line per sample for the subscriber tools. Header stamps are system time, as
+//! ROS 2 stamps are, so samples from several machines line up: the time of the plant state a
+//! sample derives from, or of the event, moved from the run's CLOCK_MONOTONIC by [`SystemClock`].
+//! The CLOCK_MONOTONIC stamp itself travels in each sample's attachment ([`crate::wire`]).
 
 use crate::cdr::{CdrError, Reader, Writer};
 use bus::msg::{
@@ -21,6 +23,34 @@ pub fn task_name(task: u32) -> &'static str {
     }
 }
 
+/// CLOCK_MONOTONIC to system time (CLOCK_REALTIME), by the offset between the two measured on the
+/// machine that ran the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SystemClock {
+    /// System time minus CLOCK_MONOTONIC (ns).
+    pub offset_ns: i64,
+}
+
+impl SystemClock {
+    /// Measures the offset on this machine now.
+    pub fn measure() -> Self {
+        Self { offset_ns: bus::time::system_minus_monotonic_ns() }
+    }
+
+    /// The system time of a CLOCK_MONOTONIC instant.
+    pub fn system_ns(self, monotonic_ns: u64) -> u64 {
+        (monotonic_ns as i64).saturating_add(self.offset_ns).max(0) as u64
+    }
+}
+
+/// The header stamp of a CDR sample written here (ns).
+pub fn header_stamp_ns(cdr: &[u8]) -> Option<u64> {
+    let mut r = Reader::new(cdr).ok()?;
+    let sec = r.i32().ok()?;
+    let nanosec = r.u32().ok()?;
+    Some(u64::try_from(sec).ok()? * 1_000_000_000 + u64::from(nanosec))
+}
+
 fn header(w: &mut Writer<'_>, stamp_ns: u64, frame: &str) {
     w.i32((stamp_ns / 1_000_000_000) as i32);
     w.u32((stamp_ns % 1_000_000_000) as u32);
@@ -34,36 +64,36 @@ fn f64s(w: &mut Writer<'_>, v: &[f64]) {
 }
 
 /// `geometry_msgs/msg/PoseStamped` of the plant state.
-pub fn plant_pose<'b>(buf: &'b mut [u8], s: &PlantStateMsg) -> Option<&'b [u8]> {
+pub fn plant_pose<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, s.published_ns, WORLD_FRAME);
+    header(&mut w, clock.system_ns(s.published_ns), WORLD_FRAME);
     f64s(&mut w, &s.position);
     f64s(&mut w, &s.attitude);
     w.finish()
 }
 
 /// `geometry_msgs/msg/TwistStamped`: NED velocity and FRD body rates.
-pub fn plant_twist<'b>(buf: &'b mut [u8], s: &PlantStateMsg) -> Option<&'b [u8]> {
+pub fn plant_twist<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, s.published_ns, WORLD_FRAME);
+    header(&mut w, clock.system_ns(s.published_ns), WORLD_FRAME);
     f64s(&mut w, &s.velocity);
     f64s(&mut w, &s.body_rates);
     w.finish()
 }
 
 /// `geometry_msgs/msg/PoseStamped` of the reference, the yaw as a quaternion about z.
-pub fn reference_pose<'b>(buf: &'b mut [u8], r: &ReferenceMsg) -> Option<&'b [u8]> {
+pub fn reference_pose<'b>(buf: &'b mut [u8], clock: SystemClock, r: &ReferenceMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, r.state_published_ns, WORLD_FRAME);
+    header(&mut w, clock.system_ns(r.state_published_ns), WORLD_FRAME);
     f64s(&mut w, &r.position);
     let (s, c) = (r.yaw / 2.0).sin_cos();
     f64s(&mut w, &[0.0, 0.0, s, c]);
     w.finish()
 }
 
-pub fn attitude_setpoint<'b>(buf: &'b mut [u8], a: &AttitudeSetpointMsg, state_published_ns: u64) -> Option<&'b [u8]> {
+pub fn attitude_setpoint<'b>(buf: &'b mut [u8], clock: SystemClock, a: &AttitudeSetpointMsg, state_published_ns: u64) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, state_published_ns, WORLD_FRAME);
+    header(&mut w, clock.system_ns(state_published_ns), WORLD_FRAME);
     w.u64(a.cycle);
     f64s(&mut w, &[a.thrust, a.roll, a.pitch, a.yaw]);
     f64s(&mut w, &a.sliding);
@@ -71,9 +101,9 @@ pub fn attitude_setpoint<'b>(buf: &'b mut [u8], a: &AttitudeSetpointMsg, state_p
     w.finish()
 }
 
-pub fn rotor_command<'b>(buf: &'b mut [u8], c: &RotorCommandMsg) -> Option<&'b [u8]> {
+pub fn rotor_command<'b>(buf: &'b mut [u8], clock: SystemClock, c: &RotorCommandMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, c.state_published_ns, "");
+    header(&mut w, clock.system_ns(c.state_published_ns), "");
     w.u64(c.cycle);
     f64s(&mut w, &c.rotor_speeds);
     w.bool(c.saturated != 0);
@@ -81,16 +111,16 @@ pub fn rotor_command<'b>(buf: &'b mut [u8], c: &RotorCommandMsg) -> Option<&'b [
 }
 
 /// `geometry_msgs/msg/Vector3Stamped` of the disturbance acceleration.
-pub fn disturbance<'b>(buf: &'b mut [u8], d: &DisturbanceMsg) -> Option<&'b [u8]> {
+pub fn disturbance<'b>(buf: &'b mut [u8], clock: SystemClock, d: &DisturbanceMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, d.published_ns, WORLD_FRAME);
+    header(&mut w, clock.system_ns(d.published_ns), WORLD_FRAME);
     f64s(&mut w, &d.acceleration);
     w.finish()
 }
 
-pub fn task_timing<'b>(buf: &'b mut [u8], t: &TaskTimingMsg) -> Option<&'b [u8]> {
+pub fn task_timing<'b>(buf: &'b mut [u8], clock: SystemClock, t: &TaskTimingMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, t.release_ns, "");
+    header(&mut w, clock.system_ns(t.release_ns), "");
     w.string(task_name(t.task));
     for v in [t.release, t.frame, t.release_ns, t.start_ns, t.end_ns, t.deadline_ns] {
         w.u64(v);
@@ -105,9 +135,9 @@ pub fn task_timing<'b>(buf: &'b mut [u8], t: &TaskTimingMsg) -> Option<&'b [u8]>
     w.finish()
 }
 
-pub fn timing_summary<'b>(buf: &'b mut [u8], s: &TimingSummaryMsg) -> Option<&'b [u8]> {
+pub fn timing_summary<'b>(buf: &'b mut [u8], clock: SystemClock, s: &TimingSummaryMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, s.window_end_ns, "");
+    header(&mut w, clock.system_ns(s.window_end_ns), "");
     w.string(task_name(s.task));
     w.u64(s.releases);
     f64s(&mut w, &[s.rate_hz, s.last_latency_us, s.p99_latency_us, s.max_latency_us, s.max_exec_us]);
@@ -117,9 +147,9 @@ pub fn timing_summary<'b>(buf: &'b mut [u8], s: &TimingSummaryMsg) -> Option<&'b
     w.finish()
 }
 
-pub fn run_event<'b>(buf: &'b mut [u8], e: &RunEventMsg) -> Option<&'b [u8]> {
+pub fn run_event<'b>(buf: &'b mut [u8], clock: SystemClock, e: &RunEventMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
-    header(&mut w, e.published_ns, "");
+    header(&mut w, clock.system_ns(e.published_ns), "");
     w.string(event::name(e.kind));
     w.string(Role::from_u32(e.role).map_or("", Role::name));
     w.string(e.text());
@@ -247,7 +277,7 @@ mod tests {
     #[test]
     fn pose_stamped_golden() {
         let mut buf = [0u8; 256];
-        let got = plant_pose(&mut buf, &state()).unwrap().to_vec();
+        let got = plant_pose(&mut buf, SystemClock::default(), &state()).unwrap().to_vec();
         let mut want = header_ned();
         for v in [1.0, 2.0, -3.0, 0.0, 0.0, 0.0, 1.0] {
             want.extend(le64(v));
@@ -259,7 +289,7 @@ mod tests {
     #[test]
     fn twist_stamped_golden() {
         let mut buf = [0u8; 256];
-        let got = plant_twist(&mut buf, &state()).unwrap().to_vec();
+        let got = plant_twist(&mut buf, SystemClock::default(), &state()).unwrap().to_vec();
         let mut want = header_ned();
         for v in [0.5, 0.0, -1.0, 0.1, 0.2, 0.3] {
             want.extend(le64(v));
@@ -275,14 +305,14 @@ mod tests {
         for v in [0.25, -0.5, 0.125] {
             want.extend(le64(v));
         }
-        assert_eq!(disturbance(&mut buf, &d).unwrap(), want.as_slice());
+        assert_eq!(disturbance(&mut buf, SystemClock::default(), &d).unwrap(), want.as_slice());
     }
 
     #[test]
     fn reference_pose_carries_yaw_as_a_z_rotation() {
         let mut buf = [0u8; 256];
         let r = ReferenceMsg { state_published_ns: STAMP_NS, position: [0.0, 2.0, 0.0], yaw: std::f64::consts::PI, ..Default::default() };
-        let got = reference_pose(&mut buf, &r).unwrap();
+        let got = reference_pose(&mut buf, SystemClock::default(), &r).unwrap();
         let mut want = header_ned();
         for v in [0.0, 2.0, 0.0, 0.0, 0.0, 1.0, (std::f64::consts::FRAC_PI_2).cos()] {
             want.extend(le64(v));
@@ -301,7 +331,7 @@ mod tests {
             want.extend(le64(v));
         }
         want.push(1);
-        assert_eq!(rotor_command(&mut buf, &c).unwrap(), want.as_slice());
+        assert_eq!(rotor_command(&mut buf, SystemClock::default(), &c).unwrap(), want.as_slice());
     }
 
     #[test]
@@ -313,7 +343,7 @@ mod tests {
         for v in [14.7, 0.1, -0.1, 0.0, 1.0, 2.0, 3.0, 0.5, 0.5, -1.0] {
             want.extend(le64(v));
         }
-        assert_eq!(attitude_setpoint(&mut buf, &a, STAMP_NS).unwrap(), want.as_slice());
+        assert_eq!(attitude_setpoint(&mut buf, SystemClock::default(), &a, STAMP_NS).unwrap(), want.as_slice());
     }
 
     #[test]
@@ -342,7 +372,7 @@ mod tests {
             want.extend(le64(v));
         }
         want.extend([1, 0, 0]);
-        assert_eq!(task_timing(&mut buf, &t).unwrap(), want.as_slice());
+        assert_eq!(task_timing(&mut buf, SystemClock::default(), &t).unwrap(), want.as_slice());
     }
 
     #[test]
@@ -376,7 +406,7 @@ mod tests {
         for v in [1u64, 2, 3, 1000, 4] {
             want.extend(v.to_le_bytes());
         }
-        assert_eq!(timing_summary(&mut buf, &s).unwrap(), want.as_slice());
+        assert_eq!(timing_summary(&mut buf, SystemClock::default(), &s).unwrap(), want.as_slice());
     }
 
     #[test]
@@ -395,10 +425,10 @@ mod tests {
         want.extend([0, 0]);
         want.extend(5u32.to_le_bytes());
         want.extend(b"gone\0");
-        assert_eq!(run_event(&mut buf, &e).unwrap(), want.as_slice());
+        assert_eq!(run_event(&mut buf, SystemClock::default(), &e).unwrap(), want.as_slice());
         assert!(!is_stop_event(&want));
         let stopped = RunEventMsg::new(0, event::STOPPED, None, "{}");
-        assert!(is_stop_event(run_event(&mut buf, &stopped).unwrap()));
+        assert!(is_stop_event(run_event(&mut buf, SystemClock::default(), &stopped).unwrap()));
         assert!(!is_stop_event(&[0, 1]));
     }
 
@@ -406,19 +436,19 @@ mod tests {
     fn timing_summary_and_run_event_decode_back() {
         let mut buf = vec![0u8; 20 * 1024];
         let s = TimingSummaryMsg { task: 1, releases: 1000, rate_hz: 1000.0, p99_latency_us: 48.0, window_end_ns: STAMP_NS, ..Default::default() };
-        let line = describe("quadexec_msgs/msg/TimingSummary", timing_summary(&mut buf, &s).unwrap()).unwrap();
+        let line = describe("quadexec_msgs/msg/TimingSummary", timing_summary(&mut buf, SystemClock::default(), &s).unwrap()).unwrap();
         assert!(line.contains("task=attitude releases=1000 rate_hz=1000.0") && line.contains("p99_us=48.0"), "{line}");
         let e = RunEventMsg::new(0, event::LOST, Some(Role::Plant), "killed");
-        let line = describe("quadexec_msgs/msg/RunEvent", run_event(&mut buf, &e).unwrap()).unwrap();
+        let line = describe("quadexec_msgs/msg/RunEvent", run_event(&mut buf, SystemClock::default(), &e).unwrap()).unwrap();
         assert!(line.contains("kind=lost participant=plant text=killed"), "{line}");
     }
 
     #[test]
     fn every_encoder_round_trips_through_describe() {
         let mut buf = [0u8; 512];
-        let line = describe("geometry_msgs/msg/PoseStamped", plant_pose(&mut buf, &state()).unwrap()).unwrap();
+        let line = describe("geometry_msgs/msg/PoseStamped", plant_pose(&mut buf, SystemClock::default(), &state()).unwrap()).unwrap();
         assert_eq!(line, "t=3.000000 position=[1.0000, 2.0000, -3.0000] orientation(xyzw)=[0.0000, 0.0000, 0.0000, 1.0000]");
-        assert!(describe("nope", plant_pose(&mut buf, &state()).unwrap()).is_err());
+        assert!(describe("nope", plant_pose(&mut buf, SystemClock::default(), &state()).unwrap()).is_err());
         assert!(describe("geometry_msgs/msg/PoseStamped", &[0, 1, 0, 0, 1]).is_err());
     }
 }

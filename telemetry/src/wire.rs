@@ -8,16 +8,29 @@
 //! a known definition.
 
 /// Where a run's telemetry lives on Zenoh: the first two segments of every key. Every tool takes
-/// it as `--domain N --namespace NAME`.
+/// it as `--domain N --namespace NAME`; a subscriber's namespace `*` is every vehicle of the
+/// domain (one segment each: `quad0`, `quad1`, ...).
 #[derive(Debug, Clone, clap::Args)]
 pub struct Scope {
     /// ROS domain id: the first segment of every key.
     #[arg(long, default_value_t = 0)]
     pub domain: u32,
-    /// Namespace: the second segment of every key.
+    /// Namespace: the second segment of every key (`*`: every vehicle of the domain).
     #[arg(long, default_value = "quad0")]
     pub namespace: String,
 }
+
+/// A key of [`key`]'s layout, taken apart.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParsedKey<'k> {
+    /// The vehicle's namespace, without slashes (empty for none).
+    pub namespace: &'k str,
+    pub topic: &'k str,
+    pub ros_type: String,
+}
+
+/// The namespace that stands for every vehicle of a domain.
+pub const EVERY_VEHICLE: &str = "*";
 
 impl Scope {
     /// The key expression `<domain>/<namespace>/<below>` (e.g. `**`, `events/**`).
@@ -32,16 +45,21 @@ impl Scope {
     }
 
     /// [`parse_key`] in this scope.
-    pub fn parse_key<'k>(&self, k: &'k str) -> Option<(&'k str, String)> {
+    pub fn parse_key<'k>(&self, k: &'k str) -> Option<ParsedKey<'k>> {
         parse_key(k, self.domain, &self.namespace)
     }
 
-    /// The ROS 2 topic name of `topic` in this namespace, as recordings and the Foxglove view
-    /// name their channels: `/quad0/plant/pose`.
-    pub fn ros_topic(&self, topic: &str) -> String {
-        let ns = self.namespace.trim_matches('/');
-        if ns.is_empty() { format!("/{topic}") } else { format!("/{ns}/{topic}") }
+    /// Whether this scope spans every vehicle of its domain.
+    pub fn is_fleet(&self) -> bool {
+        self.namespace.trim_matches('/') == EVERY_VEHICLE
     }
+}
+
+/// The ROS 2 topic name of `topic` in namespace `ns`, as recordings and the Foxglove view name
+/// their channels: `/quad0/plant/pose`.
+pub fn ros_topic(ns: &str, topic: &str) -> String {
+    let ns = ns.trim_matches('/');
+    if ns.is_empty() { format!("/{topic}") } else { format!("/{ns}/{topic}") }
 }
 
 /// The hash segment for a type without a known definition.
@@ -55,16 +73,23 @@ pub fn key(domain: u32, namespace: &str, topic: &str, ros_type: &str) -> String 
     format!("{prefix}/{topic}/{}/{hash}", crate::schema::dds_type(ros_type))
 }
 
-/// Splits a key of [`key`]'s layout into (topic, ROS type), whatever its hash segment; `None`
-/// for keys of other layouts.
-pub fn parse_key<'k>(k: &'k str, domain: u32, namespace: &str) -> Option<(&'k str, String)> {
+/// Takes a key of [`key`]'s layout apart, whatever its hash segment; `None` for keys of other
+/// layouts or outside `domain`/`namespace` ([`EVERY_VEHICLE`]: any one segment).
+pub fn parse_key<'k>(k: &'k str, domain: u32, namespace: &str) -> Option<ParsedKey<'k>> {
+    let rest = k.strip_prefix(&format!("{domain}/"))?;
     let ns = namespace.trim_matches('/');
-    let prefix = if ns.is_empty() { format!("{domain}/") } else { format!("{domain}/{ns}/") };
-    let rest = k.strip_prefix(&prefix)?;
+    let (namespace, rest) = match ns {
+        "" => ("", rest),
+        EVERY_VEHICLE => rest.split_once('/')?,
+        _ => {
+            let after = rest.strip_prefix(ns)?.strip_prefix('/')?;
+            (&rest[..ns.len()], after)
+        }
+    };
     let (rest, _hash) = rest.rsplit_once('/')?;
     let (topic, dds) = rest.rsplit_once('/')?;
     let (package, name) = dds.split_once("::msg::dds_::")?;
-    Some((topic, format!("{package}/msg/{}", name.strip_suffix('_')?)))
+    Some(ParsedKey { namespace, topic, ros_type: format!("{package}/msg/{}", name.strip_suffix('_')?) })
 }
 
 fn leb128(out: &mut Vec<u8>, mut n: usize) {
@@ -121,8 +146,12 @@ mod tests {
             "0/quad0/plant/pose/geometry_msgs::msg::dds_::PoseStamped_/\
              RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
         );
-        assert_eq!(parse_key(&k, 0, "quad0"), Some(("plant/pose", "geometry_msgs/msg/PoseStamped".to_owned())));
+        let pose = ParsedKey { namespace: "quad0", topic: "plant/pose", ros_type: "geometry_msgs/msg/PoseStamped".to_owned() };
+        assert_eq!(parse_key(&k, 0, "quad0"), Some(pose.clone()));
+        assert_eq!(parse_key(&k, 0, "*"), Some(pose.clone()), "the fleet's namespace takes any vehicle");
         assert_eq!(parse_key(&k, 1, "quad0"), None);
+        assert_eq!(parse_key(&k, 0, "quad"), None, "a namespace is whole segments");
+        assert_eq!(parse_key(&key(0, "quad1", "plant/pose", "geometry_msgs/msg/PoseStamped"), 0, "*").map(|p| p.namespace), Some("quad1"));
         let events = key(3, "/", "events", "quadexec_msgs/msg/RunEvent");
         assert!(events.starts_with("3/events/quadexec_msgs::msg::dds_::RunEvent_/RIHS01_"), "{events}");
         assert_eq!(key(0, "q", "x", "nope/msg/Nope"), "0/q/x/nope::msg::dds_::Nope_/TypeHashNotSupported");
@@ -130,7 +159,11 @@ mod tests {
         assert_eq!(scope.selector("**"), "2/**");
         assert_eq!(Scope { domain: 0, namespace: "quad0".into() }.selector("events/**"), "0/quad0/events/**");
         let unhashed = "0/quad0/events/quadexec_msgs::msg::dds_::RunEvent_/TypeHashNotSupported";
-        assert_eq!(parse_key(unhashed, 0, "quad0"), Some(("events", "quadexec_msgs/msg/RunEvent".to_owned())));
+        assert_eq!(parse_key(unhashed, 0, "quad0").map(|p| (p.topic, p.ros_type)), Some(("events", "quadexec_msgs/msg/RunEvent".to_owned())));
+        assert_eq!(parse_key("2/events/quadexec_msgs::msg::dds_::RunEvent_/x", 2, "/").map(|p| (p.namespace, p.topic)), Some(("", "events")));
+        assert!(Scope { domain: 0, namespace: "*".into() }.is_fleet());
+        assert_eq!(Scope { domain: 0, namespace: "*".into() }.selector("plant/pose/**"), "0/*/plant/pose/**");
+        assert_eq!(ros_topic("quad1", "plant/pose"), "/quad1/plant/pose");
     }
 
     #[test]

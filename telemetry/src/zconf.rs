@@ -31,6 +31,11 @@ pub struct ZenohArgs {
     pub no_multicast_scouting: bool,
 }
 
+/// Whether a configuration makes a Zenoh client (of a router).
+pub fn is_client(config: &zenoh::Config) -> bool {
+    config.get_json("mode").is_ok_and(|m| m.contains("client"))
+}
+
 /// Which side of the bridge a process is on, for the default endpoints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
@@ -65,6 +70,7 @@ impl ZenohArgs {
         a
     }
 
+
     /// The configuration for `side`.
     pub fn config(&self, side: Side) -> Result<zenoh::Config, String> {
         let mut c = match &self.config {
@@ -77,8 +83,11 @@ impl ZenohArgs {
         if self.config.is_none() || self.no_multicast_scouting {
             set(&mut c, "scouting/multicast/enabled", "false")?;
         }
-        let mode = self.mode.clone().unwrap_or_else(|| "peer".to_owned());
-        set(&mut c, "mode", &format!("{mode:?}"))?;
+        // A configuration file's mode stands unless -m says otherwise.
+        if self.mode.is_some() || self.config.is_none() {
+            let mode = self.mode.clone().unwrap_or_else(|| "peer".to_owned());
+            set(&mut c, "mode", &format!("{mode:?}"))?;
+        }
         let default_listen = match side {
             Side::Bridge => vec![DEFAULT_ENDPOINT.to_owned()],
             Side::Subscriber => vec!["tcp/127.0.0.1:0".to_owned()],

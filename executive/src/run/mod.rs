@@ -113,6 +113,7 @@ pub struct DispatchOutcome {
     pub wall_ns: u64,
     /// Real time: the CLOCK_MONOTONIC instant of cycle 0 (ns).
     pub epoch_ns: Option<u64>,
+    pub system_minus_monotonic_ns: Option<i64>,
     /// Sensor release: what finding the states cost.
     pub sensor: Option<SensorRelease>,
     /// Lockstep: wall time spent waiting for the plant's states and the disturbance draws (ns).
@@ -312,7 +313,9 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         let role = Role::from_u32(j.role);
         event(event::JOINED, role, &format!("{} joined: pid {}", role.map_or("?", Role::name), j.pid));
     }
-    event(event::STARTED, None, &format!("{} run `{run}` of {} s started", mode.name(), plan.duration_s()));
+    // The offset to system time, for tools that line this run up with other machines' data.
+    let system_minus_monotonic_ns = bus::time::system_minus_monotonic_ns();
+    event(event::STARTED, None, &format!("{} run `{run}` of {} s started; system time - CLOCK_MONOTONIC = {system_minus_monotonic_ns} ns", mode.name(), plan.duration_s()));
     // The first notify connects the notifier to the generator's listener (which allocates):
     // do it now, outside the cycle.
     let _ = wake.notify();
@@ -483,6 +486,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         mlocked,
         wall_ns,
         epoch_ns: epoch,
+        system_minus_monotonic_ns: Some(system_minus_monotonic_ns),
         sensor,
         lockstep_waits,
         cycle_allocations,

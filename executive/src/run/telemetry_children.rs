@@ -11,17 +11,100 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
+/// Zenoh's own flags, as its tools spell them, for the telemetry processes of a run (the bridge,
+/// the recorder, the Foxglove view). Zenoh never enters the executive: they are handed on.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ZenohFlags {
+    /// Zenoh configuration file (JSON5); the flags below override it.
+    #[arg(id = "zenoh_config", short = 'c', long = "zenoh-config", value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Zenoh mode of the bridge: peer (default), or client of a router (`-e tcp/ROUTER:7447`).
+    #[arg(id = "zenoh_mode", short = 'm', long = "zenoh-mode", value_name = "MODE", value_parser = ["peer", "client"])]
+    pub mode: Option<String>,
+    /// Zenoh endpoint to connect to (repeatable), e.g. a router: tcp/10.0.0.1:7447.
+    #[arg(id = "zenoh_connect", short = 'e', long = "connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Zenoh endpoint the bridge listens on (repeatable; default tcp/127.0.0.1:7447).
+    #[arg(id = "zenoh_listen", short = 'l', long = "listen", value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Keep multicast scouting off even if the configuration file turns it on (it is off by
+    /// default).
+    #[arg(long = "no-multicast-scouting")]
+    pub no_multicast_scouting: bool,
+}
+
+impl ZenohFlags {
+    /// Whether any flag was given: then the bridge is set up by them alone.
+    fn given(&self) -> bool {
+        self.config.is_some() || self.mode.is_some() || !self.connect.is_empty() || !self.listen.is_empty()
+    }
+
+    /// The flags as the telemetry tools take them.
+    fn to_args(&self) -> Vec<String> {
+        let mut a = Vec::new();
+        if let Some(c) = &self.config {
+            a.extend(["-c".to_owned(), c.display().to_string()]);
+        }
+        if let Some(m) = &self.mode {
+            a.extend(["-m".to_owned(), m.clone()]);
+        }
+        for e in &self.connect {
+            a.extend(["-e".to_owned(), e.clone()]);
+        }
+        for l in &self.listen {
+            a.extend(["-l".to_owned(), l.clone()]);
+        }
+        if self.no_multicast_scouting {
+            a.push("--no-multicast-scouting".to_owned());
+        }
+        a
+    }
+}
+
 /// What to start.
 #[derive(Debug, Clone)]
 pub struct TelemetryOptions {
-    /// The loopback endpoint the bridge listens on (and the recorder connects to).
+    /// The loopback endpoint the bridge listens on (and the recorder connects to), where no Zenoh
+    /// flag is given.
     pub endpoint: String,
+    pub zenoh: ZenohFlags,
+    /// Where the run's telemetry lives: `<domain>/<namespace>/**`.
+    pub domain: u32,
+    pub namespace: String,
     pub record: Option<PathBuf>,
     /// Port of the Foxglove WebSocket live view.
     pub foxglove_port: Option<u16>,
     /// Zenoh subscribers (besides the recorder and the Foxglove view) the bridge waits for
     /// before the run starts.
     pub wait_peers: usize,
+}
+
+impl TelemetryOptions {
+    fn scope_args(&self) -> Vec<String> {
+        vec!["--domain".to_owned(), self.domain.to_string(), "--namespace".to_owned(), self.namespace.clone()]
+    }
+
+    /// Where the recorder and the Foxglove view, on this machine, find the run's telemetry: the
+    /// bridge itself where it listens (a wildcard address reached on loopback), else the router
+    /// or peers the bridge was pointed at, with the same configuration.
+    fn subscriber_args(&self) -> Vec<String> {
+        let z = &self.zenoh;
+        let bridge_listens = z.mode.as_deref() != Some("client") && z.config.is_none();
+        let mut a = self.scope_args();
+        if !z.given() {
+            a.extend(["-e".to_owned(), self.endpoint.clone()]);
+        } else if bridge_listens && let Some(l) = z.listen.first() {
+            a.extend(["-e".to_owned(), l.replace("0.0.0.0", "127.0.0.1").replace("[::]", "[::1]")]);
+        } else {
+            if let Some(c) = &z.config {
+                a.extend(["-c".to_owned(), c.display().to_string()]);
+            }
+            for e in &z.connect {
+                a.extend(["-e".to_owned(), e.clone()]);
+            }
+        }
+        a
+    }
 }
 
 /// Counts the telemetry processes reported at the end.
@@ -106,7 +189,7 @@ impl Telemetry {
             Some(file) => Some(start(
                 dir,
                 "record",
-                &["--out".into(), file.display().to_string(), "-e".into(), opts.endpoint.clone()],
+                &[&["--out".into(), file.display().to_string()][..], &opts.subscriber_args()].concat(),
                 "record: ready",
                 Duration::from_secs(10),
             )?),
@@ -116,21 +199,15 @@ impl Telemetry {
             Some(port) => Some(start(
                 dir,
                 "foxglove",
-                &["--port".into(), port.to_string(), "--exit-after-run".into(), "-e".into(), opts.endpoint.clone()],
+                &[&["--port".into(), port.to_string(), "--exit-after-run".into()][..], &opts.subscriber_args()].concat(),
                 "foxglove: ready",
                 Duration::from_secs(10),
             )?),
             None => None,
         };
         let peers = opts.wait_peers + usize::from(recorder.is_some()) + usize::from(foxglove.is_some());
-        let args = vec![
-            "--run".to_owned(),
-            run.to_owned(),
-            "-l".to_owned(),
-            opts.endpoint.clone(),
-            "--wait-for-peers".to_owned(),
-            peers.to_string(),
-        ];
+        let zenoh = if opts.zenoh.given() { opts.zenoh.to_args() } else { vec!["-l".to_owned(), opts.endpoint.clone()] };
+        let args = [vec!["--run".to_owned(), run.to_owned(), "--wait-for-peers".to_owned(), peers.to_string()], opts.scope_args(), zenoh].concat();
         let bridge = start(dir, "bridge", &args, "bridge: ready", Duration::from_secs(15))?;
         Ok(Self { bridge, recorder, foxglove, record_file: opts.record.clone() })
     }

@@ -8,6 +8,11 @@
 //! run's `stopped` event, on SIGINT/SIGTERM/SIGHUP, or when the executive's heartbeat stops (it
 //! died or froze): then it passes on a `stopped` event of its own, `{"executive_lost": ...}`, so
 //! recorders and viewers downstream end too. It prints one JSON line of counts on stdout.
+//!
+//! Header stamps are system time (CLOCK_MONOTONIC moved by the offset measured at the start,
+//! in the report as `system_minus_monotonic_ns`); the attachment keeps CLOCK_MONOTONIC. As a
+//! Zenoh client of a router, it watches the link: samples put while no router was connected are
+//! counted as undelivered (`link`), and Zenoh reconnects by itself when the router is back.
 
 use bus::lifecycle::ExecutiveWatch;
 use bus::msg::{
@@ -73,6 +78,35 @@ struct Bridge {
     gid: [u8; 16],
     attachment: Vec<u8>,
     failures: u64,
+    clock: encode::SystemClock,
+    link: Link,
+}
+
+/// A client's link to its router: whether one is connected, how often it was lost and came
+/// back, and the samples put while none was connected (they went nowhere).
+#[derive(Debug, Default)]
+struct Link {
+    watched: bool,
+    up: bool,
+    lost: u64,
+    reconnected: u64,
+    undelivered: u64,
+}
+
+impl Link {
+    const CHECK_EVERY: Duration = Duration::from_millis(50);
+
+    fn check(&mut self, routers: usize) {
+        let up = routers > 0;
+        if self.up && !up {
+            self.lost += 1;
+            bus::diag!("bridge: warning: lost the Zenoh router; counting what is not delivered until it is back");
+        } else if !self.up && up && self.lost > 0 {
+            self.reconnected += 1;
+            bus::diag!("bridge: reconnected to the Zenoh router ({} samples not delivered meanwhile)", self.undelivered);
+        }
+        self.up = up;
+    }
 }
 
 impl Bridge {
@@ -86,6 +120,9 @@ impl Bridge {
             return;
         };
         wire::attachment(&mut self.attachment, seq as i64, stamp_ns as i64, &self.gid);
+        if self.link.watched && !self.link.up {
+            self.link.undelivered += 1;
+        }
         let out = &mut self.outs[topic];
         match out.publisher.put(payload.to_vec()).attachment(self.attachment.clone()).wait() {
             Ok(()) => out.counts.published += 1,
@@ -136,43 +173,43 @@ fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
     while let Ok(Some(s)) = inp.state.receive() {
         b.outs[pose].counts.saw(s.cycle);
         b.outs[twist].counts.saw(s.cycle);
-        b.put(pose, encode::plant_pose(buf, &s), s.cycle, s.published_ns);
-        b.put(twist, encode::plant_twist(buf, &s), s.cycle, s.published_ns);
+        b.put(pose, encode::plant_pose(buf, b.clock, &s), s.cycle, s.published_ns);
+        b.put(twist, encode::plant_twist(buf, b.clock, &s), s.cycle, s.published_ns);
         moved += 1;
     }
     while let Ok(Some(r)) = inp.reference.receive() {
         b.outs[reference].counts.saw(r.seq);
-        b.put(reference, encode::reference_pose(buf, &r), r.seq, r.state_published_ns);
+        b.put(reference, encode::reference_pose(buf, b.clock, &r), r.seq, r.state_published_ns);
         moved += 1;
     }
     while let Ok(Some(a)) = inp.setpoint.receive() {
         b.outs[setpoint].counts.saw(a.seq);
-        b.put(setpoint, encode::attitude_setpoint(buf, &a, a.published_ns), a.seq, a.published_ns);
+        b.put(setpoint, encode::attitude_setpoint(buf, b.clock, &a, a.published_ns), a.seq, a.published_ns);
         moved += 1;
     }
     while let Ok(Some(c)) = inp.command.receive() {
         b.outs[command].counts.saw(c.seq);
-        b.put(command, encode::rotor_command(buf, &c), c.seq, c.published_ns);
+        b.put(command, encode::rotor_command(buf, b.clock, &c), c.seq, c.published_ns);
         moved += 1;
     }
     while let Ok(Some(d)) = inp.disturbance.receive() {
         b.outs[disturbance].counts.saw(d.seq);
-        b.put(disturbance, encode::disturbance(buf, &d), d.seq, d.published_ns);
+        b.put(disturbance, encode::disturbance(buf, b.clock, &d), d.seq, d.published_ns);
         moved += 1;
     }
     while let Ok(Some(t)) = inp.timing.receive() {
         b.outs[timing].counts.saw(t.seq);
-        b.put(timing, encode::task_timing(buf, &t), t.seq, t.release_ns);
+        b.put(timing, encode::task_timing(buf, b.clock, &t), t.seq, t.release_ns);
         moved += 1;
     }
     while let Ok(Some(s)) = inp.summary.receive() {
         b.outs[summary].counts.saw(s.seq);
-        b.put(summary, encode::timing_summary(buf, &s), s.seq, s.window_end_ns);
+        b.put(summary, encode::timing_summary(buf, b.clock, &s), s.seq, s.window_end_ns);
         moved += 1;
     }
     while let Ok(Some(e)) = inp.events.receive() {
         b.outs[events].counts.saw(e.seq);
-        b.put(events, encode::run_event(buf, &e), e.seq, e.published_ns);
+        b.put(events, encode::run_event(buf, b.clock, &e), e.seq, e.published_ns);
         stopped |= e.kind == event::STOPPED;
         moved += 1;
     }
@@ -186,6 +223,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let inputs = open_inputs(&bus).map_err(|e| e.to_string())?;
     let control = bus.subscriber::<ControlMsg>(Topic::Control).map_err(|e| e.to_string())?;
     let config = args.zenoh.config(zconf::Side::Bridge)?;
+    let client = zconf::is_client(&config);
     let session = zenoh::open(config).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
     let mut outs = Vec::new();
     for t in schema::TOPICS {
@@ -197,12 +235,15 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
             .map_err(|e| format!("cannot publish on {key}: {e}"))?;
         outs.push(Out { publisher, counts: Counts::default() });
     }
-    let mut bridge = Bridge { outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0 };
+    let routers = || session.info().routers_zid().wait().count();
+    let link = Link { watched: client, up: routers() > 0, ..Link::default() };
+    let mut bridge = Bridge { outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0, clock: encode::SystemClock::measure(), link };
     if args.wait_for_peers > 0 {
         let started = Instant::now();
         let pose = &bridge.outs[Bridge::index("plant/pose")].publisher;
+        // A client reaches its subscribers through the router, not as peers.
         let ready = || {
-            session.info().peers_zid().wait().count() >= args.wait_for_peers
+            (client || session.info().peers_zid().wait().count() >= args.wait_for_peers)
                 && pose.matching_status().wait().map(|m| m.matching()).unwrap_or(false)
         };
         while !ready() {
@@ -219,7 +260,12 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     // Watched from the first word heard: a bridge may be started before its run.
     let mut watch: Option<ExecutiveWatch> = None;
     let mut executive_lost = false;
+    let mut link_checked = Instant::now();
     loop {
+        if client && link_checked.elapsed() >= Link::CHECK_EVERY {
+            bridge.link.check(routers());
+            link_checked = Instant::now();
+        }
         let (moved, stopped) = pump(&mut bridge, &inputs, &mut buf);
         if stopped || stop.load(Ordering::Relaxed) {
             break;
@@ -232,7 +278,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
             let seq = bridge.outs[events].counts.last_seq.map_or(0, |s| s + 1);
             let text = format!(r#"{{"executive_lost":"no heartbeat for {} ms: the executive died or is frozen"}}"#, args.executive_silence_ms);
             let event = RunEventMsg::new(seq, event::STOPPED, None, &text);
-            bridge.put(events, encode::run_event(&mut buf, &event), seq, event.published_ns);
+            bridge.put(events, encode::run_event(&mut buf, bridge.clock, &event), seq, event.published_ns);
             bus::diag!("bridge: warning: the executive of run `{run}` went silent; ending its telemetry");
             executive_lost = true;
             break;
@@ -253,6 +299,12 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         "dropped_total": total(&dropped),
         "encode_or_send_failures": bridge.failures,
         "executive_lost": executive_lost,
+        "system_minus_monotonic_ns": bridge.clock.offset_ns,
+        "link": if client {
+            serde_json::json!({"lost": bridge.link.lost, "reconnected": bridge.link.reconnected, "undelivered": bridge.link.undelivered, "up_at_end": bridge.link.up})
+        } else {
+            serde_json::Value::Null
+        },
         "published": published,
         "dropped": dropped,
     });

@@ -1,4 +1,5 @@
-//! `echo [TOPIC]`: prints a run's telemetry from Zenoh, one decoded sample per line.
+//! `echo [TOPIC]`: prints a run's telemetry from Zenoh, one decoded sample per line. With
+//! `--namespace '*'`, every vehicle of the domain, each line led by the vehicle's namespace.
 
 use clap::Parser;
 use std::sync::atomic::Ordering;
@@ -35,10 +36,13 @@ fn run(args: &Args) -> Result<(), String> {
         let payload = sample.payload().to_bytes();
         let seq = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes())).map_or(-1, |a| a.0);
         let line = match args.scope.parse_key(key) {
-            Some((topic, ros_type)) => match encode::describe(&ros_type, &payload) {
-                Ok(text) => format!("{topic} seq={seq} {text}"),
-                Err(e) => format!("{topic} seq={seq} ({e})"),
-            },
+            Some(k) => {
+                let topic = if args.scope.is_fleet() { format!("{}/{}", k.namespace, k.topic) } else { k.topic.to_owned() };
+                match encode::describe(&k.ros_type, &payload) {
+                    Ok(text) => format!("{topic} seq={seq} {text}"),
+                    Err(e) => format!("{topic} seq={seq} ({e})"),
+                }
+            }
             None => format!("{key} ({} bytes)", payload.len()),
         };
         println!("{line}");

@@ -41,11 +41,14 @@ struct Args {
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
     let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    if args.scope.is_fleet() {
+        return Err("--namespace '*': the Foxglove view shows one vehicle; give its namespace (record takes every vehicle)".into());
+    }
     let stop = telemetry::stop_on_signals()?;
     let channels: Vec<foxglove_ws::Channel> = schema::TOPICS
         .iter()
         .map(|t| foxglove_ws::Channel {
-            topic: args.scope.ros_topic(t.name),
+            topic: wire::ros_topic(&args.scope.namespace, t.name),
             encoding: "cdr".into(),
             schema_name: t.ros_type.into(),
             schema: schema::msg_schema(t.ros_type).expect("every topic has a schema"),
@@ -61,10 +64,11 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let mut stop_at = limit.and_then(|d| Instant::now().checked_add(d));
     while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
-        let Some((topic, _)) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
+        let Some(wire::ParsedKey { topic, .. }) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
         let Some(channel) = schema::TOPICS.iter().position(|t| t.name == topic) else { continue };
         let payload = sample.payload().to_bytes();
-        let log_time = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        // The header's system time, so views of several benches share one time axis.
+        let log_time = encode::header_stamp_ns(&payload).unwrap_or_else(|| SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64));
         server.publish(channel, log_time, &payload);
         forwarded[channel] += 1;
         if args.exit_after_run && topic == "events" && encode::is_stop_event(&payload) {

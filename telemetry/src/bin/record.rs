@@ -1,7 +1,10 @@
 //! `record --out FILE.mcap`: records a run's telemetry from Zenoh into an MCAP file with `ros2msg`
 //! schemas and CDR messages, as ROS 2 bags are, so Foxglove, PlotJuggler and the Python `mcap`
-//! readers open it. It ends after the run's `stopped` event, after `--duration`, or on
-//! SIGINT/SIGTERM, and prints one JSON line of counts on stdout.
+//! readers open it. Messages are logged at their header stamp (system time), so recordings of
+//! several benches play on one time axis. With `--namespace '*'` it records every vehicle of the
+//! domain into one file, each topic under its vehicle's namespace (`/quad1/plant/pose`); it then
+//! ends when every vehicle it saw has stopped. It ends after the run's `stopped` event, after
+//! `--duration`, or on SIGINT/SIGTERM, and prints one JSON line of counts on stdout.
 
 use clap::Parser;
 use std::collections::BTreeMap;
@@ -9,7 +12,7 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-use telemetry::{schema, wire, zconf};
+use telemetry::{encode, schema, wire, zconf};
 use zenoh::Wait;
 
 #[derive(Debug, Parser)]
@@ -35,44 +38,63 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         .profile("ros2")
         .create(BufWriter::new(file))
         .map_err(|e| format!("{}: {e}", args.out.display()))?;
-    let mut channels: BTreeMap<&'static str, (u16, u64)> = BTreeMap::new();
+    let mut schemas: BTreeMap<&'static str, u16> = BTreeMap::new();
     for t in schema::TOPICS {
         let text = schema::msg_schema(t.ros_type).expect("every topic has a schema");
-        let schema_id = mcap.add_schema(t.ros_type, "ros2msg", text.as_bytes()).map_err(|e| e.to_string())?;
-        let channel = mcap.add_channel(schema_id, &args.scope.ros_topic(t.name), "cdr", &BTreeMap::new()).map_err(|e| e.to_string())?;
-        channels.insert(t.name, (channel, 0));
+        schemas.insert(t.name, mcap.add_schema(t.ros_type, "ros2msg", text.as_bytes()).map_err(|e| e.to_string())?);
+    }
+    // One channel per vehicle and topic, added when its first message comes; for one vehicle,
+    // all of them up front (a recording of a run lists every topic, however quiet).
+    let mut channels: BTreeMap<(String, &'static str), (u16, u64)> = BTreeMap::new();
+    let add_channel = |mcap: &mut mcap::Writer<BufWriter<std::fs::File>>, ns: &str, topic: &'static str| -> Result<(u16, u64), String> {
+        mcap.add_channel(schemas[topic], &wire::ros_topic(ns, topic), "cdr", &BTreeMap::new()).map(|c| (c, 0)).map_err(|e| e.to_string())
+    };
+    if !args.scope.is_fleet() {
+        for t in schema::TOPICS {
+            let channel = add_channel(&mut mcap, &args.scope.namespace, t.name)?;
+            channels.insert((args.scope.namespace.trim_matches('/').to_owned(), t.name), channel);
+        }
     }
     let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
     telemetry::print_line("record: ready");
     let started = Instant::now();
     let mut stop_at: Option<Instant> = limit.and_then(|d| started.checked_add(d));
+    // Vehicles seen, and whether each has stopped.
+    let mut vehicles: BTreeMap<String, bool> = BTreeMap::new();
     loop {
         if stop.load(Ordering::Relaxed) || stop_at.is_some_and(|t| Instant::now() >= t) {
             break;
         }
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
-        let Some((topic, _)) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
-        let Some((channel, count)) = schema::topic(topic).and_then(|t| channels.get_mut(t.name)) else { continue };
-        let attachment = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes()));
-        let log_time = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
-        let header = mcap::records::MessageHeader {
-            channel_id: *channel,
-            sequence: attachment.map_or(*count, |a| a.0 as u64) as u32,
-            log_time,
-            publish_time: attachment.map_or(log_time, |a| a.1 as u64),
+        let Some(key) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
+        let Some(topic) = schema::topic(key.topic).map(|t| t.name) else { continue };
+        let (channel, count) = match channels.entry((key.namespace.to_owned(), topic)) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => e.insert(add_channel(&mut mcap, key.namespace, topic)?),
         };
-        mcap.write_to_known_channel(&header, &sample.payload().to_bytes()).map_err(|e| e.to_string())?;
+        let payload = sample.payload().to_bytes();
+        let attachment = sample.attachment().and_then(|a| wire::parse_attachment(&a.to_bytes()));
+        let received = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        let stamp = encode::header_stamp_ns(&payload).unwrap_or(received);
+        let header = mcap::records::MessageHeader { channel_id: *channel, sequence: attachment.map_or(*count, |a| a.0 as u64) as u32, log_time: stamp, publish_time: stamp };
+        mcap.write_to_known_channel(&header, &payload).map_err(|e| e.to_string())?;
         *count += 1;
-        if topic == "events" && stop_at.is_none() && telemetry::encode::is_stop_event(&sample.payload().to_bytes()) {
+        let stopped = topic == "events" && encode::is_stop_event(&payload);
+        *vehicles.entry(key.namespace.to_owned()).or_insert(false) |= stopped;
+        if stopped && stop_at.is_none() && vehicles.values().all(|s| *s) {
             // Give the samples still in flight a moment to arrive.
             stop_at = Some(Instant::now() + Duration::from_millis(300));
         }
     }
     mcap.finish().map_err(|e| e.to_string())?;
     let _ = session.close().wait();
-    let recorded: serde_json::Map<String, serde_json::Value> = channels.iter().map(|(k, (_, n))| ((*k).to_owned(), (*n).into())).collect();
+    // Per topic; for several vehicles, per vehicle and topic.
+    let recorded: serde_json::Map<String, serde_json::Value> = channels
+        .iter()
+        .map(|((ns, topic), (_, n))| (if args.scope.is_fleet() { format!("{ns}/{topic}") } else { (*topic).to_owned() }, (*n).into()))
+        .collect();
     let total: u64 = channels.values().map(|(_, n)| n).sum();
-    Ok(serde_json::json!({ "file": args.out.display().to_string(), "recorded_total": total, "recorded": recorded }))
+    Ok(serde_json::json!({ "file": args.out.display().to_string(), "recorded_total": total, "recorded": recorded, "vehicles": vehicles.keys().collect::<Vec<_>>() }))
 }
 
 fn main() {

@@ -1,5 +1,6 @@
 //! `top`: a live terminal view of every task's timing, refreshed once a second from the run's
-//! 1 Hz timing summaries on Zenoh, as `top` does for processes.
+//! 1 Hz timing summaries on Zenoh, as `top` does for processes. With `--namespace '*'`, every
+//! vehicle of the domain: per vehicle and task, with each vehicle's failsafe state.
 
 use clap::Parser;
 use std::collections::BTreeMap;
@@ -50,32 +51,53 @@ fn run(args: &Args) -> Result<(), String> {
     let selector = args.scope.selector("timing/summary/**");
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     let events = session.declare_subscriber(args.scope.selector("events/**")).wait().map_err(|e| e.to_string())?;
-    let mut rows: BTreeMap<String, Row> = BTreeMap::new();
+    // By (vehicle, task); per vehicle its last event and failsafe state.
+    let mut rows: BTreeMap<(String, String), Row> = BTreeMap::new();
+    let mut vehicles: BTreeMap<String, (String, String)> = BTreeMap::new();
     let mut status = String::from("waiting for a run");
     let mut refreshes = 0;
     let mut next = Instant::now();
     loop {
         while let Ok(Some(s)) = subscriber.try_recv() {
-            if let Some((task, row)) = parse(&s.payload().to_bytes()) {
-                rows.insert(task, row);
+            if let Some(k) = args.scope.parse_key(s.key_expr().as_str())
+                && let Some((task, row)) = parse(&s.payload().to_bytes())
+            {
+                vehicles.entry(k.namespace.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
+                rows.insert((k.namespace.to_owned(), task), row);
             }
         }
         while let Ok(Some(e)) = events.try_recv() {
-            if let Some((_, ros_type)) = args.scope.parse_key(e.key_expr().as_str())
-                && let Ok(line) = telemetry::encode::describe(&ros_type, &e.payload().to_bytes())
+            if let Some(k) = args.scope.parse_key(e.key_expr().as_str())
+                && let Ok(line) = telemetry::encode::describe(&k.ros_type, &e.payload().to_bytes())
             {
                 status = line.chars().take(100).collect();
+                let vehicle = vehicles.entry(k.namespace.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
+                if line.contains(" kind=failsafe") {
+                    vehicle.0 = "TRIPPED".into();
+                }
+                vehicle.1 = status.clone();
             }
         }
         if Instant::now() >= next {
             // Clear the screen and home the cursor, as top does.
             print!("\x1b[2J\x1b[H");
             println!("quadexec top - {selector}");
-            println!("last event: {status}\n");
-            println!("{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", "TASK", "RATE Hz", "REL/s", "LAST µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
-            for (task, r) in &rows {
+            let fleet = args.scope.is_fleet();
+            if fleet {
+                println!("{} vehicles", vehicles.len());
+                for (ns, (failsafe, last)) in &vehicles {
+                    println!("  {ns:<10} failsafe {failsafe:<8} last event: {last}");
+                }
+                println!();
+            } else {
+                println!("last event: {status}\n");
+            }
+            let vehicle_column = |ns: &str| if fleet { format!("{ns:<10} ") } else { String::new() };
+            println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
+            for ((ns, task), r) in &rows {
                 println!(
-                    "{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
+                    "{}{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
+                    vehicle_column(ns),
                     r.rate_hz,
                     r.releases,
                     r.last_us,
