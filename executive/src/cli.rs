@@ -32,7 +32,7 @@ pub enum Command {
     Sim(SimArgs),
     /// Fly one scenario across processes (plant, disturbance generator, executive) over
     /// iceoryx2, in lockstep or in real time, timing every release.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Both experiments of the paper for both controllers and both boundary functions, with the
     /// SMC's λ sweep; prints Tables 4 and 5 beside the paper's values.
     Reproduce(ReproduceArgs),
@@ -489,7 +489,7 @@ fn run_doctor(args: DoctorArgs) -> Result<i32, CliError> {
 pub fn run(cli: Cli) -> Result<i32, CliError> {
     match cli.command {
         Command::Sim(a) => run_sim(a),
-        Command::Run(a) => run_run(a),
+        Command::Run(a) => run_run(*a),
         Command::Reproduce(a) => run_reproduce(a),
         Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
