@@ -88,7 +88,10 @@ impl ZenohArgs {
             let mode = self.mode.clone().unwrap_or_else(|| "peer".to_owned());
             set(&mut c, "mode", &format!("{mode:?}"))?;
         }
+        // A client listens on nothing: it reaches everyone through its router.
+        let client = self.mode.as_deref() == Some("client");
         let default_listen = match side {
+            _ if client => Vec::new(),
             Side::Bridge => vec![DEFAULT_ENDPOINT.to_owned()],
             Side::Subscriber => vec!["tcp/127.0.0.1:0".to_owned()],
         };
@@ -116,5 +119,30 @@ impl ZenohArgs {
         let session = zenoh::open(self.config(Side::Subscriber)?).wait().map_err(|e| format!("cannot open the Zenoh session: {e}"))?;
         let subscriber = session.declare_subscriber(selector).wait().map_err(|e| format!("cannot subscribe to {selector}: {e}"))?;
         Ok((session, subscriber))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn json(c: &zenoh::Config, key: &str) -> String {
+        c.get_json(key).unwrap().replace(' ', "")
+    }
+
+    #[test]
+    fn defaults_stay_on_loopback_and_a_client_listens_on_nothing() {
+        let peer = ZenohArgs::default().config(Side::Bridge).unwrap();
+        assert_eq!(json(&peer, "listen/endpoints"), r#"["tcp/127.0.0.1:7447"]"#);
+        assert_eq!(json(&peer, "scouting/multicast/enabled"), "false");
+        assert!(!is_client(&peer));
+        let subscriber = ZenohArgs::default().config(Side::Subscriber).unwrap();
+        assert_eq!((json(&subscriber, "listen/endpoints"), json(&subscriber, "connect/endpoints")), (r#"["tcp/127.0.0.1:0"]"#.into(), r#"["tcp/127.0.0.1:7447"]"#.into()));
+        let args = ZenohArgs { mode: Some("client".into()), connect: vec!["tcp/10.9.0.1:7447".into()], ..Default::default() };
+        for side in [Side::Bridge, Side::Subscriber] {
+            let client = args.config(side).unwrap();
+            assert!(is_client(&client));
+            assert_eq!((json(&client, "listen/endpoints"), json(&client, "connect/endpoints")), ("[]".into(), r#"["tcp/10.9.0.1:7447"]"#.into()));
+        }
     }
 }

@@ -465,6 +465,17 @@ pub fn summary(r: &RunReport) -> String {
             let _ = write!(out, ", {} passed to the Foxglove view on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
         }
         let _ = writeln!(out);
+        let link = &t.bridge["link"];
+        if link["lost"].as_u64().is_some_and(|n| n > 0) {
+            let _ = writeln!(
+                out,
+                "  telemetry: the Zenoh router was lost {} times, reconnected {} ({}): {} samples not delivered meanwhile",
+                link["lost"],
+                link["reconnected"],
+                if link["up_at_end"] == true { "connected at the end" } else { "not connected at the end" },
+                link["undelivered"]
+            );
+        }
         for w in &t.warnings {
             let _ = writeln!(out, "  warning: telemetry process {w}; the flight went on without it");
         }

@@ -1,0 +1,233 @@
+//! Several benches on one Zenoh router, watched and recorded from a station, each "machine" a
+//! network namespace of its own: a router namespace running a real Zenoh router (the official
+//! Python client in router mode), two bench namespaces each running a real-time `executive run
+//! --telemetry` as a client of it under its own vehicle namespace, and a station namespace where
+//! `echo` and `record` take every vehicle. The namespaces hang off a bridge in a namespace of their
+//! own, on private addresses; nothing reaches the machine's own interfaces, and everything is
+//! removed when the test ends, failed or not. Root only (they say they skipped otherwise).
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use system_tests::*;
+
+/// The hosts of a lab, in address order (.1, .2, ...).
+const HOSTS: [&str; 4] = ["router", "bench0", "bench1", "station"];
+
+/// A lab of network namespaces joined by a bridge; removed (with every process in it) on drop.
+struct Lab {
+    tag: String,
+    subnet: String,
+}
+
+fn ip(args: &[&str]) {
+    let out = Command::new("ip").args(args).output().expect("ip (iproute2) runs");
+    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+}
+
+impl Lab {
+    fn new() -> Self {
+        // Unique per test process, short enough for interface names (15 characters).
+        let n = std::process::id() % 200;
+        let lab = Lab { tag: format!("qx{n}"), subnet: format!("10.213.{n}") };
+        ip(&["netns", "add", &lab.ns("switch")]);
+        ip(&["-n", &lab.ns("switch"), "link", "add", "br0", "type", "bridge"]);
+        ip(&["-n", &lab.ns("switch"), "link", "set", "br0", "up"]);
+        for (i, host) in HOSTS.iter().enumerate() {
+            let ns = lab.ns(host);
+            let (inside, outside) = (format!("{}h{i}", lab.tag), format!("{}s{i}", lab.tag));
+            ip(&["netns", "add", &ns]);
+            ip(&["link", "add", "name", &inside, "netns", &ns, "type", "veth", "peer", "name", &outside, "netns", &lab.ns("switch")]);
+            ip(&["-n", &lab.ns("switch"), "link", "set", &outside, "master", "br0", "up"]);
+            ip(&["-n", &ns, "addr", "add", &format!("{}/24", lab.addr(host)), "dev", &inside]);
+            ip(&["-n", &ns, "link", "set", &inside, "up"]);
+            ip(&["-n", &ns, "link", "set", "lo", "up"]);
+        }
+        lab
+    }
+
+    fn ns(&self, host: &str) -> String {
+        format!("{}-{host}", self.tag)
+    }
+
+    fn addr(&self, host: &str) -> String {
+        let i = HOSTS.iter().position(|h| *h == host).expect("a lab host") + 1;
+        format!("{}.{i}", self.subnet)
+    }
+
+    fn router_endpoint(&self) -> String {
+        format!("tcp/{}:7447", self.addr("router"))
+    }
+
+    /// `program args` inside `host`'s namespace.
+    fn command(&self, host: &str, program: &Path, args: &[&str]) -> Command {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &self.ns(host)]).arg(program).args(args);
+        c
+    }
+
+    /// Starts the router in its namespace and waits until it listens.
+    fn start_router(&self) -> Child {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("router.py");
+        let mut router = self.command("router", provision::python(), &[script.to_str().unwrap(), &self.router_endpoint()]).stdout(Stdio::piped()).spawn().expect("the router starts");
+        let mut line = String::new();
+        BufReader::new(router.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        assert_eq!(line.trim(), "router: ready");
+        router
+    }
+}
+
+impl Drop for Lab {
+    fn drop(&mut self) {
+        for host in HOSTS.iter().chain(&["switch"]) {
+            let ns = self.ns(host);
+            if let Ok(out) = Command::new("ip").args(["netns", "pids", &ns]).output() {
+                for pid in String::from_utf8_lossy(&out.stdout).split_whitespace() {
+                    let _ = Command::new("kill").args(["-KILL", pid]).status();
+                }
+            }
+            let _ = Command::new("ip").args(["netns", "del", &ns]).status();
+        }
+    }
+}
+
+fn lab_or_skip() -> Option<Lab> {
+    if !is_root() || Command::new("ip").arg("-V").output().is_err() {
+        eprintln!("skipped: needs root and iproute2 (network namespaces)");
+        return None;
+    }
+    Some(Lab::new())
+}
+
+/// A real-time run on `host` as a client of the lab's router, vehicle `namespace`.
+fn bench(lab: &Lab, host: &str, namespace: &str, seconds: &str, config: &str) -> Child {
+    let run = run_name(&format!("fleet-{namespace}"));
+    let args = [
+        "run", "--duration", seconds, "--json", "--run", &run, "--config", config, "--telemetry", "-m", "client", "-e", &lab.router_endpoint(),
+        "--namespace", namespace, "--telemetry-wait-peers", "1",
+    ];
+    lab.command(host, &bin("executive"), &args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("executive starts")
+}
+
+fn finish(child: Child, timeout: Duration) -> Output {
+    let (out, took) = wait_for(child, timeout);
+    assert!(took < timeout, "took {took:?}");
+    out
+}
+
+/// `echo` lines `<vehicle>/<topic> seq=<n> ...` of one vehicle and topic: their sequence numbers.
+fn sequences(echo: &str, vehicle_topic: &str) -> Vec<u64> {
+    echo.lines()
+        .filter(|l| l.starts_with(&format!("{vehicle_topic} ")))
+        .filter_map(|l| l.split_whitespace().nth(1)?.strip_prefix("seq=")?.parse().ok())
+        .collect()
+}
+
+#[test]
+fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
+    let _machine = exclusive();
+    let Some(lab) = lab_or_skip() else { return };
+    let dir = temp_dir("fleet");
+    let _router = lab.start_router();
+    let station = ["-m", "client", "-e", &lab.router_endpoint(), "--namespace", "*"];
+    let echo_file = dir.join("echo.txt");
+    let _echo = lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
+    let mcap = dir.join("fleet.mcap");
+    let mut record = lab
+        .command("station", &bin("record"), &[&station[..], &["--out", mcap.to_str().unwrap()]].concat())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut record_out = BufReader::new(record.stdout.take().unwrap());
+    let mut line = String::new();
+    record_out.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "record: ready");
+
+    let config = config_file("fleet-config", FAILSAFE_OFF);
+    let benches = [bench(&lab, "bench0", "quad0", "5", &config), bench(&lab, "bench1", "quad1", "5", &config)];
+    let reports: Vec<serde_json::Value> = benches
+        .into_iter()
+        .map(|b| {
+            let out = finish(b, Duration::from_secs(60));
+            assert!(out.status.success(), "{}", failure(&out));
+            json(&out)
+        })
+        .collect();
+    // The recorder ends once both vehicles have stopped.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while record.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the recorder did not end after both runs stopped");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let mut recorded = String::new();
+    record_out.read_line(&mut recorded).unwrap();
+    let recorded: serde_json::Value = serde_json::from_str(&recorded).expect("the recorder's counts");
+    std::thread::sleep(Duration::from_millis(500));
+    let echo = std::fs::read_to_string(&echo_file).unwrap();
+
+    for (vehicle, r) in ["quad0", "quad1"].iter().zip(&reports) {
+        let bridge = &r["telemetry"]["bridge"];
+        assert_eq!(r["telemetry"]["dropped"], 0, "{vehicle}: {bridge}");
+        assert_eq!(bridge["link"]["undelivered"], 0, "{vehicle}: {bridge}");
+        for topic in ["plant/pose", "timing/task"] {
+            let published = bridge["published"][topic].as_u64().unwrap();
+            assert!(published >= 4900, "{vehicle} {topic}: {published}");
+            let seen = sequences(&echo, &format!("{vehicle}/{topic}"));
+            assert_eq!(seen.len() as u64, published, "echo saw every {vehicle} {topic} ({:?} ... {:?})", seen.first(), seen.last());
+            assert!(seen.iter().enumerate().all(|(i, s)| *s == seen[0] + i as u64), "{vehicle} {topic}: sequence numbers contiguous");
+            assert_eq!(recorded["recorded"][format!("{vehicle}/{topic}")].as_u64(), Some(published), "{recorded}");
+        }
+    }
+    // The Python readers decode one file holding both vehicles, on one time axis: system time,
+    // the two runs' poses overlapping.
+    let read = Command::new(provision::python()).arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("read_mcap.py")).arg(&mcap).output().unwrap();
+    assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
+    let m: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    let now_ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as f64;
+    let span = |topic: &str| (num(&m["times"][topic][0]), num(&m["times"][topic][1]));
+    let (a, b) = (span("/quad0/plant/pose"), span("/quad1/plant/pose"));
+    assert_eq!((num(&m["counts"]["/quad0/plant/pose"]), num(&m["counts"]["/quad1/plant/pose"])), (num(&reports[0]["telemetry"]["bridge"]["published"]["plant/pose"]), num(&reports[1]["telemetry"]["bridge"]["published"]["plant/pose"])));
+    assert!(a.0 < b.1 && b.0 < a.1, "the two runs overlap in time: {a:?} {b:?}");
+    assert!((now_ns - a.1).abs() < 120e9, "stamps are system time: {} s from now", (now_ns - a.1) / 1e9);
+}
+
+#[test]
+fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_counting_the_loss() {
+    let _machine = exclusive();
+    let Some(lab) = lab_or_skip() else { return };
+    let before = bare_loop_baseline().0;
+    let mut router = lab.start_router();
+    let station = ["-m", "client", "-e", &lab.router_endpoint(), "--namespace", "quad0", "plant/pose"];
+    let dir = temp_dir("fleet-restart");
+    let echo_file = dir.join("echo.txt");
+    let _echo = lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
+    let config = config_file("fleet-restart-config", FAILSAFE_OFF);
+    let run = bench(&lab, "bench0", "quad0", "8", &config);
+    std::thread::sleep(Duration::from_secs(4));
+    let _ = router.kill();
+    let _ = router.wait();
+    std::thread::sleep(Duration::from_secs(2));
+    let _router = lab.start_router();
+    let out = finish(run, Duration::from_secs(60));
+    assert!(out.status.success(), "{}", failure(&out));
+    let after = bare_loop_baseline().0;
+    let r = json(&out);
+    let link = &r["telemetry"]["bridge"]["link"];
+    assert_eq!((link["lost"].as_u64(), link["reconnected"].as_u64(), &link["up_at_end"]), (Some(1), Some(1), &serde_json::Value::Bool(true)), "{link}");
+    let undelivered = link["undelivered"].as_u64().unwrap();
+    assert!(undelivered > 1000, "two seconds without the router lose thousands of samples, counted: {link}");
+    // The station saw poses again after the router came back, and the gap is the loss.
+    let echo = std::fs::read_to_string(&echo_file).unwrap();
+    let seen: Vec<u64> = echo.lines().filter_map(|l| l.split_whitespace().nth(1)?.strip_prefix("seq=")?.parse().ok()).collect();
+    let published = r["telemetry"]["bridge"]["published"]["plant/pose"].as_u64().unwrap();
+    assert!(seen.last().is_some_and(|s| *s + 100 >= published), "poses reached the station after the restart: last {:?} of {published}", seen.last());
+    assert!((seen.len() as u64) < published, "and some were lost meanwhile");
+    // The loop never noticed: the stalled-bridge test's bound, against bare-loop baselines.
+    let a = &r["timing"]["attitude"];
+    assert!(num(&a["releases"]) >= 7990.0, "{a}");
+    let p99 = num(&a["release_latency_us"]["p99"]);
+    let bound = (3.0 * before.max(after) + 100.0).max(300.0).min(2000.0);
+    eprintln!("router restart: attitude p99 {p99} µs (bound {bound}); link {link}; station saw {} of {published} poses", seen.len());
+    assert!(p99 <= bound, "attitude p99 {p99} µs over the bound {bound} µs (baselines {before}, {after})");
+}
