@@ -73,7 +73,47 @@ struct Out {
     counts: Counts,
 }
 
+/// When the next plant state is due, from the stamps of the last two: the bridge sleeps until
+/// just after it instead of polling at a fixed rate, so a state waits for the bridge a few
+/// microseconds, not half a poll period on average.
+#[derive(Debug, Default, Clone, Copy)]
+struct Cadence {
+    last_ns: Option<u64>,
+    period_ns: Option<u64>,
+}
+
+impl Cadence {
+    /// How long after the state is due the bridge wakes.
+    const MARGIN_NS: u64 = 10_000;
+    /// How long it sleeps while a due state is late (up to a period), and otherwise with nothing
+    /// to expect (no cadence yet, or the states stopped): the poll of old.
+    const RETRY_NS: u64 = 20_000;
+    const IDLE_NS: u64 = 500_000;
+
+    fn saw(&mut self, published_ns: u64) {
+        if let Some(last) = self.last_ns {
+            let d = published_ns.saturating_sub(last);
+            if (100_000..=10_000_000).contains(&d) {
+                self.period_ns = Some(d);
+            }
+        }
+        self.last_ns = Some(published_ns);
+    }
+
+    /// The CLOCK_MONOTONIC instant to sleep until, at `now_ns`, with nothing queued.
+    fn wake_at(&self, now_ns: u64) -> u64 {
+        let (Some(last), Some(period)) = (self.last_ns, self.period_ns) else { return now_ns + Self::IDLE_NS };
+        let due = last + period + Self::MARGIN_NS;
+        match now_ns.checked_sub(due) {
+            None => due.min(now_ns + Self::IDLE_NS.max(period)),
+            Some(late) if late < period => now_ns + Self::RETRY_NS,
+            Some(_) => now_ns + Self::IDLE_NS,
+        }
+    }
+}
+
 struct Bridge {
+    cadence: Cadence,
     outs: Vec<Out>,
     gid: [u8; 16],
     attachment: Vec<u8>,
@@ -171,6 +211,7 @@ fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
     let mut moved = 0;
     let mut stopped = false;
     while let Ok(Some(s)) = inp.state.receive() {
+        b.cadence.saw(s.published_ns);
         b.outs[pose].counts.saw(s.cycle);
         b.outs[twist].counts.saw(s.cycle);
         b.put(pose, encode::plant_pose(buf, b.clock, &s), s.cycle, s.published_ns);
@@ -231,13 +272,16 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         let publisher = session
             .declare_publisher(key.clone())
             .congestion_control(zenoh::qos::CongestionControl::Block)
+            // Each sample goes out at once rather than waiting to fill a batch: at a few
+            // thousand samples a second, latency matters more than the syscalls it saves.
+            .express(true)
             .wait()
             .map_err(|e| format!("cannot publish on {key}: {e}"))?;
         outs.push(Out { publisher, counts: Counts::default() });
     }
     let routers = || session.info().routers_zid().wait().count();
     let link = Link { watched: client, up: routers() > 0, ..Link::default() };
-    let mut bridge = Bridge { outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0, clock: encode::SystemClock::measure(), link };
+    let mut bridge = Bridge { cadence: Cadence::default(), outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0, clock: encode::SystemClock::measure(), link };
     if args.wait_for_peers > 0 {
         let started = Instant::now();
         let pose = &bridge.outs[Bridge::index("plant/pose")].publisher;
@@ -255,6 +299,9 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         // Declarations travel just behind the connections: give the last ones a moment.
         std::thread::sleep(Duration::from_millis(200));
     }
+    // Sleeps end on time to the microsecond, not the 50 µs of a normal thread's timer slack: the
+    // bridge wakes for each state just after it is due.
+    let _ = bus::rt::set_timer_slack(1_000);
     telemetry::print_line("bridge: ready");
     let mut buf = vec![0u8; EVENT_TEXT + 1024];
     // Watched from the first word heard: a bridge may be started before its run.
@@ -284,7 +331,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
             break;
         }
         if moved == 0 {
-            std::thread::sleep(Duration::from_micros(500));
+            bus::time::sleep_until_ns(bridge.cadence.wake_at(now_ns()));
         }
     }
     let mut published = serde_json::Map::new();
@@ -311,6 +358,24 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     drop(bridge);
     let _ = session.close().wait();
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cadence;
+
+    #[test]
+    fn the_bridge_wakes_just_after_the_next_state_is_due() {
+        let mut c = Cadence::default();
+        assert_eq!(c.wake_at(1_000), 1_000 + Cadence::IDLE_NS, "no cadence yet: the poll of old");
+        c.saw(10_000_000);
+        c.saw(11_000_000);
+        assert_eq!(c.wake_at(11_100_000), 12_000_000 + Cadence::MARGIN_NS);
+        assert_eq!(c.wake_at(12_050_000), 12_050_000 + Cadence::RETRY_NS, "a due state late: retry soon");
+        assert_eq!(c.wake_at(14_000_000), 14_000_000 + Cadence::IDLE_NS, "the states stopped: back to the poll");
+        c.saw(11_000_050);
+        assert_eq!(c.wake_at(11_100_000), 12_000_050 + Cadence::MARGIN_NS, "a gap under 100 µs is no period");
+    }
 }
 
 fn main() {
