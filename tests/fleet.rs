@@ -21,6 +21,16 @@ struct Lab {
     subnet: String,
 }
 
+/// A process of the lab, killed and reaped when it goes out of scope.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
 fn ip(args: &[&str]) {
     let out = Command::new("ip").args(args).output().expect("ip (iproute2) runs");
     assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
@@ -68,13 +78,13 @@ impl Lab {
     }
 
     /// Starts the router in its namespace and waits until it listens.
-    fn start_router(&self) -> Child {
+    fn start_router(&self) -> Reaped {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("router.py");
         let mut router = self.command("router", provision::python(), &[script.to_str().unwrap(), &self.router_endpoint()]).stdout(Stdio::piped()).spawn().expect("the router starts");
         let mut line = String::new();
         BufReader::new(router.stdout.take().unwrap()).read_line(&mut line).unwrap();
         assert_eq!(line.trim(), "router: ready");
-        router
+        Reaped(router)
     }
 }
 
@@ -132,7 +142,7 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
     let _router = lab.start_router();
     let station = ["-m", "client", "-e", &lab.router_endpoint(), "--namespace", "*"];
     let echo_file = dir.join("echo.txt");
-    let _echo = lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
+    let _echo = Reaped(lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap());
     let mcap = dir.join("fleet.mcap");
     let mut record = lab
         .command("station", &bin("record"), &[&station[..], &["--out", mcap.to_str().unwrap()]].concat())
@@ -197,16 +207,15 @@ fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_coun
     let _machine = exclusive();
     let Some(lab) = lab_or_skip() else { return };
     let before = bare_loop_baseline().0;
-    let mut router = lab.start_router();
+    let router = lab.start_router();
     let station = ["-m", "client", "-e", &lab.router_endpoint(), "--namespace", "quad0", "plant/pose"];
     let dir = temp_dir("fleet-restart");
     let echo_file = dir.join("echo.txt");
-    let _echo = lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
+    let _echo = Reaped(lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap());
     let config = config_file("fleet-restart-config", FAILSAFE_OFF);
     let run = bench(&lab, "bench0", "quad0", "8", &config);
     std::thread::sleep(Duration::from_secs(4));
-    let _ = router.kill();
-    let _ = router.wait();
+    drop(router);
     std::thread::sleep(Duration::from_secs(2));
     let _router = lab.start_router();
     let out = finish(run, Duration::from_secs(60));
@@ -227,7 +236,7 @@ fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_coun
     let a = &r["timing"]["attitude"];
     assert!(num(&a["releases"]) >= 7990.0, "{a}");
     let p99 = num(&a["release_latency_us"]["p99"]);
-    let bound = (3.0 * before.max(after) + 100.0).max(300.0).min(2000.0);
+    let bound = (3.0 * before.max(after) + 100.0).clamp(300.0, 2000.0);
     eprintln!("router restart: attitude p99 {p99} µs (bound {bound}); link {link}; station saw {} of {published} poses", seen.len());
     assert!(p99 <= bound, "attitude p99 {p99} µs over the bound {bound} µs (baselines {before}, {after})");
 }

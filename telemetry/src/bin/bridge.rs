@@ -360,6 +360,17 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     Ok(report)
 }
 
+fn main() {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(report) => telemetry::print_line(&report.to_string()),
+        Err(e) => {
+            bus::diag!("bridge: error: {e}");
+            std::process::exit(1);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::Cadence;
@@ -375,16 +386,5 @@ mod tests {
         assert_eq!(c.wake_at(14_000_000), 14_000_000 + Cadence::IDLE_NS, "the states stopped: back to the poll");
         c.saw(11_000_050);
         assert_eq!(c.wake_at(11_100_000), 12_000_050 + Cadence::MARGIN_NS, "a gap under 100 µs is no period");
-    }
-}
-
-fn main() {
-    let args = Args::parse();
-    match run(&args) {
-        Ok(report) => telemetry::print_line(&report.to_string()),
-        Err(e) => {
-            bus::diag!("bridge: error: {e}");
-            std::process::exit(1);
-        }
     }
 }
