@@ -154,6 +154,8 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
     record_out.read_line(&mut line).unwrap();
     assert_eq!(line.trim(), "record: ready");
 
+    let top_file = dir.join("top.txt");
+    let top = lab.command("station", &bin("top"), &[&station[..], &["--iterations", "7"]].concat()).stdout(std::fs::File::create(&top_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
     let config = config_file("fleet-config", FAILSAFE_OFF);
     let benches = [bench(&lab, "bench0", "quad0", "5", &config), bench(&lab, "bench1", "quad1", "5", &config)];
     let reports: Vec<serde_json::Value> = benches
@@ -187,6 +189,17 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
             assert_eq!(seen.len() as u64, published, "echo saw every {vehicle} {topic} ({:?} ... {:?})", seen.first(), seen.last());
             assert!(seen.iter().enumerate().all(|(i, s)| *s == seen[0] + i as u64), "{vehicle} {topic}: sequence numbers contiguous");
             assert_eq!(recorded["recorded"][format!("{vehicle}/{topic}")].as_u64(), Some(published), "{recorded}");
+        }
+    }
+    // top's last screen: both vehicles, each with its two tasks and its failsafe state.
+    let (_, _) = wait_for(top, Duration::from_secs(20));
+    let screens = std::fs::read_to_string(&top_file).unwrap();
+    let last = screens.rsplit("\x1b[2J\x1b[H").next().unwrap_or("");
+    assert!(last.contains("2 vehicles"), "{last}");
+    for vehicle in ["quad0", "quad1"] {
+        assert!(last.lines().any(|l| l.trim_start().starts_with(vehicle) && l.contains("failsafe ok")), "{vehicle}'s failsafe state: {last}");
+        for task in ["attitude", "position"] {
+            assert!(last.lines().any(|l| l.starts_with(vehicle) && l.contains(task)), "{vehicle} {task}: {last}");
         }
     }
     // The Python readers decode one file holding both vehicles, on one time axis: system time,

@@ -298,9 +298,10 @@ pub struct TimingSummaryMsg {
     /// Releases in the window, and the release rate (Hz).
     pub releases: u64,
     pub rate_hz: f64,
-    /// Release latency of the window (µs): last, p99 (the upper edge of a log bucket, at most
-    /// 19 % above the true value), max.
+    /// Release latency of the window (µs): last, p50 and p99 (upper edges of log buckets, at
+    /// most 19 % above the true values), max.
     pub last_latency_us: f64,
+    pub p50_latency_us: f64,
     pub p99_latency_us: f64,
     pub max_latency_us: f64,
     pub max_exec_us: f64,
@@ -396,7 +397,7 @@ mod tests {
         assert_eq!(size_of::<JoinMsg>(), 24);
         assert_eq!(size_of::<TaskTimingMsg>(), 64);
         assert_eq!(size_of::<ReferenceMsg>(), 4 * 8 + 10 * 8);
-        assert_eq!(size_of::<TimingSummaryMsg>(), 15 * 8);
+        assert_eq!(size_of::<TimingSummaryMsg>(), 16 * 8);
     }
 
     #[test]

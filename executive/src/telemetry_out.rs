@@ -54,12 +54,13 @@ impl Window {
         }
     }
 
-    fn p99_us(&self) -> f64 {
+    /// The upper edge of the bucket that holds the `percent`th percentile.
+    fn percentile_us(&self, percent: u64) -> f64 {
         let total: u64 = self.counts.iter().map(|&c| u64::from(c)).sum();
         let mut seen = 0;
         for (b, &c) in self.counts.iter().enumerate() {
             seen += u64::from(c);
-            if seen * 100 >= total * 99 && total > 0 {
+            if seen * 100 >= total * percent && total > 0 {
                 return bucket_top_us(b);
             }
         }
@@ -98,7 +99,8 @@ impl TimingPublisher {
             releases: w.releases,
             rate_hz: if span > 0.0 { w.releases as f64 / span } else { 0.0 },
             last_latency_us: w.last_us,
-            p99_latency_us: w.p99_us(),
+            p50_latency_us: w.percentile_us(50),
+            p99_latency_us: w.percentile_us(99),
             max_latency_us: w.max_us,
             max_exec_us: w.max_exec_us,
             misses: w.misses,

@@ -4,7 +4,8 @@ string task
 uint64 releases
 float64 rate_hz
 float64 last_latency_us
-float64 p99_latency_us    # upper edge of a logarithmic bucket, at most 19 % above
+float64 p50_latency_us    # upper edges of logarithmic buckets, at most 19 % above
+float64 p99_latency_us
 float64 max_latency_us
 float64 max_exec_us
 uint64 misses

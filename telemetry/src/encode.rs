@@ -140,7 +140,7 @@ pub fn timing_summary<'b>(buf: &'b mut [u8], clock: SystemClock, s: &TimingSumma
     header(&mut w, clock.system_ns(s.window_end_ns), "");
     w.string(task_name(s.task));
     w.u64(s.releases);
-    f64s(&mut w, &[s.rate_hz, s.last_latency_us, s.p99_latency_us, s.max_latency_us, s.max_exec_us]);
+    f64s(&mut w, &[s.rate_hz, s.last_latency_us, s.p50_latency_us, s.p99_latency_us, s.max_latency_us, s.max_exec_us]);
     for v in [s.misses, s.overruns, s.skipped, s.total_releases, s.total_misses] {
         w.u64(v);
     }
@@ -223,9 +223,9 @@ pub fn describe(ros_type: &str, payload: &[u8]) -> Result<String, CdrError> {
         "quadexec_msgs/msg/TimingSummary" => {
             let task = r.string()?.to_owned();
             let releases = r.u64()?;
-            let (rate, last, p99, max, _exec) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?, r.f64()?);
+            let (rate, last, p50, p99, max, _exec) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?, r.f64()?, r.f64()?);
             let misses = r.u64()?;
-            let _ = write!(out, " task={task} releases={releases} rate_hz={rate:.1} last_us={last:.1} p99_us={p99:.1} max_us={max:.1} misses={misses}");
+            let _ = write!(out, " task={task} releases={releases} rate_hz={rate:.1} last_us={last:.1} p50_us={p50:.1} p99_us={p99:.1} max_us={max:.1} misses={misses}");
         }
         "quadexec_msgs/msg/RunEvent" => {
             let kind = r.string()?.to_owned();
@@ -383,6 +383,7 @@ mod tests {
             releases: 200,
             rate_hz: 200.0,
             last_latency_us: 20.5,
+            p50_latency_us: 12.0,
             p99_latency_us: 48.0,
             max_latency_us: 70.25,
             max_exec_us: 3.5,
@@ -400,7 +401,7 @@ mod tests {
         want.extend(b"position\0"); // payload at 29
         want.extend([0, 0, 0]); // pad to 32
         want.extend(200u64.to_le_bytes());
-        for v in [200.0, 20.5, 48.0, 70.25, 3.5] {
+        for v in [200.0, 20.5, 12.0, 48.0, 70.25, 3.5] {
             want.extend(le64(v));
         }
         for v in [1u64, 2, 3, 1000, 4] {

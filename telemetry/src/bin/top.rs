@@ -9,7 +9,7 @@ use telemetry::{cdr::Reader, wire, zconf};
 use zenoh::Wait;
 
 #[derive(Debug, Parser)]
-#[command(name = "top", about = "Live view of a run's task timing (rate, last, p99, max, misses)")]
+#[command(name = "top", about = "Live view of a run's task timing (rate, last, p50, p99, max, misses)")]
 struct Args {
     #[command(flatten)]
     scope: wire::Scope,
@@ -26,6 +26,7 @@ struct Row {
     releases: u64,
     rate_hz: f64,
     last_us: f64,
+    p50_us: f64,
     p99_us: f64,
     max_us: f64,
     max_exec_us: f64,
@@ -42,9 +43,9 @@ fn parse(cdr: &[u8]) -> Option<(String, Row)> {
     r.string().ok()?;
     let task = r.string().ok()?.to_owned();
     let releases = r.u64().ok()?;
-    let (rate_hz, last_us, p99_us, max_us, max_exec_us) = (r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?);
+    let (rate_hz, last_us, p50_us, p99_us, max_us, max_exec_us) = (r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?, r.f64().ok()?);
     let (misses, _overruns, skipped, total_releases, total_misses) = (r.u64().ok()?, r.u64().ok()?, r.u64().ok()?, r.u64().ok()?, r.u64().ok()?);
-    Some((task, Row { releases, rate_hz, last_us, p99_us, max_us, max_exec_us, misses, skipped, total_releases, total_misses }))
+    Some((task, Row { releases, rate_hz, last_us, p50_us, p99_us, max_us, max_exec_us, misses, skipped, total_releases, total_misses }))
 }
 
 fn run(args: &Args) -> Result<(), String> {
@@ -93,14 +94,15 @@ fn run(args: &Args) -> Result<(), String> {
                 println!("last event: {status}\n");
             }
             let vehicle_column = |ns: &str| if fleet { format!("{ns:<10} ") } else { String::new() };
-            println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
+            println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P50 µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
             for ((ns, task), r) in &rows {
                 println!(
-                    "{}{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
+                    "{}{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
                     vehicle_column(ns),
                     r.rate_hz,
                     r.releases,
                     r.last_us,
+                    r.p50_us,
                     r.p99_us,
                     r.max_us,
                     r.max_exec_us,
