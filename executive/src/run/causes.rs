@@ -10,7 +10,10 @@
 //! the sampler, asleep past its wake-up on that CPU meanwhile, shows the CPU itself away); steal
 //! counted by the kernel; an interrupt storm; page faults; then a stall that no thread can have
 //! caused: the sampler's own wake-up on that CPU came late without waiting to run, or everything
-//! else that can have run on the CPU around the release adds up to less than half the delay.
+//! else that can have run on the CPU around the release adds up to less than half the delay;
+//! then `IRQ latency`: the late thread hardly waited to run (a tenth of the delay), so the delay
+//! came before it was woken, as rtla timerlat splits IRQ from thread latency (the host, firmware,
+//! or a kernel section with interrupts off: no thread to name).
 //! `/proc/stat` counts steal in 10 ms ticks, so a host's stall of a few milliseconds rarely
 //! shows as steal; it shows as such a stall.
 
@@ -194,11 +197,17 @@ impl Evidence {
             "page faults".into()
         } else if stalled {
             stall.into()
+        } else if self.waited_ns * 10 < late_ns {
+            // It hardly waited to run: the delay came before it was woken, in the timer
+            // interrupt that wakes it (rtla timerlat's IRQ latency, against thread latency).
+            "IRQ latency".into()
         } else {
             "unexplained".into()
         }
     }
 }
+
+const BEHIND_WITHIN_NS: u64 = 1_000_000_000;
 
 /// Gives each late release in `late` (task names from `names`) its likeliest cause from the
 /// samples around it.
@@ -222,7 +231,15 @@ pub fn attribute(late: &[ReleaseRecord], names: &[&'static str], sampled: &Sampl
         let row = |cause: String, evidence: String| LateRelease { task: names.get(r.task).copied().unwrap_or("?"), frame: r.frame, release_ns: r.release_ns, late_us: late_ns as f64 / 1000.0, cause, evidence };
         // The late frame still running, or waiting to, when this one was due: this one could
         // not start before it ended.
-        let behind = late[..i].iter().rposition(|p| p.flags & flags::SKIPPED == 0 && p.release_ns <= r.release_ns && p.end_ns >= r.release_ns);
+        // (Looked for among the late releases of the second before it, so that a long run's
+        // thousands stay a linear pass.)
+        let behind = late[..i]
+            .iter()
+            .enumerate()
+            .rev()
+            .take_while(|(_, p)| p.release_ns + BEHIND_WITHIN_NS >= r.release_ns)
+            .find(|(_, p)| p.flags & flags::SKIPPED == 0 && p.release_ns <= r.release_ns && p.end_ns >= r.release_ns)
+            .map(|(j, _)| j);
         if let Some(p) = behind {
             let blamed = each[p].cause.clone();
             let evidence = format!("{} behind {} frame {}", if skipped { "skipped" } else { "waited" }, each[p].task, each[p].frame);
@@ -333,7 +350,7 @@ mod tests {
     }
 
     #[test]
-    fn a_late_wake_up_with_nothing_else_on_the_cpu_is_a_stall_and_a_busy_cpu_leaves_it_unexplained() {
+    fn a_late_wake_up_with_nothing_else_on_the_cpu_is_a_stall_and_on_a_busy_cpu_irq_latency() {
         // The dispatcher slept through 4 ms with no wait to run; other threads ran 50 µs in the
         // 200 ms scanned around it.
         let quiet = sampled(|_, _| {});
@@ -345,7 +362,16 @@ mod tests {
                 scan.others_ns = 20 * MS;
             }
         });
-        assert_eq!(causes_of(&[record], &busy, VM), ["unexplained"]);
+        assert_eq!(causes_of(&[record], &busy, VM), ["IRQ latency"], "no wait to run: the wake-up itself was late");
+        let busy_and_waited = sampled(|i, s| {
+            if let Some(scan) = &mut s.threads[0].scan {
+                scan.others_ns = 20 * MS;
+            }
+            if i >= 61 {
+                s.threads[0].wait_ns = MS;
+            }
+        });
+        assert_eq!(causes_of(&[record], &busy_and_waited, VM), ["unexplained"], "a wait to run with no thread to blame");
         // The same busy scans, with the threads read every sample placing the 20 ms away from
         // the release, or on it.
         let busy_at = |at: usize| {
@@ -359,7 +385,7 @@ mod tests {
             })
         };
         assert_eq!(causes_of(&[record], &busy_at(80), VM), ["host stall"]);
-        assert_eq!(causes_of(&[record], &busy_at(61), VM), ["unexplained"]);
+        assert_eq!(causes_of(&[record], &busy_at(61), VM), ["IRQ latency"]);
         let stolen = sampled(|i, s| s.threads[0].steal = u64::from(i >= 61));
         assert_eq!(causes_of(&[record], &stolen, VM), ["steal"]);
     }
