@@ -49,28 +49,6 @@ fn json_list(items: &[String]) -> String {
 }
 
 impl ZenohArgs {
-    /// The flags as arguments again, to hand to a child process.
-    pub fn to_args(&self) -> Vec<String> {
-        let mut a = Vec::new();
-        if let Some(c) = &self.config {
-            a.extend(["-c".to_owned(), c.display().to_string()]);
-        }
-        if let Some(m) = &self.mode {
-            a.extend(["-m".to_owned(), m.clone()]);
-        }
-        for e in &self.connect {
-            a.extend(["-e".to_owned(), e.clone()]);
-        }
-        for l in &self.listen {
-            a.extend(["-l".to_owned(), l.clone()]);
-        }
-        if self.no_multicast_scouting {
-            a.push("--no-multicast-scouting".to_owned());
-        }
-        a
-    }
-
-
     /// The configuration for `side`.
     pub fn config(&self, side: Side) -> Result<zenoh::Config, String> {
         let mut c = match &self.config {

@@ -108,8 +108,9 @@ struct Evidence {
 
 impl Evidence {
     fn gather(samples: &[Sample], w: usize, from_ns: u64, to_ns: u64, typical_irqs: u64) -> Option<Evidence> {
-        let a = samples.iter().rposition(|s| s.t_ns <= from_ns)?;
-        let b = samples.iter().position(|s| s.t_ns >= to_ns).filter(|&b| b > a)?;
+        // Samples are in time order: binary searches, as a long run has thousands of both.
+        let a = samples.partition_point(|s| s.t_ns <= from_ns).checked_sub(1)?;
+        let b = Some(samples.partition_point(|s| s.t_ns < to_ns)).filter(|&b| b < samples.len() && b > a)?;
         let (sa, sb): (&ThreadSample, &ThreadSample) = (samples[a].threads.get(w)?, samples[b].threads.get(w)?);
         let mut top: HashMap<u32, (&str, u64)> = HashMap::new();
         for s in samples[a + 1..].iter().take(b - a + 2).filter_map(|s| s.threads[w].scan.as_ref()) {
@@ -129,7 +130,7 @@ impl Evidence {
                 since = since.min(scan.since_ns);
                 if s.t_ns >= to_ns {
                     if since <= from_ns {
-                        let first = samples.iter().position(|s| s.t_ns > since).unwrap_or(0);
+                        let first = samples.partition_point(|s| s.t_ns <= since);
                         let unseen = scanned.saturating_sub(near(first, i));
                         others = Some((near(a + 1, b) + unseen, samples[b].t_ns - samples[a].t_ns));
                     }

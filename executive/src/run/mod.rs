@@ -113,7 +113,8 @@ pub struct DispatchOutcome {
     pub wall_ns: u64,
     /// Real time: the CLOCK_MONOTONIC instant of cycle 0 (ns).
     pub epoch_ns: Option<u64>,
-    pub system_minus_monotonic_ns: Option<i64>,
+    /// System time minus CLOCK_MONOTONIC at the start (ns).
+    pub system_minus_monotonic_ns: i64,
     /// Sensor release: what finding the states cost.
     pub sensor: Option<SensorRelease>,
     /// Lockstep: wall time spent waiting for the plant's states and the disturbance draws (ns).
@@ -278,6 +279,12 @@ pub fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
     (grants, dma)
 }
 
+/// The first CPU of the machine that is not `cpu`: where threads that read `/proc` (the
+/// supervisor, the cause sampler) keep off the dispatcher's.
+fn cpu_other_than(cpu: usize) -> Option<usize> {
+    (0..bus::rt::online_cpus()).find(|&c| c != cpu)
+}
+
 fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fault_list: Vec<faults::Fault>, bridge_pid: u32, timeline: bool) -> Result<DispatchOutcome, String> {
     let bus = Bus::new(&run, "executive").map_err(|e| e.to_string())?;
     let err = |e: bus::BusError| e.to_string();
@@ -395,7 +402,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 // SCHED_OTHER (it would inherit the dispatcher's FIFO), and never on the
                 // dispatcher's CPU: its reads of /proc run in the kernel, where even a real-time
                 // thread waits for them.
-                let elsewhere = (0..bus::rt::online_cpus()).find(|&c| c != cpu);
+                let elsewhere = cpu_other_than(cpu);
                 std::thread::Builder::new()
                     .name("sampler".into())
                     .spawn(move || {
@@ -486,7 +493,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         mlocked,
         wall_ns,
         epoch_ns: epoch,
-        system_minus_monotonic_ns: Some(system_minus_monotonic_ns),
+        system_minus_monotonic_ns,
         sensor,
         lockstep_waits,
         cycle_allocations,
@@ -570,7 +577,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     let supervisor = {
         let (run, flags) = (run.clone(), flags.clone());
         let dispatcher_cpu = usize::try_from(plan.config.realtime.cpu).ok().filter(|_| opts.mode == Mode::Realtime);
-        let away_from_dispatcher = dispatcher_cpu.and_then(|d| (0..bus::rt::online_cpus()).find(|&c| c != d));
+        let away_from_dispatcher = dispatcher_cpu.and_then(cpu_other_than);
         std::thread::Builder::new()
             .name("supervisor".into())
             .spawn(move || {

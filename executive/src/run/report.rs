@@ -219,9 +219,9 @@ pub struct RunReport {
     /// Real time: the CLOCK_MONOTONIC instant of cycle 0 (ns), to line the run up with other
     /// tools' timestamps (`null` in lockstep).
     pub epoch_monotonic_ns: Option<u64>,
-    /// Real time: system time minus CLOCK_MONOTONIC on this machine at the start (ns); the same
-    /// offset the run's telemetry moves its header stamps by, into system time.
-    pub system_minus_monotonic_ns: Option<i64>,
+    /// System time minus CLOCK_MONOTONIC on this machine at the start (ns); the same offset the
+    /// run's telemetry moves its header stamps by, into system time.
+    pub system_minus_monotonic_ns: i64,
     /// Allocation requests inside the cycle: `heap` must be 0 (`null` if not counted).
     pub cycle_allocations: Option<crate::scheduling::cycle_alloc::CycleAllocations>,
     /// Dead participant nodes whose shared-memory resources were removed.

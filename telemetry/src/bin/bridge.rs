@@ -119,14 +119,14 @@ struct Bridge {
     attachment: Vec<u8>,
     failures: u64,
     clock: encode::SystemClock,
-    link: Link,
+    /// As a router's client: its link to the router.
+    link: Option<Link>,
 }
 
 /// A client's link to its router: whether one is connected, how often it was lost and came
 /// back, and the samples put while none was connected (they went nowhere).
 #[derive(Debug, Default)]
 struct Link {
-    watched: bool,
     up: bool,
     lost: u64,
     reconnected: u64,
@@ -160,8 +160,8 @@ impl Bridge {
             return;
         };
         wire::attachment(&mut self.attachment, seq as i64, stamp_ns as i64, &self.gid);
-        if self.link.watched && !self.link.up {
-            self.link.undelivered += 1;
+        if let Some(link) = self.link.as_mut().filter(|l| !l.up) {
+            link.undelivered += 1;
         }
         let out = &mut self.outs[topic];
         match out.publisher.put(payload.to_vec()).attachment(self.attachment.clone()).wait() {
@@ -280,7 +280,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         outs.push(Out { publisher, counts: Counts::default() });
     }
     let routers = || session.info().routers_zid().wait().count();
-    let link = Link { watched: client, up: routers() > 0, ..Link::default() };
+    let link = client.then(|| Link { up: routers() > 0, ..Link::default() });
     let mut bridge = Bridge { cadence: Cadence::default(), outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0, clock: encode::SystemClock::measure(), link };
     if args.wait_for_peers > 0 {
         let started = Instant::now();
@@ -309,8 +309,8 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let mut executive_lost = false;
     let mut link_checked = Instant::now();
     loop {
-        if client && link_checked.elapsed() >= Link::CHECK_EVERY {
-            bridge.link.check(routers());
+        if let Some(link) = bridge.link.as_mut().filter(|_| link_checked.elapsed() >= Link::CHECK_EVERY) {
+            link.check(routers());
             link_checked = Instant::now();
         }
         let (moved, stopped) = pump(&mut bridge, &inputs, &mut buf);
@@ -347,11 +347,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         "encode_or_send_failures": bridge.failures,
         "executive_lost": executive_lost,
         "system_minus_monotonic_ns": bridge.clock.offset_ns,
-        "link": if client {
-            serde_json::json!({"lost": bridge.link.lost, "reconnected": bridge.link.reconnected, "undelivered": bridge.link.undelivered, "up_at_end": bridge.link.up})
-        } else {
-            serde_json::Value::Null
-        },
+        "link": bridge.link.as_ref().map(|l| serde_json::json!({"lost": l.lost, "reconnected": l.reconnected, "undelivered": l.undelivered, "up_at_end": l.up})),
         "published": published,
         "dropped": dropped,
     });
