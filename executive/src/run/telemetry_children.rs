@@ -158,7 +158,12 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
         match lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
             Ok(line) if line.trim() == ready => return Ok(Reporting { name, child, lines }),
             Ok(_) => {}
-            Err(_) => {
+            // Its stdout closed: it ended, with its error on stderr above.
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                let status = child.wait().map_or_else(|e| e.to_string(), |s| super::participants::describe(&s));
+                return Err(format!("`{name}` ended before it was ready ({status}); its error is above"));
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                 let _ = child.kill();
                 let _ = child.wait();
                 return Err(format!("`{name}` did not get ready within {timeout:?}"));
