@@ -422,20 +422,33 @@ fn two_runs_at_once_never_cross() {
 fn a_run_name_with_a_live_node_is_refused_unless_it_waits_for_an_attach_run() {
     let _machine = exclusive();
     let name = run_name("taken");
-    // A plant started by hand, waiting for its executive, holds a node of the run.
-    let plant = Command::new(bin("plant")).args(["--run", &name, "--wait", "20"]).stderr(Stdio::null()).spawn().unwrap();
-    assert!(wait_until(Duration::from_secs(5), || iceoryx_nodes_of(&name).len() == 1).is_some());
+    let run_id = bus::port::RunId::new(&name).unwrap();
+    let by_hand = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "20"]).stderr(Stdio::piped()).spawn().unwrap();
+    // A plant started by hand, waiting for its executive, holds a node of the run (alive as the
+    // executive's check sees it: iceoryx2 writes a node's details before its liveness token).
+    let plant = by_hand("plant");
+    let alive = wait_until(Duration::from_secs(5), || bus::port::Bus::live_nodes_of_run(&run_id).iter().any(|(role, pid)| role == "plant" && *pid == plant.id()));
+    assert!(alive.is_some(), "the plant's node never came alive: {:?}", iceoryx_nodes_of(&name));
     let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "1"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("live `plant` node") && err.contains(&plant.id().to_string()), "{err}");
     // An --attach run is what a participant started first waits for: it is taken, not refused.
-    let disturbance = Command::new(bin("disturbance")).args(["--run", &name, "--wait", "20"]).stderr(Stdio::null()).spawn().unwrap();
-    let (code, r, err) = run(&name, &["--mode", "lockstep", "--attach", "--duration", "1"]);
+    // A second plant started for it is turned away: the first to announce itself plays, and the
+    // flight is the one `sim` flies, not two plants' states interleaved.
+    let (second_plant, disturbance) = (by_hand("plant"), by_hand("disturbance"));
+    let args = ["--duration", "1", "--scenario", "helix", "--disturbance"];
+    let (code, r, err) = run(&name, &[&["--mode", "lockstep", "--attach"][..], &args].concat());
     assert_eq!(code, Some(0), "participants started before an --attach run join it: {err}");
     assert_eq!(r["aborted"], Value::Null);
-    for (who, mut child) in [("plant", plant), ("disturbance", disturbance)] {
-        assert!(child.wait().unwrap().success(), "{who} left on STOP");
-    }
+    let sim = executive(&[&["sim", "--json"][..], &args].concat());
+    assert_eq!(r["trajectory_digest"], json(&sim)["trajectory_digest"], "one plant flew");
+    let outcomes: Vec<(Option<i32>, String)> = [plant, second_plant].into_iter().map(|p| wait_for(p, Duration::from_secs(5)).0).map(|o| (o.status.code(), stderr(&o))).collect();
+    let turned_away: Vec<&String> = outcomes.iter().filter(|(code, _)| *code == Some(1)).map(|(_, e)| e).collect();
+    assert_eq!(turned_away.len(), 1, "one plant played, the other left: {outcomes:?}");
+    assert!(turned_away[0].contains("admitted another plant"), "{}", turned_away[0]);
+    assert!(outcomes.iter().any(|(code, _)| *code == Some(0)), "the admitted plant left on STOP: {outcomes:?}");
+    let (out, _) = wait_for(disturbance, Duration::from_secs(5));
+    assert!(out.status.success(), "the disturbance left on STOP: {}", stderr(&out));
 }
 
 #[test]

@@ -99,6 +99,10 @@ pub const HEARTBEAT_PERIOD_MS: u64 = 50;
 #[type_name("quadexec::Control")]
 pub struct ControlMsg {
     pub kind: u32,
+    /// The process ids the executive admitted, by role (plant, disturbance), on every order
+    /// but a heartbeat; 0 before it has admitted any. Whoever finds another pid in its role's
+    /// place was not admitted (a second plant of the run's name) and must leave, not play.
+    pub admitted: [u32; 2],
     pub _pad: u32,
     /// Lockstep: the cycle released. Real time: unused.
     pub cycle: u64,
@@ -130,6 +134,16 @@ impl ControlMsg {
     }
     pub fn heartbeat() -> Self {
         Self { kind: Self::HEARTBEAT, ..Default::default() }
+    }
+
+    /// This order, naming the participants admitted to the run.
+    pub fn admitting(self, admitted: [u32; 2]) -> Self {
+        Self { admitted, ..self }
+    }
+
+    /// The pid admitted as `role`, where this order names one.
+    pub fn admitted_as(&self, role: Role) -> Option<u32> {
+        Some(self.admitted[role as usize - 1]).filter(|&pid| pid != 0)
     }
 }
 
@@ -393,11 +407,20 @@ mod tests {
         assert_eq!(size_of::<DisturbanceMsg>(), 3 * 8 + 3 * 8);
         assert_eq!(size_of::<AttitudeSetpointMsg>(), 3 * 8 + 4 * 8 + 6 * 8);
         assert_eq!(size_of::<RotorCommandMsg>(), 4 * 8 + 4 * 8 + 8);
-        assert_eq!(size_of::<ControlMsg>(), 24);
+        assert_eq!(size_of::<ControlMsg>(), 32);
         assert_eq!(size_of::<JoinMsg>(), 24);
         assert_eq!(size_of::<TaskTimingMsg>(), 64);
         assert_eq!(size_of::<ReferenceMsg>(), 4 * 8 + 10 * 8);
         assert_eq!(size_of::<TimingSummaryMsg>(), 16 * 8);
+    }
+
+    #[test]
+    fn an_order_names_the_admitted_pid_of_each_role_once_it_has_one() {
+        let tick = ControlMsg::tick(3).admitting([7, 0]);
+        assert_eq!((tick.kind, tick.cycle), (ControlMsg::TICK, 3));
+        assert_eq!(tick.admitted_as(Role::Plant), Some(7));
+        assert_eq!(tick.admitted_as(Role::Disturbance), None);
+        assert_eq!(ControlMsg::heartbeat().admitted_as(Role::Plant), None);
     }
 
     #[test]

@@ -22,6 +22,8 @@ pub enum ParticipantError {
     NoSpec { run: String, waited: Duration },
     #[error("the executive did not release us within {0:?}")]
     NotReleased(Duration),
+    #[error("run `{run}` admitted another {role} (pid {admitted}), not this one (pid {own}): leaving it; two of a role never share a run")]
+    NotAdmitted { run: String, role: &'static str, admitted: u32, own: u32 },
     #[error("the executive went quiet: no word from it for {0:?}; rotors stopped, leaving the run")]
     ExecutiveQuiet(Duration),
     #[error("stopped by a signal")]
@@ -105,7 +107,8 @@ pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, Partic
 
 impl Joined {
     /// Announces this participant (its ports must exist by now) until the executive's first
-    /// control message, which it returns.
+    /// control message, which it returns, unless that message admits another process in this
+    /// participant's role (two of a role started for one run: the first to announce plays).
     pub fn announce_until_released(&self, timeout: Duration) -> Result<ControlMsg, ParticipantError> {
         let mut backoff = Backoff::new(timeout);
         let mut next_announce = 0;
@@ -114,7 +117,12 @@ impl Joined {
         loop {
             if let Some(first) = self.control.receive().ok().flatten() {
                 if first.kind != ControlMsg::HEARTBEAT {
-                    return Ok(*first);
+                    return match first.admitted_as(self.role) {
+                        Some(admitted) if admitted != self.join.pid => {
+                            Err(ParticipantError::NotAdmitted { run: self.bus.run().to_string(), role: self.role.name(), admitted, own: self.join.pid })
+                        }
+                        _ => Ok(*first),
+                    };
                 }
                 watch.get_or_insert_with(|| self.executive_watch()).heard(crate::time::now_ns());
             }

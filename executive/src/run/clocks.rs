@@ -121,6 +121,8 @@ pub struct LockstepClock {
     pub flags: Arc<RunFlags>,
     pub disturbance_loss: DisturbanceLoss,
     pub last_command: LastCommand,
+    /// The pids admitted, named on every tick (see [`ControlMsg::admitted`]).
+    pub admitted: [u32; 2],
     /// Wall time spent in the hand-offs so far (ns): from the order (the tick, or the command
     /// that ordered it) to the plant's state, and then to the disturbance draw, where one is
     /// due. Where a lockstep run's time goes.
@@ -163,7 +165,7 @@ impl Clock for LockstepClock {
         let by_command = self.last_command.get().filter(|&(cycle, _)| cycle + 1 == frame);
         let ordered = by_command.map_or_else(now_ns, |(_, sent_ns)| sent_ns);
         if by_command.is_none() || draws {
-            send(&self.control, ControlMsg::tick(frame));
+            send(&self.control, ControlMsg::tick(frame).admitting(self.admitted));
         }
         if draws {
             let _ = self.wake_disturbance.notify();

@@ -307,7 +307,9 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         bus.publisher(Topic::TimingSummary).map_err(err)?,
         plan.schedule.tasks().len(),
     );
-    let joined = await_participants(&bus, run_spec(&plan, mode), &flags, join_timeout).inspect_err(|_| stop_participants(&control))?;
+    let joined = await_participants(&bus, run_spec(&plan, mode), &flags, join_timeout).inspect_err(|_| stop_participants(&control, [0; 2]))?;
+    let pid_of = |role: Role| joined.iter().find(|j| j.role == role as u32).map_or(0, |j| j.pid);
+    let admitted = [pid_of(Role::Plant), pid_of(Role::Disturbance)];
     ports.connect();
     bus::port::connect(&clock_disturbances);
     bus::port::connect(&control);
@@ -347,9 +349,9 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         },
         Mode::Lockstep => Watch::default(),
     };
-    let pid_of = |role: Role| joined.iter().find(|j| j.role == role as u32).map_or(0, |j| j.pid);
-    let watch = Watch { disturbance_pid: pid_of(Role::Disturbance), ..watch };
-    let targets = faults::FaultTargets { plant: pid_of(Role::Plant), disturbance: pid_of(Role::Disturbance), bridge: bridge_pid };
+    let [plant_pid, disturbance_pid] = admitted;
+    let watch = Watch { disturbance_pid, ..watch };
+    let targets = faults::FaultTargets { plant: plant_pid, disturbance: disturbance_pid, bridge: bridge_pid };
     let feeds = TaskFeeds::default();
     let (misses, disturbance_loss, last_command) = (feeds.misses.clone(), feeds.disturbance_loss.clone(), feeds.last_command.clone());
     let mut tasks = ExecutiveTasks::new(&plan, ports, sinks, flags.clone(), watch, faults::Faults::new(fault_list.clone(), targets), feeds);
@@ -377,19 +379,20 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 flags: flags.clone(),
                 disturbance_loss,
                 last_command,
+                admitted,
                 plant_wait_ns: 0,
                 disturbance_wait_ns: 0,
             };
             let outcome = run_cycle(&plan, &mut clock, &mut tasks, &mut (&mut timing, (&mut publisher, (misses, &mut releases_log))), &mut releases, ticks);
             tasks.end_faults();
-            stop_participants(&clock.control);
+            stop_participants(&clock.control, admitted);
             lockstep_waits = Some((clock.plant_wait_ns, clock.disturbance_wait_ns));
             outcome
         }
         Mode::Realtime => {
             // Cycle 0 a little ahead, so every participant is asleep on it before it comes.
             let epoch_ns = now_ns() + 50_000_000;
-            send(&control, ControlMsg::start(epoch_ns));
+            send(&control, ControlMsg::start(epoch_ns).admitting(admitted));
             epoch = Some(epoch_ns);
             let minor_ns = u64::from(plan.schedule.minor_us()) * 1000;
             // The cause sampler, beside the cycle, where the dispatcher is pinned to one CPU.
@@ -443,7 +446,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 }
             };
             tasks.end_faults();
-            stop_participants(&control);
+            stop_participants(&control, admitted);
             stop_sampling.store(true, Ordering::Relaxed);
             if let Some(sampled) = sampling.and_then(|s| s.join().ok()) {
                 let names: Vec<&'static str> = plan.schedule.tasks().iter().map(|t| t.name).collect();
@@ -537,9 +540,9 @@ fn run_cycle<S: FlightSink>(
     (summary, last.err())
 }
 
-fn stop_participants(control: &bus::port::Pub<ControlMsg>) {
+fn stop_participants(control: &bus::port::Pub<ControlMsg>, admitted: [u32; 2]) {
     for _ in 0..3 {
-        send(control, ControlMsg::stop());
+        send(control, ControlMsg::stop().admitting(admitted));
     }
 }
 
