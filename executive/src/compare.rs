@@ -4,8 +4,8 @@
 //! the new build make it better? The reports are read as JSON, not as this build's report type,
 //! so a report written by an older build still compares; a figure one report lacks (a `sim`
 //! report has no timing) shows as "-". Real-time reports' cause tables are set side by side
-//! too. With `--out`, the attitude task's release latency
-//! histograms of the two run folders (`histogram.txt`) are drawn over each other.
+//! too. With `--out`, the attitude task's release latency histograms of the two run folders
+//! (`histogram.txt`) are drawn over each other.
 
 use serde::Serialize;
 use serde_json::Value;

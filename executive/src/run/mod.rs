@@ -401,7 +401,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 let stop = stop_sampling.clone();
                 let mut watched = vec![sampler::Watched { name: "dispatcher", pid: std::process::id(), tid: bus::rt::thread_id() }];
                 // The plant steps on its main thread; its state releases each frame.
-                watched.extend(joined.iter().filter(|j| j.role == Role::Plant as u32).map(|j| sampler::Watched { name: "plant", pid: j.pid, tid: j.pid }));
+                watched.extend((plant_pid != 0).then_some(sampler::Watched { name: "plant", pid: plant_pid, tid: plant_pid }));
                 // SCHED_OTHER (it would inherit the dispatcher's FIFO), and never on the
                 // dispatcher's CPU: its reads of /proc run in the kernel, where even a real-time
                 // thread waits for them.

@@ -6,8 +6,9 @@
 //! publication of every state the monitor saw; between them the message hops as flows: state k
 //! to the attitude task of frame k, and rotor command k to the plant state whose step applied
 //! it. Each late release's likeliest cause is an instant at its release, its evidence in the
-//! args ([`super::causes`]). Times are CLOCK_MONOTONIC, in µs from the first event. Written after the run, from the
-//! logs the cycle filled ([`super::DispatchOutcome::releases_log`], `states_log`).
+//! args ([`super::causes`]). Times are CLOCK_MONOTONIC, in µs from the first event. Written
+//! after the run, from the logs the cycle filled ([`super::DispatchOutcome::releases_log`],
+//! `states_log`).
 
 use super::DispatchOutcome;
 use super::tasks::StateSeen;
