@@ -8,6 +8,7 @@
 //! * [`wire`]: rmw_zenoh's key expressions and attachment.
 //! * [`foxglove_ws`]: a Foxglove WebSocket protocol server, for the live view.
 //! * [`zconf`]: Zenoh configuration from Zenoh's own command-line flags.
+//! * [`vehicles`]: which vehicles a station tool has heard, and whether each stopped or fell silent.
 //!
 //! Zenoh is compiled into this crate only; no process that runs a real-time task links it.
 
@@ -16,6 +17,7 @@ pub mod encode;
 pub mod foxglove_ws;
 pub mod schema;
 pub mod typehash;
+pub mod vehicles;
 pub mod wire;
 pub mod zconf;
 

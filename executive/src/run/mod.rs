@@ -163,7 +163,8 @@ impl RunOutcome {
     pub fn finish_telemetry(&mut self, report_json: &str) -> Option<telemetry_children::TelemetryCounts> {
         // The publisher must outlive the hand-over: a sample goes with its publisher.
         let _publisher = publish_stopped(self, report_json);
-        let counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(5)));
+        // The bridge flushes for up to 5 s before it reports (see its `flush`).
+        let counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(8)));
         if counts.is_none() {
             let deadline = Instant::now() + Duration::from_secs(2);
             while Instant::now() < deadline && !Bus::live_nodes(&self.run, TELEMETRY_ROLE).is_empty() {

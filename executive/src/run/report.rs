@@ -456,29 +456,7 @@ pub fn summary(r: &RunReport) -> String {
         let _ = writeln!(out, "  warning: {} {} {} refused: {}", g.process, g.setting, g.requested, g.detail);
     }
     if let Some(t) = &r.telemetry {
-        let n = |v: Option<u64>| v.map_or_else(|| "?".to_owned(), |n| n.to_string());
-        let _ = write!(out, "  telemetry: {} samples published on Zenoh, {} dropped", n(t.published), n(t.dropped));
-        if let Some(f) = &t.record_file {
-            let _ = write!(out, ", {} recorded to {f}", n(t.recorded));
-        }
-        if let Some(port) = t.foxglove["port"].as_u64() {
-            let _ = write!(out, ", {} passed to the Foxglove view on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
-        }
-        let _ = writeln!(out);
-        let link = &t.bridge["link"];
-        if link["lost"].as_u64().is_some_and(|n| n > 0) {
-            let _ = writeln!(
-                out,
-                "  telemetry: the Zenoh router was lost {} times, reconnected {} ({}): {} samples not delivered meanwhile",
-                link["lost"],
-                link["reconnected"],
-                if link["up_at_end"] == true { "connected at the end" } else { "not connected at the end" },
-                link["undelivered"]
-            );
-        }
-        for w in &t.warnings {
-            let _ = writeln!(out, "  warning: telemetry process {w}; the flight went on without it");
-        }
+        telemetry_lines(&mut out, t);
     }
     match r.cycle_allocations {
         Some(a) => {
@@ -496,4 +474,81 @@ pub fn summary(r: &RunReport) -> String {
         }
     }
     out
+}
+
+/// The telemetry's lines of the summary: what was published, dropped and recorded, and every
+/// way the telemetry fell short (a lost router, a bridge that fell behind, a last flush that did
+/// not come back, a telemetry process that died).
+fn telemetry_lines(out: &mut String, t: &super::telemetry_children::TelemetryCounts) {
+    let n = |v: Option<u64>| v.map_or_else(|| "?".to_owned(), |n| n.to_string());
+    let _ = write!(out, "  telemetry: {} samples published on Zenoh, {} dropped", n(t.published), n(t.dropped));
+    if let Some(f) = &t.record_file {
+        let _ = write!(out, ", {} recorded to {f}", n(t.recorded));
+    }
+    if let Some(port) = t.foxglove["port"].as_u64() {
+        let _ = write!(out, ", {} passed to the Foxglove view on ws://127.0.0.1:{port}", n(t.forwarded_to_foxglove));
+    }
+    let _ = writeln!(out);
+    let link = &t.bridge["link"];
+    if link["lost"].as_u64().is_some_and(|n| n > 0) {
+        // When, in seconds from the bridge's start: "at 4.0, 9.1 s".
+        let at = |key: &str| {
+            let times: Vec<String> = link[key].as_array().into_iter().flatten().filter_map(serde_json::Value::as_f64).map(|s| format!("{s:.1}")).collect();
+            if times.is_empty() { String::new() } else { format!(" (at {} s)", times.join(", ")) }
+        };
+        let _ = writeln!(
+            out,
+            "  telemetry: the Zenoh router was lost {} times{}, reconnected {}{} ({}): {} samples not delivered meanwhile",
+            link["lost"],
+            at("lost_at_s"),
+            link["reconnected"],
+            at("reconnected_at_s"),
+            if link["up_at_end"] == true { "connected at the end" } else { "not connected at the end" },
+            link["undelivered"]
+        );
+    }
+    let lag = &t.bridge["lag"];
+    if t.dropped.is_some_and(|n| n > 0) || lag["states_over_100_ms"].as_u64().is_some_and(|n| n > 0) {
+        let _ = writeln!(
+            out,
+            "  telemetry: the bridge fell behind the run by up to {} ms (Zenoh pushed back: the router or a station did not keep up); {} samples dropped from its queues",
+            lag["max_ms"],
+            t.dropped.unwrap_or(0)
+        );
+    }
+    if t.bridge["flush"]["done"] == false {
+        let _ = writeln!(out, "  telemetry: what the bridge put last did not reach the router within {} ms: the last samples may be lost", t.bridge["flush"]["waited_ms"]);
+    }
+    for w in &t.warnings {
+        let _ = writeln!(out, "  warning: telemetry process {w}; the flight went on without it");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bridge_that_fell_behind_or_could_not_flush_is_said_to_have() {
+        let mut t = crate::run::telemetry_children::TelemetryCounts {
+            published: Some(9000),
+            dropped: Some(0),
+            bridge: serde_json::json!({"lag": {"max_ms": 9.5, "states_over_100_ms": 0}, "flush": {"done": true, "waited_ms": 1}}),
+            ..Default::default()
+        };
+        let mut out = String::new();
+        telemetry_lines(&mut out, &t);
+        assert_eq!(out, "  telemetry: 9000 samples published on Zenoh, 0 dropped\n");
+        t.dropped = Some(1817);
+        t.bridge = serde_json::json!({"lag": {"max_ms": 715.6, "states_over_100_ms": 86}, "flush": {"done": false, "waited_ms": 5001}});
+        let mut out = String::new();
+        telemetry_lines(&mut out, &t);
+        assert!(out.contains("the bridge fell behind the run by up to 715.6 ms"), "{out}");
+        assert!(out.contains("1817 samples dropped from its queues"), "{out}");
+        assert!(out.contains("did not reach the router within 5001 ms"), "{out}");
+        t.bridge = serde_json::json!({"link": {"lost": 1, "reconnected": 1, "up_at_end": true, "undelivered": 2000, "lost_at_s": [4.02], "reconnected_at_s": [6.1]}});
+        let mut out = String::new();
+        telemetry_lines(&mut out, &t);
+        assert!(out.contains("the Zenoh router was lost 1 times (at 4.0 s), reconnected 1 (at 6.1 s) (connected at the end): 2000 samples not delivered"), "{out}");
+    }
 }

@@ -12,7 +12,14 @@
 //! Header stamps are system time (CLOCK_MONOTONIC moved by the offset measured at the start,
 //! in the report as `system_minus_monotonic_ns`); the attachment keeps CLOCK_MONOTONIC. As a
 //! Zenoh client of a router, it watches the link: samples put while no router was connected are
-//! counted as undelivered (`link`), and Zenoh reconnects by itself when the router is back.
+//! counted as undelivered (`link`, with when the link went and came back), and Zenoh reconnects
+//! by itself when the router is back.
+//!
+//! Where the path downstream cannot carry the run (a slow router or station), Zenoh pushes back:
+//! each put waits, the bridge falls behind the run (`lag`, the age of each state when it went
+//! out) and the oldest samples go from its iceoryx2 queues (counted as dropped). Before it
+//! closes its session it flushes (see [`flush`]): a TCP connection closed with a backlog still
+//! queued may be reset, and the backlog, the `stopped` event last of all, with it.
 
 use bus::lifecycle::ExecutiveWatch;
 use bus::msg::{
@@ -57,13 +64,11 @@ struct Counts {
 }
 
 impl Counts {
-    /// Notes source sequence number `seq`; a gap is a drop.
+    /// Notes source sequence number `seq`; a gap is a drop. Every topic's numbers start at 0,
+    /// so samples gone before the first one read count too.
     fn saw(&mut self, seq: u64) {
-        if let Some(last) = self.last_seq
-            && seq > last + 1
-        {
-            self.dropped += seq - last - 1;
-        }
+        let expected = self.last_seq.map_or(0, |last| last + 1);
+        self.dropped += seq.saturating_sub(expected);
         self.last_seq = Some(seq);
     }
 }
@@ -114,6 +119,7 @@ impl Cadence {
 
 struct Bridge {
     cadence: Cadence,
+    lag: Lag,
     outs: Vec<Out>,
     gid: [u8; 16],
     attachment: Vec<u8>,
@@ -124,29 +130,104 @@ struct Bridge {
 }
 
 /// A client's link to its router: whether one is connected, how often it was lost and came
-/// back, and the samples put while none was connected (they went nowhere).
-#[derive(Debug, Default)]
+/// back (and when: seconds since the bridge got ready), and the samples put while none was
+/// connected (they went nowhere).
+#[derive(Debug)]
 struct Link {
     up: bool,
     lost: u64,
     reconnected: u64,
     undelivered: u64,
+    since: Instant,
+    lost_at_s: Vec<f64>,
+    reconnected_at_s: Vec<f64>,
 }
 
 impl Link {
     const CHECK_EVERY: Duration = Duration::from_millis(50);
 
+    fn new(up: bool) -> Self {
+        Self { up, lost: 0, reconnected: 0, undelivered: 0, since: Instant::now(), lost_at_s: Vec::new(), reconnected_at_s: Vec::new() }
+    }
+
     fn check(&mut self, routers: usize) {
         let up = routers > 0;
+        let at = self.since.elapsed().as_secs_f64();
         if self.up && !up {
             self.lost += 1;
-            bus::diag!("bridge: warning: lost the Zenoh router; counting what is not delivered until it is back");
+            self.lost_at_s.push(at);
+            bus::diag!("bridge: warning: lost the Zenoh router {at:.3} s in; counting what is not delivered until it is back");
         } else if !self.up && up && self.lost > 0 {
             self.reconnected += 1;
-            bus::diag!("bridge: reconnected to the Zenoh router ({} samples not delivered meanwhile)", self.undelivered);
+            self.reconnected_at_s.push(at);
+            bus::diag!("bridge: reconnected to the Zenoh router {at:.3} s in ({} samples not delivered meanwhile)", self.undelivered);
         }
         self.up = up;
     }
+
+    fn report(&self) -> serde_json::Value {
+        serde_json::json!({
+            "lost": self.lost, "reconnected": self.reconnected, "undelivered": self.undelivered, "up_at_end": self.up,
+            "lost_at_s": self.lost_at_s, "reconnected_at_s": self.reconnected_at_s,
+        })
+    }
+}
+
+/// How far behind the run the bridge published: the age of each plant state when it was put.
+/// Zenoh's push-back (a slow router or station) shows here first, then as drops.
+#[derive(Debug, Default, Clone, Copy)]
+struct Lag {
+    max_ns: u64,
+    /// States put more than [`Lag::LATE_NS`] after they were published.
+    late: u64,
+    last_ns: u64,
+}
+
+impl Lag {
+    const LATE_NS: u64 = 100_000_000;
+
+    fn saw(&mut self, age_ns: u64) {
+        self.max_ns = self.max_ns.max(age_ns);
+        self.late += u64::from(age_ns > Self::LATE_NS);
+        self.last_ns = age_ns;
+    }
+
+    fn report(&self) -> serde_json::Value {
+        let ms = |ns: u64| (ns as f64 / 1e3).round() / 1e3;
+        serde_json::json!({ "max_ms": ms(self.max_ns), "at_end_ms": ms(self.last_ns), "states_over_100_ms": self.late })
+    }
+}
+
+/// The longest the bridge waits, at the end, for what it put to leave (see [`flush`]).
+const FLUSH_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What the flush before closing found.
+#[derive(Debug, Clone, Copy)]
+struct Flushed {
+    /// The query came back: everything put before it has reached the router.
+    done: bool,
+    waited_ms: u64,
+}
+
+/// Waits, up to `timeout`, until everything put so far has left this process for good: a query
+/// nobody answers, sent after the last sample. As a client, the router handles a link's messages
+/// in order and answers such a query with its final reply once it has routed every sample before
+/// it; then the session may close, whatever becomes of the connection. A peer's query goes to no
+/// one (no queryable matches) and comes back at once: peers on this machine read the bridge
+/// directly, and this covers nothing for them.
+fn flush(session: &zenoh::Session, key: &str, timeout: Duration) -> Flushed {
+    let started = Instant::now();
+    let done = match session.get(key).timeout(timeout).wait() {
+        Ok(replies) => {
+            let mut timed_out = false;
+            while let Ok(reply) = replies.recv() {
+                timed_out |= reply.result().is_err_and(|e| e.payload().try_to_string().is_ok_and(|t| t.contains("Timeout")));
+            }
+            !timed_out
+        }
+        Err(_) => false,
+    };
+    Flushed { done, waited_ms: started.elapsed().as_millis() as u64 }
 }
 
 impl Bridge {
@@ -212,6 +293,7 @@ fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
     let mut stopped = false;
     while let Ok(Some(s)) = inp.state.receive() {
         b.cadence.saw(s.published_ns);
+        b.lag.saw(now_ns().saturating_sub(s.published_ns));
         b.outs[pose].counts.saw(s.cycle);
         b.outs[twist].counts.saw(s.cycle);
         b.put(pose, encode::plant_pose(buf, b.clock, &s), s.cycle, s.published_ns);
@@ -272,16 +354,17 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         let publisher = session
             .declare_publisher(key.clone())
             .congestion_control(zenoh::qos::CongestionControl::Block)
-            // Each sample goes out at once rather than waiting to fill a batch: at a few
-            // thousand samples a second, latency matters more than the syscalls it saves.
-            .express(true)
+            // Not express: a sample still goes out at once while the link is idle, and samples
+            // batch only while the link is busy. Express (one write per sample, even under
+            // push-back) left a loaded router behind by seconds (see docs/telemetry.md).
+            .express(false)
             .wait()
             .map_err(|e| format!("cannot publish on {key}: {e}"))?;
         outs.push(Out { publisher, counts: Counts::default() });
     }
     let routers = || session.info().routers_zid().wait().count();
-    let link = client.then(|| Link { up: routers() > 0, ..Link::default() });
-    let mut bridge = Bridge { cadence: Cadence::default(), outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0, clock: encode::SystemClock::measure(), link };
+    let link = client.then(|| Link::new(routers() > 0));
+    let mut bridge = Bridge { cadence: Cadence::default(), lag: Lag::default(), outs, gid: session.zid().to_le_bytes(), attachment: Vec::with_capacity(128), failures: 0, clock: encode::SystemClock::measure(), link };
     if args.wait_for_peers > 0 {
         let started = Instant::now();
         let pose = &bridge.outs[Bridge::index("plant/pose")].publisher;
@@ -341,13 +424,19 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         dropped.insert(t.name.to_owned(), o.counts.dropped.into());
     }
     let total = |m: &serde_json::Map<String, serde_json::Value>| m.values().filter_map(serde_json::Value::as_u64).sum::<u64>();
+    let flushed = flush(&session, &args.scope.selector("bridge/flush"), FLUSH_TIMEOUT);
+    if !flushed.done {
+        bus::diag!("bridge: warning: what was put last did not reach the router within {FLUSH_TIMEOUT:?}: the last samples may be lost");
+    }
     let report = serde_json::json!({
         "published_total": total(&published),
         "dropped_total": total(&dropped),
         "encode_or_send_failures": bridge.failures,
         "executive_lost": executive_lost,
         "system_minus_monotonic_ns": bridge.clock.offset_ns,
-        "link": bridge.link.as_ref().map(|l| serde_json::json!({"lost": l.lost, "reconnected": l.reconnected, "undelivered": l.undelivered, "up_at_end": l.up})),
+        "link": bridge.link.as_ref().map(Link::report),
+        "lag": bridge.lag.report(),
+        "flush": serde_json::json!({ "done": flushed.done, "waited_ms": flushed.waited_ms }),
         "published": published,
         "dropped": dropped,
     });
@@ -369,7 +458,16 @@ fn main() {
 
 #[cfg(test)]
 mod tests {
-    use super::Cadence;
+    use super::{Cadence, Counts};
+
+    #[test]
+    fn a_gap_is_a_drop_and_so_are_the_samples_before_the_first_one_read() {
+        let mut c = Counts::default();
+        for seq in [3, 4, 7, 8] {
+            c.saw(seq);
+        }
+        assert_eq!(c.dropped, 3 + 2);
+    }
 
     #[test]
     fn the_bridge_wakes_just_after_the_next_state_is_due() {

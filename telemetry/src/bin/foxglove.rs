@@ -7,11 +7,13 @@
 //! A viewer that falls behind loses its oldest messages (`--backlog` per viewer, counted); the
 //! run and the bridge never wait for it. Serves run after run until SIGINT/SIGTERM,
 //! `--duration`, or (with `--exit-after-run`, as `executive run --foxglove` starts it) the run's
-//! `stopped` event; then prints one JSON line of counts.
+//! `stopped` event, or its silence for `--silence` seconds once heard (its `stopped` event lost);
+//! then prints one JSON line of counts.
 
 use clap::Parser;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use telemetry::vehicles::{self, Vehicles};
 use telemetry::{encode, foxglove_ws, schema, wire, zconf};
 use zenoh::Wait;
 
@@ -30,9 +32,13 @@ struct Args {
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// Stop after the run's `stopped` event.
+    /// Stop after the run's `stopped` event (or its silence, see `--silence`).
     #[arg(long)]
     exit_after_run: bool,
+    /// With `--exit-after-run`: a run heard and then silent this long (s) without a `stopped`
+    /// event counts as ended.
+    #[arg(long, default_value_t = vehicles::DEFAULT_SILENCE_S)]
+    silence: f64,
     #[command(flatten)]
     scope: wire::Scope,
     #[command(flatten)]
@@ -41,6 +47,7 @@ struct Args {
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
     let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    let mut vehicle = Vehicles::new(vehicles::silence_bound(args.silence)?);
     if args.scope.is_fleet() {
         return Err("--namespace '*': the Foxglove view shows one vehicle; give its namespace (record takes every vehicle)".into());
     }
@@ -63,8 +70,13 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     telemetry::print_line("foxglove: ready");
     let mut stop_at = limit.and_then(|d| Instant::now().checked_add(d));
     while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
+        if args.exit_after_run && stop_at.is_none() && !vehicle.fell_silent(Instant::now()).is_empty() {
+            bus::diag!("foxglove: warning: the run fell silent: nothing for {:?} and no `stopped` event; ending", vehicle.silence());
+            break;
+        }
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
-        let Some(wire::ParsedKey { topic, .. }) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
+        let Some(wire::ParsedKey { topic, namespace, .. }) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
+        vehicle.heard(namespace, Instant::now());
         let Some(channel) = schema::TOPICS.iter().position(|t| t.name == topic) else { continue };
         let payload = sample.payload().to_bytes();
         // The header's system time, so views of several benches share one time axis.
@@ -86,6 +98,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         "dropped_for_slow_viewers": stats.dropped,
         "forwarded_total": forwarded.iter().sum::<u64>(),
         "forwarded": per_topic,
+        "ended": vehicle.endings(),
     }))
 }
 

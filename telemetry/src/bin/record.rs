@@ -4,7 +4,10 @@
 //! several benches play on one time axis. With `--namespace '*'` it records every vehicle of the
 //! domain into one file, each topic under its vehicle's namespace (`/quad1/plant/pose`); it then
 //! ends when every vehicle it saw has stopped. It ends after the run's `stopped` event, after
-//! `--duration`, or on SIGINT/SIGTERM, and prints one JSON line of counts on stdout.
+//! `--duration`, or on SIGINT/SIGTERM, and prints one JSON line of counts on stdout. A vehicle
+//! heard and then silent for `--silence` seconds without its `stopped` event counts as gone (see
+//! [`telemetry::vehicles`]): the recorder says so, and ends once every vehicle has stopped or
+//! gone.
 
 use clap::Parser;
 use std::collections::BTreeMap;
@@ -12,6 +15,7 @@ use std::io::BufWriter;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use telemetry::vehicles::{self, Vehicles};
 use telemetry::{encode, schema, wire, zconf};
 use zenoh::Wait;
 
@@ -23,6 +27,9 @@ struct Args {
     /// Stop after this many seconds (default: at the run's `stopped` event).
     #[arg(long)]
     duration: Option<f64>,
+    /// A vehicle heard and then silent this long (s) without a `stopped` event counts as gone.
+    #[arg(long, default_value_t = vehicles::DEFAULT_SILENCE_S)]
+    silence: f64,
     #[command(flatten)]
     scope: wire::Scope,
     #[command(flatten)]
@@ -31,6 +38,7 @@ struct Args {
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
     let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    let silence = vehicles::silence_bound(args.silence)?;
     let stop = telemetry::stop_on_signals()?;
     let file = std::fs::File::create(&args.out).map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
     let mut mcap = mcap::WriteOptions::new()
@@ -59,11 +67,17 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     telemetry::print_line("record: ready");
     let started = Instant::now();
     let mut stop_at: Option<Instant> = limit.and_then(|d| started.checked_add(d));
-    // Vehicles seen, and whether each has stopped.
-    let mut vehicles: BTreeMap<String, bool> = BTreeMap::new();
+    let mut vehicles = Vehicles::new(silence);
     loop {
         if stop.load(Ordering::Relaxed) || stop_at.is_some_and(|t| Instant::now() >= t) {
             break;
+        }
+        for gone in vehicles.fell_silent(Instant::now()) {
+            bus::diag!("record: warning: {gone} fell silent: nothing for {:?} and no `stopped` event; counted as gone", vehicles.silence());
+        }
+        if stop_at.is_none() && vehicles.all_ended() {
+            // Give the samples still in flight a moment to arrive.
+            stop_at = Some(Instant::now() + Duration::from_millis(300));
         }
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
         let Some(key) = args.scope.parse_key(sample.key_expr().as_str()) else { continue };
@@ -79,11 +93,10 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         let header = mcap::records::MessageHeader { channel_id: *channel, sequence: attachment.map_or(*count, |a| a.0 as u64) as u32, log_time: stamp, publish_time: stamp };
         mcap.write_to_known_channel(&header, &payload).map_err(|e| e.to_string())?;
         *count += 1;
-        let stopped = topic == "events" && encode::is_stop_event(&payload);
-        *vehicles.entry(key.namespace.to_owned()).or_insert(false) |= stopped;
-        if stopped && stop_at.is_none() && vehicles.values().all(|s| *s) {
-            // Give the samples still in flight a moment to arrive.
-            stop_at = Some(Instant::now() + Duration::from_millis(300));
+        if topic == "events" && encode::is_stop_event(&payload) {
+            vehicles.stopped(key.namespace, Instant::now());
+        } else if vehicles.heard(key.namespace, Instant::now()) {
+            bus::diag!("record: {} is heard again", key.namespace);
         }
     }
     mcap.finish().map_err(|e| e.to_string())?;
@@ -94,7 +107,14 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         .map(|((ns, topic), (_, n))| (if args.scope.is_fleet() { format!("{ns}/{topic}") } else { (*topic).to_owned() }, (*n).into()))
         .collect();
     let total: u64 = channels.values().map(|(_, n)| n).sum();
-    Ok(serde_json::json!({ "file": args.out.display().to_string(), "recorded_total": total, "recorded": recorded, "vehicles": vehicles.keys().collect::<Vec<_>>() }))
+    Ok(serde_json::json!({
+        "file": args.out.display().to_string(),
+        "recorded_total": total,
+        "recorded": recorded,
+        "vehicles": vehicles.names().collect::<Vec<_>>(),
+        "ended": vehicles.endings(),
+        "gone": vehicles.gone(),
+    }))
 }
 
 fn main() {

@@ -1,10 +1,13 @@
 //! `top`: a live terminal view of every task's timing, refreshed once a second from the run's
 //! 1 Hz timing summaries on Zenoh, as `top` does for processes. With `--namespace '*'`, every
-//! vehicle of the domain: per vehicle and task, with each vehicle's failsafe state.
+//! vehicle of the domain: per vehicle and task, with each vehicle's failsafe state and whether
+//! its run goes on, stopped, or fell silent (`--silence` seconds without a summary or an event,
+//! and no `stopped` event: its last samples never came).
 
 use clap::Parser;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
+use telemetry::vehicles::{self, Ended, Vehicles};
 use telemetry::{cdr::Reader, wire, zconf};
 use zenoh::Wait;
 
@@ -16,6 +19,9 @@ struct Args {
     /// Print this many refreshes and exit (default: until Ctrl-C).
     #[arg(long)]
     iterations: Option<u64>,
+    /// A vehicle heard and then silent this long (s) without a `stopped` event is shown as gone.
+    #[arg(long, default_value_t = vehicles::DEFAULT_SILENCE_S)]
+    silence: f64,
     #[command(flatten)]
     zenoh: zconf::ZenohArgs,
 }
@@ -49,6 +55,7 @@ fn parse(cdr: &[u8]) -> Option<(String, Row)> {
 }
 
 fn run(args: &Args) -> Result<(), String> {
+    let mut heard = Vehicles::new(vehicles::silence_bound(args.silence)?);
     let selector = args.scope.selector("timing/summary/**");
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     let events = session.declare_subscriber(args.scope.selector("events/**")).wait().map_err(|e| e.to_string())?;
@@ -64,6 +71,7 @@ fn run(args: &Args) -> Result<(), String> {
                 && let Some((task, row)) = parse(&s.payload().to_bytes())
             {
                 vehicles.entry(k.namespace.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
+                heard.heard(k.namespace, Instant::now());
                 rows.insert((k.namespace.to_owned(), task), row);
             }
         }
@@ -76,9 +84,15 @@ fn run(args: &Args) -> Result<(), String> {
                 if line.contains(" kind=failsafe") {
                     vehicle.0 = "TRIPPED".into();
                 }
+                if line.contains(" kind=stopped") {
+                    heard.stopped(k.namespace, Instant::now());
+                } else {
+                    heard.heard(k.namespace, Instant::now());
+                }
                 vehicle.1 = status.clone();
             }
         }
+        heard.fell_silent(Instant::now());
         if Instant::now() >= next {
             // Clear the screen and home the cursor, as top does.
             print!("\x1b[2J\x1b[H");
@@ -87,11 +101,17 @@ fn run(args: &Args) -> Result<(), String> {
             if fleet {
                 println!("{} vehicles", vehicles.len());
                 for (ns, (failsafe, last)) in &vehicles {
-                    println!("  {ns:<10} failsafe {failsafe:<8} last event: {last}");
+                    let run = match heard.ended(ns) {
+                        None => "running".to_owned(),
+                        Some(Ended::Stopped) => "stopped".to_owned(),
+                        Some(Ended::Silent) => format!("SILENT {:?}, no stop event", heard.silence()),
+                    };
+                    println!("  {ns:<10} failsafe {failsafe:<8} {run:<10} last event: {last}");
                 }
                 println!();
             } else {
-                println!("last event: {status}\n");
+                let gone = if heard.gone().is_empty() { String::new() } else { format!(" (SILENT {:?}, no stop event)", heard.silence()) };
+                println!("last event: {status}{gone}\n");
             }
             let vehicle_column = |ns: &str| if fleet { format!("{ns:<10} ") } else { String::new() };
             println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P50 µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
