@@ -213,14 +213,15 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
         for topic in ["plant/pose", "timing/task"] {
             let published = bridge["published"][topic].as_u64().unwrap();
             let dropped = bridge["dropped"][topic].as_u64().unwrap();
+            let not_forwarded = r["telemetry"]["not_forwarded"][topic].as_u64().unwrap_or(0);
             let produced = if topic == "plant/pose" { 5001 } else { 6000 };
-            assert_eq!(published + dropped, produced, "{vehicle} {topic}: every sample published or counted as dropped: {bridge}");
+            assert_eq!(published + dropped + not_forwarded, produced, "{vehicle} {topic}: every sample published, or counted where it was lost: {}", r["telemetry"]);
             let seen = sequences(&echo, &format!("{vehicle}/{topic}"));
             assert_eq!(seen.len() as u64, published, "echo saw every {vehicle} {topic} published ({:?} ... {:?})", seen.first(), seen.last());
             assert!(seen.windows(2).all(|w| w[0] < w[1]), "{vehicle} {topic}: in order");
             assert_eq!(recorded["recorded"][format!("{vehicle}/{topic}")].as_u64(), Some(published), "{recorded}");
             if shortfall.is_empty() {
-                assert_eq!(dropped, 0);
+                assert_eq!((dropped, not_forwarded), (0, 0));
                 assert!(seen.iter().enumerate().all(|(i, s)| *s == i as u64), "{vehicle} {topic}: every sample, contiguous from 0");
             }
         }

@@ -274,3 +274,67 @@ fn executive_run_foxglove_starts_the_live_view_and_reports_what_it_served() {
     assert!(t["published"].as_u64().unwrap() > 2_000, "{t}");
     assert_eq!(t["forwarded_to_foxglove"], t["published"], "the view saw everything the bridge published");
 }
+
+/// Waits until `file` holds a line that starts with `prefix`.
+fn await_line(file: &Path, prefix: &str, timeout: Duration) {
+    let started = Instant::now();
+    while !std::fs::read_to_string(file).unwrap_or_default().lines().any(|l| l.starts_with(prefix)) {
+        assert!(started.elapsed() < timeout, "no line `{prefix}…` in {} within {timeout:?}", file.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_recorder_whose_vehicle_falls_silent_ends_and_says_so_and_the_bench_reports_what_it_could_not_deliver() {
+    let _machine = exclusive();
+    let dir = temp_dir("silent-vehicle");
+    let ep = endpoint(5);
+    let mut router = python("router.py", &[&ep]).stdout(Stdio::piped()).spawn().expect("the test environment's python runs");
+    let mut ready = String::new();
+    BufReader::new(router.stdout.take().unwrap()).read_line(&mut ready).unwrap();
+    assert_eq!(ready.trim(), "router: ready");
+    let station = ["-m", "client", "-e", &ep, "--namespace", "*"];
+    let echo_file = dir.join("echo.txt");
+    let echo = Command::new(bin("echo")).args(station).arg("plant/pose").stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
+    let mcap = dir.join("silent.mcap");
+    let mut record = Command::new(bin("record"))
+        .args(station)
+        .args(["--silence", "2", "--out", mcap.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut record_out = BufReader::new(record.stdout.take().unwrap());
+    let mut line = String::new();
+    record_out.read_line(&mut line).unwrap();
+    assert_eq!(line.trim(), "record: ready");
+    let config = config_file("silent-config", FAILSAFE_OFF);
+    let run = run_name("silent");
+    let bench = spawn_executive(&["run", "--duration", "6", "--json", "--run", &run, "--config", &config, "--telemetry", "-m", "client", "-e", &ep, "--telemetry-wait-peers", "2"]);
+    // A second of flight reached the station; then the router goes, and the station hears nothing
+    // more: no `stopped` event will ever come.
+    await_line(&echo_file, "quad0/plant/pose seq=1000 ", Duration::from_secs(30));
+    signal(router.id(), "KILL");
+    let _ = router.wait();
+    let (recorded, took) = wait_for(record, Duration::from_secs(30));
+    assert!(recorded.status.success(), "{}", stderr(&recorded));
+    let mut last = String::new();
+    record_out.read_line(&mut last).unwrap();
+    let counts: serde_json::Value = serde_json::from_str(&last).expect("the recorder's counts");
+    assert_eq!(counts["ended"]["quad0"], "silent", "{counts}");
+    assert_eq!(counts["gone"], serde_json::json!(["quad0"]));
+    assert!(counts["recorded"]["quad0/plant/pose"].as_u64().unwrap() >= 1000, "{counts}");
+    assert!(stderr(&recorded).contains("quad0 fell silent"), "the recorder says so: {}", stderr(&recorded));
+    assert!(took < Duration::from_secs(15), "it ended about its 2 s bound after the silence began: {took:?}");
+    signal(echo.id(), "INT");
+    wait_for(echo, Duration::from_secs(10));
+
+    let (out, _) = wait_for(bench, Duration::from_secs(60));
+    assert!(out.status.success(), "{}", failure(&out));
+    let t = &json(&out)["telemetry"];
+    let link = &t["bridge"]["link"];
+    assert_eq!((&link["lost"], &link["up_at_end"]), (&serde_json::json!(1), &serde_json::json!(false)), "{link}");
+    assert!(link["undelivered"].as_u64().unwrap() > 1000, "what went nowhere is counted: {link}");
+    assert!(link["lost_at_s"][0].as_f64().unwrap() > 1.0, "and when the link went: {link}");
+    assert_eq!(t["bridge"]["flush"]["done"], false, "its last samples did not reach a router: {}", t["bridge"]);
+}

@@ -87,6 +87,11 @@ impl TimingPublisher {
         Self { records, summaries, windows: vec![Window::new(0); tasks], seq: 0, summary_seq: 0, send_failures: 0 }
     }
 
+    /// Summaries published so far (their sequence numbers are 0..this).
+    pub fn summaries_sent(&self) -> u64 {
+        self.summary_seq
+    }
+
     fn publish_summary(&mut self, task: usize, end_ns: u64) {
         let w = &self.windows[task];
         let span = (end_ns - w.start_ns) as f64 * 1e-9;

@@ -122,8 +122,9 @@ pub struct DispatchOutcome {
     pub cycle_allocations: Option<CycleAllocations>,
     /// Run events published so far (their sequence numbers are 0..this).
     pub events_sent: u64,
-    /// Telemetry records that could not be sent.
+    /// Telemetry records that could not be sent, and the timing summaries published.
     pub telemetry_send_failures: u64,
+    pub timing_summaries: u64,
     /// The failsafe at the end of the run, and the faults injected.
     pub failsafe: Failsafe,
     pub faults: Vec<faults::Fault>,
@@ -157,6 +158,24 @@ pub struct RunOutcome {
 }
 
 impl RunOutcome {
+    /// What the run gave its telemetry, per topic, where the executive knows it exactly: what it
+    /// published itself, and the plant's states up to the newest it saw (the plant may have
+    /// published a few more before it stopped; those are not counted).
+    fn produced(&self) -> [(&'static str, u64); 7] {
+        let d = &self.dispatch;
+        let states = d.monitor.newest_cycle.map_or(0, |c| c + 1);
+        let releases = d.timing.tasks.iter().map(|t| t.releases).sum();
+        [
+            ("plant/pose", states),
+            ("plant/twist", states),
+            ("reference/pose", d.monitor.position_outputs),
+            ("control/attitude_setpoint", d.monitor.position_outputs),
+            ("control/rotor_command", d.monitor.commands),
+            ("timing/task", releases),
+            ("timing/summary", d.timing_summaries),
+        ]
+    }
+
     /// Publishes the `stopped` event with the final report, then waits for the telemetry
     /// processes to pass it on and end; returns their counts. A bridge started by hand (no
     /// `--telemetry`) is waited for too, for at most two seconds, so it sees the event.
@@ -164,7 +183,10 @@ impl RunOutcome {
         // The publisher must outlive the hand-over: a sample goes with its publisher.
         let _publisher = publish_stopped(self, report_json);
         // The bridge flushes for up to 5 s before it reports (see its `flush`).
-        let counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(8)));
+        let mut counts = self.telemetry.take().map(|t| t.finish(Duration::from_secs(8)));
+        if let Some(c) = &mut counts {
+            c.account(&self.produced());
+        }
         if counts.is_none() {
             let deadline = Instant::now() + Duration::from_secs(2);
             while Instant::now() < deadline && !Bus::live_nodes(&self.run, TELEMETRY_ROLE).is_empty() {
@@ -503,6 +525,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         cycle_allocations,
         events_sent,
         telemetry_send_failures: publisher.send_failures,
+        timing_summaries: publisher.summaries_sent(),
         failsafe,
         faults: fault_list,
         releases_log,

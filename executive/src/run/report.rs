@@ -516,8 +516,22 @@ fn telemetry_lines(out: &mut String, t: &super::telemetry_children::TelemetryCou
             t.dropped.unwrap_or(0)
         );
     }
-    if t.bridge["flush"]["done"] == false {
-        let _ = writeln!(out, "  telemetry: what the bridge put last did not reach the router within {} ms: the last samples may be lost", t.bridge["flush"]["waited_ms"]);
+    if !t.not_forwarded.is_empty() {
+        let per_topic: Vec<String> = t.not_forwarded.iter().map(|(topic, n)| format!("{topic} {n}")).collect();
+        let _ = writeln!(
+            out,
+            "  telemetry: {} samples never reached the bridge: it was still behind when the run's processes left ({})",
+            t.not_forwarded.values().sum::<u64>(),
+            per_topic.join(", ")
+        );
+    }
+    let flush = &t.bridge["flush"];
+    if flush["done"] == false {
+        let why = match flush["waited_ms"].as_u64() {
+            Some(0) | None => "no router was connected at the end".to_owned(),
+            Some(ms) => format!("the router did not answer within {ms} ms"),
+        };
+        let _ = writeln!(out, "  telemetry: what the bridge put last may not have reached a router ({why}): the last samples may be lost");
     }
     for w in &t.warnings {
         let _ = writeln!(out, "  warning: telemetry process {w}; the flight went on without it");
@@ -545,7 +559,14 @@ mod tests {
         telemetry_lines(&mut out, &t);
         assert!(out.contains("the bridge fell behind the run by up to 715.6 ms"), "{out}");
         assert!(out.contains("1817 samples dropped from its queues"), "{out}");
-        assert!(out.contains("did not reach the router within 5001 ms"), "{out}");
+        assert!(out.contains("(the router did not answer within 5001 ms)"), "{out}");
+        t.bridge["published"] = serde_json::json!({"plant/pose": 4225, "timing/task": 6000});
+        t.bridge["dropped"] = serde_json::json!({"plant/pose": 445, "timing/task": 0});
+        t.account(&[("plant/pose", 5001), ("timing/task", 6000), ("timing/summary", 8)]);
+        assert_eq!(t.not_forwarded, [("plant/pose", 331)].into(), "a topic the bridge did not report is not counted");
+        let mut out = String::new();
+        telemetry_lines(&mut out, &t);
+        assert!(out.contains("331 samples never reached the bridge: it was still behind when the run's processes left (plant/pose 331)"), "{out}");
         t.bridge = serde_json::json!({"link": {"lost": 1, "reconnected": 1, "up_at_end": true, "undelivered": 2000, "lost_at_s": [4.02], "reconnected_at_s": [6.1]}});
         let mut out = String::new();
         telemetry_lines(&mut out, &t);

@@ -4,6 +4,7 @@
 //! ready line, then one JSON line of counts when the run's `stopped` event has gone through.
 
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -125,6 +126,22 @@ pub struct TelemetryCounts {
     pub foxglove: serde_json::Value,
     /// Telemetry processes that died or failed, by name and how: the flight went on without them.
     pub warnings: Vec<String>,
+    /// Samples of the run the bridge neither published nor counted as dropped, per topic: still
+    /// queued for it when their publishers left the run (it was that far behind), they never came.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub not_forwarded: BTreeMap<&'static str, u64>,
+}
+
+impl TelemetryCounts {
+    /// Holds the bridge's counts against what the run `produced` per topic.
+    pub fn account(&mut self, produced: &[(&'static str, u64)]) {
+        let count = |what: &str, topic: &str| self.bridge[what][topic].as_u64();
+        self.not_forwarded = produced
+            .iter()
+            .filter_map(|&(topic, n)| Some((topic, n.saturating_sub(count("published", topic)? + count("dropped", topic)?))))
+            .filter(|&(_, missing)| missing > 0)
+            .collect();
+    }
 }
 
 struct Reporting {
@@ -275,6 +292,7 @@ impl Telemetry {
             recorder,
             foxglove,
             warnings: warnings.into_inner(),
+            not_forwarded: BTreeMap::new(),
         }
     }
 }

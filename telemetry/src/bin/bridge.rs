@@ -204,19 +204,23 @@ const FLUSH_TIMEOUT: Duration = Duration::from_secs(5);
 /// What the flush before closing found.
 #[derive(Debug, Clone, Copy)]
 struct Flushed {
-    /// The query came back: everything put before it has reached the router.
-    done: bool,
+    /// As a client: whether everything put reached the router (`false` too with no router
+    /// connected). `None` for a peer: its subscribers read it directly, with nothing between.
+    done: Option<bool>,
     waited_ms: u64,
 }
 
-/// Waits, up to `timeout`, until everything put so far has left this process for good: a query
-/// nobody answers, sent after the last sample. As a client, the router handles a link's messages
-/// in order and answers such a query with its final reply once it has routed every sample before
-/// it; then the session may close, whatever becomes of the connection. A peer's query goes to no
-/// one (no queryable matches) and comes back at once: peers on this machine read the bridge
-/// directly, and this covers nothing for them.
-fn flush(session: &zenoh::Session, key: &str, timeout: Duration) -> Flushed {
+/// As a client, waits up to `timeout` until everything put so far has reached the router: a
+/// query nobody answers, sent after the last sample. The router handles a link's messages in
+/// order and answers such a query with its final reply once it has routed every sample before
+/// it; then the session may close, whatever becomes of the connection. (A peer's query would go
+/// to no one and come back at once, proving nothing; so would a client's with no router.)
+fn flush(session: &zenoh::Session, link: Option<&Link>, key: &str, timeout: Duration) -> Flushed {
     let started = Instant::now();
+    let Some(link) = link else { return Flushed { done: None, waited_ms: 0 } };
+    if !link.up {
+        return Flushed { done: Some(false), waited_ms: 0 };
+    }
     let done = match session.get(key).timeout(timeout).wait() {
         Ok(replies) => {
             let mut timed_out = false;
@@ -227,7 +231,7 @@ fn flush(session: &zenoh::Session, key: &str, timeout: Duration) -> Flushed {
         }
         Err(_) => false,
     };
-    Flushed { done, waited_ms: started.elapsed().as_millis() as u64 }
+    Flushed { done: Some(done), waited_ms: started.elapsed().as_millis() as u64 }
 }
 
 impl Bridge {
@@ -424,9 +428,12 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         dropped.insert(t.name.to_owned(), o.counts.dropped.into());
     }
     let total = |m: &serde_json::Map<String, serde_json::Value>| m.values().filter_map(serde_json::Value::as_u64).sum::<u64>();
-    let flushed = flush(&session, &args.scope.selector("bridge/flush"), FLUSH_TIMEOUT);
-    if !flushed.done {
-        bus::diag!("bridge: warning: what was put last did not reach the router within {FLUSH_TIMEOUT:?}: the last samples may be lost");
+    if let Some(link) = bridge.link.as_mut() {
+        link.check(routers());
+    }
+    let flushed = flush(&session, bridge.link.as_ref(), &args.scope.selector("bridge/flush"), FLUSH_TIMEOUT);
+    if flushed.done == Some(false) {
+        bus::diag!("bridge: warning: what was put last did not reach a router (none connected, or none answered within {FLUSH_TIMEOUT:?}): the last samples may be lost");
     }
     let report = serde_json::json!({
         "published_total": total(&published),
