@@ -1,0 +1,423 @@
+//! The pipeline of one analysis: validate the request, choose the threshold, run the order-based
+//! checks, decide whether to decluster, fit, compute every figure with its interval, and attach
+//! to each figure the caveats of the checks that weaken it.
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, Normal};
+
+use crate::checks::{self, NOT_KEPT};
+use crate::cluster::{self, Cluster};
+use crate::error::TailError;
+use crate::input::{Data, Input};
+use crate::predict::{self, Basis, Tail};
+use crate::report::{
+    Check, Checks, Clusters, Estimate, Exceedance, FitBasis, InputKind, Method, Methods, Quantile, SizeCount,
+    TailPoint, TailReport, Verdict,
+};
+use crate::threshold::{self, MIN_EXCEEDANCES, ThresholdRule};
+
+/// How to analyse. `Default` is the documented rule set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    pub threshold: ThresholdRule,
+    /// Level of every interval; checks fail at α = 1 − confidence.
+    pub confidence: f64,
+    /// Seed of the bootstraps (extremal index, goodness of fit): the same input gives the same report.
+    pub seed: u64,
+    /// Runs declustering's run length; `None`: Ferro & Segers' choice from θ̂.
+    pub run_length: Option<usize>,
+    /// Cluster-bootstrap replicates for the extremal index's interval.
+    pub extremal_replicates: usize,
+    /// Parametric-bootstrap replicates for the goodness-of-fit p-value.
+    pub fit_replicates: usize,
+    /// Per-release probabilities of the pWCETs.
+    pub quantile_levels: Vec<f64>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            threshold: ThresholdRule::default(),
+            confidence: 0.95,
+            seed: 0x7a11,
+            run_length: None,
+            extremal_replicates: 200,
+            fit_replicates: 99,
+            quantile_levels: vec![1e-6, 1e-9],
+        }
+    }
+}
+
+fn validate(releases_per_hour: f64, deadline_us: f64, bounds: &[f64], o: &Options) -> Result<(), TailError> {
+    if !(o.confidence > 0.0 && o.confidence < 1.0) {
+        return Err(TailError::Confidence { value: o.confidence });
+    }
+    if !(releases_per_hour.is_finite() && releases_per_hour > 0.0) {
+        return Err(TailError::ReleaseRate { value: releases_per_hour });
+    }
+    if let Some(&value) = std::iter::once(&deadline_us).chain(bounds).find(|b| !(b.is_finite() && **b > 0.0)) {
+        return Err(TailError::Bound { value });
+    }
+    if let Some(&value) = o.quantile_levels.iter().find(|p| !(**p > 0.0 && **p < 1.0)) {
+        return Err(TailError::QuantileLevel { value });
+    }
+    o.threshold.validate()
+}
+
+/// The order-based findings, where the series was kept.
+struct Order {
+    independence: Check,
+    extremal_index: Check,
+    clusters: Vec<Cluster>,
+    times: Vec<usize>,
+    run_length: usize,
+    run_length_rule: String,
+    clustered: bool,
+}
+
+fn order_checks(series: &[f64], u: f64, o: &Options, rng: &mut StdRng) -> Order {
+    let alpha = 1.0 - o.confidence;
+    let times = cluster::exceedance_times(series, u);
+    let independence = checks::independence(series, u, alpha);
+    let ei = cluster::extremal_index(&times, o.confidence, o.extremal_replicates, rng);
+    let extremal_index = match ei {
+        Some(e) => Check {
+            test: format!("Ferro–Segers intervals estimator, cluster bootstrap ({} replicates)", o.extremal_replicates),
+            statistic: Some(e.theta),
+            p_value: None,
+            interval: Some(e.interval),
+            verdict: if e.interval[1] < 1.0 { Verdict::Fail } else { Verdict::Pass },
+            note: "θ is the reciprocal of the mean burst size at the threshold; a fail (interval below 1) means clustering"
+                .into(),
+        },
+        None => checks::not_available("Ferro–Segers intervals estimator", "too few exceedances"),
+    };
+    let (run_length, run_length_rule) = match (o.run_length, ei) {
+        (Some(r), _) => (r, "set by the options".to_string()),
+        (None, Some(e)) => (
+            e.run_length,
+            "Ferro & Segers (2003): the ⌈θ̂N⌉−1 longest interexceedance times separate clusters".to_string(),
+        ),
+        (None, None) => (0, "every exceedance its own cluster (θ could not be estimated)".to_string()),
+    };
+    let clusters = cluster::decluster(series, &times, run_length);
+    let clustered = independence.verdict == Verdict::Fail || extremal_index.verdict == Verdict::Fail;
+    Order { independence, extremal_index, clusters, times, run_length, run_length_rule, clustered }
+}
+
+fn cluster_report(c: &[Cluster], order: &Order, n: f64, per_hour: f64, used: bool) -> Clusters {
+    let max_size = c.iter().map(|c| c.size).max().unwrap_or(0) as u64;
+    let mut sizes: Vec<SizeCount> = (1..=max_size).map(|size| SizeCount { size, count: 0 }).collect();
+    for cl in c {
+        sizes[cl.size - 1].count += 1;
+    }
+    sizes.retain(|s| s.count > 0);
+    let k = c.len().max(1) as f64;
+    Clusters {
+        run_length: order.run_length as u64,
+        run_length_rule: order.run_length_rule.clone(),
+        count: c.len() as u64,
+        per_hour: c.len() as f64 / n * per_hour,
+        mean_size: c.iter().map(|c| c.size as f64).sum::<f64>() / k,
+        max_size,
+        sizes,
+        mean_span: c.iter().map(|c| (c.last - c.first + 1) as f64).sum::<f64>() / k,
+        max_span: c.iter().map(|c| (c.last - c.first + 1) as u64).max().unwrap_or(0),
+        used_for_fit: used,
+    }
+}
+
+/// Caveats by what they weaken.
+#[derive(Default)]
+struct Caveats {
+    /// Every figure, fitted or counted.
+    all: Vec<String>,
+    /// The figures from the fitted tail.
+    tail: Vec<String>,
+    /// The figures counted in the data.
+    empirical: Vec<String>,
+}
+
+impl Caveats {
+    fn for_figure(&self, method: Method, own: Vec<String>) -> Vec<String> {
+        let scoped = if method == Method::Tail { &self.tail } else { &self.empirical };
+        self.all.iter().chain(scoped).cloned().chain(own).collect()
+    }
+}
+
+fn sig(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&x.abs()) {
+        format!("{:.3}", x).trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+/// "How often will it miss?" — the extreme-value analysis of one bench run.
+///
+/// `releases_per_hour` is the task's rate × 3600; `deadline_us` and `bounds` are the levels
+/// whose per-release exceedance probability is reported (the deadline first).
+pub fn analyse(
+    input: Input<'_>,
+    releases_per_hour: f64,
+    deadline_us: f64,
+    bounds: &[f64],
+    options: &Options,
+) -> Result<TailReport, TailError> {
+    validate(releases_per_hour, deadline_us, bounds, options)?;
+    let data = Data::new(input)?;
+    if data.n <= MIN_EXCEEDANCES {
+        return Err(TailError::TooFewSamples { count: data.n, needed: MIN_EXCEEDANCES + 1 });
+    }
+    let confidence = options.confidence;
+    let alpha = 1.0 - confidence;
+    let z = Normal::standard().inverse_cdf(1.0 - alpha / 2.0);
+    let threshold = threshold::choose(&data, &options.threshold)?;
+    let u = threshold.value;
+    let n = data.n as f64;
+    let mut rng = StdRng::seed_from_u64(options.seed);
+    let mut cav = Caveats::default();
+
+    let order = data.series.map(|s| order_checks(s, u, options, &mut rng));
+    let declustered = matches!(&order, Some(o) if o.clustered && o.clusters.len() as u64 >= MIN_EXCEEDANCES);
+    let basis = match &order {
+        Some(o) if declustered => Basis::Clusters(&o.clusters),
+        _ => Basis::All,
+    };
+    let tail = Tail::build(&data, u, basis, confidence)?;
+
+    match &order {
+        None => cav.all.push(
+            "independence and stationarity were not checked (only the histogram was kept): if releases cluster, the intervals are too narrow"
+                .into(),
+        ),
+        Some(o) if o.clustered => {
+            let theta = o.extremal_index.statistic.map_or("?".into(), sig);
+            let lb = o.independence.p_value.map_or("?".into(), sig);
+            if declustered {
+                let size = tail.clusters.map_or(1.0, |(_, s)| s);
+                cav.tail.push(format!(
+                    "exceedances cluster (θ = {theta}, Ljung–Box p = {lb}): fitted to {} cluster maxima (runs, r = {}), each burst counted as its mean size of {:.1} releases, an upper estimate where only a burst's peak passes the bound",
+                    o.clusters.len(),
+                    o.run_length,
+                    size
+                ));
+            } else {
+                cav.tail.push(format!(
+                    "exceedances cluster (θ = {theta}, Ljung–Box p = {lb}) but form only {} clusters, too few to fit their maxima: fitted to all exceedances, so the intervals are too narrow",
+                    o.clusters.len()
+                ));
+            }
+            cav.empirical.push(format!(
+                "exceedances cluster (θ = {theta}): the counted rate's binomial interval is too narrow"
+            ));
+        }
+        Some(_) => {}
+    }
+
+    let fit_check = checks::goodness_of_fit(&tail.excesses, &tail.fit, options.fit_replicates, &mut rng, alpha);
+    if fit_check.verdict == Verdict::Fail {
+        cav.tail.push(format!(
+            "the GPD fits the {} values poorly (Anderson–Darling p = {}): extrapolated figures are doubtful",
+            tail.excesses.total,
+            fit_check.p_value.map_or("?".into(), sig)
+        ));
+    }
+    let stationarity = match (&order, data.series) {
+        (Some(o), Some(s)) => {
+            let starts: Vec<usize> = o.clusters.iter().map(|c| c.first).collect();
+            let (events, unit) = if declustered { (&starts, "cluster starts") } else { (&o.times, "exceedances") };
+            checks::stationarity(s, events, alpha, unit)
+        }
+        _ => checks::not_available("first half against second half", NOT_KEPT),
+    };
+    if stationarity.verdict == Verdict::Fail {
+        cav.all.push(format!(
+            "the two halves of the run differ (p = {}): the tail may drift, and the figures describe this run only",
+            stationarity.p_value.map_or("?".into(), sig)
+        ));
+    }
+    let (threshold_stability, threshold_check) = threshold::stability(&data, &threshold, z);
+    if threshold_check.verdict == Verdict::Fail {
+        cav.tail.push(format!("the fitted shape is not stable above the threshold: {}", threshold_check.note));
+    }
+    if !tail.fit.regular {
+        cav.tail.push(format!(
+            "shape {:.2} ≤ −0.5: the likelihood is not regular there (Smith 1985), the intervals are rough",
+            tail.fit.gpd.shape
+        ));
+    }
+    if tail.region.open {
+        cav.tail.push("the likelihood is flat in some direction: some intervals are cut short".into());
+    }
+    if tail.excesses.total < 100.0 {
+        cav.tail.push(format!("only {} values fitted: the intervals are wide", tail.excesses.total));
+    }
+
+    let mut levels = vec![(deadline_us, "deadline".to_string())];
+    levels.extend(bounds.iter().map(|&b| (b, "bound".to_string())));
+    let validation = match data.series {
+        Some(s) => {
+            let r = declustered.then(|| order.as_ref().map_or(0, |o| o.run_length));
+            predict::validate(s, &options.threshold, r, &levels, confidence).unwrap_or_else(|e| {
+                cav.tail.push(format!("no validation: the first half alone cannot be fitted ({e})"));
+                Vec::new()
+            })
+        }
+        None => Vec::new(),
+    };
+    for v in validation.iter().filter(|v| !v.inside) {
+        let side = if (v.observed as f64) < v.interval[0] { "pessimistic" } else { "optimistic" };
+        cav.tail.push(format!(
+            "validation: fitted on the first half, {} µs ({}) was exceeded {} times in the second half against [{}, {}] predicted: the fit is {side} there",
+            sig(v.bound_us),
+            v.level,
+            v.observed,
+            sig(v.interval[0]),
+            sig(v.interval[1])
+        ));
+    }
+
+    let per_hour = releases_per_hour;
+    let observable = 1.0 / n;
+    let exceedance: Vec<Exceedance> = levels
+        .iter()
+        .map(|&(b, _)| {
+            let pr = tail.probability(&data, b);
+            let mut own = Vec::new();
+            if pr.method == Method::Empirical {
+                own.push(format!("{} µs is below the {} µs threshold: the counted rate, not the fitted tail", sig(b), sig(u)));
+            }
+            if pr.beyond_endpoint {
+                own.push(format!(
+                    "{} µs lies beyond the fitted tail's endpoint ({} µs): p = 0 within the fit; only the upper limit is informative",
+                    sig(b),
+                    sig(u + tail.fit.gpd.endpoint().unwrap_or(f64::INFINITY))
+                ));
+            } else if pr.method == Method::Tail && pr.p < observable {
+                own.push(extrapolated(pr.p, n));
+            }
+            Exceedance {
+                bound_us: b,
+                p_per_release: pr.p,
+                interval: pr.interval,
+                per_hour: pr.p * per_hour,
+                per_hour_interval: pr.interval.map(|p| p * per_hour),
+                bursts_per_hour: match (pr.method, tail.clusters) {
+                    (Method::Tail, Some((_, size))) => Some(pr.p / size * per_hour),
+                    _ => None,
+                },
+                method: pr.method,
+                caveats: cav.for_figure(pr.method, own),
+            }
+        })
+        .collect();
+    let quantiles: Vec<Quantile> = options
+        .quantile_levels
+        .iter()
+        .map(|&p| {
+            let (latency_us, interval, method) = tail.latency(&data, p);
+            let own = if method == Method::Tail && p < observable { vec![extrapolated(p, n)] } else { Vec::new() };
+            Quantile { p_per_release: p, latency_us, interval, method, caveats: cav.for_figure(method, own) }
+        })
+        .collect();
+
+    let smallest = options.quantile_levels.iter().copied().fold(1.0, f64::min);
+    // The curve spans the data, the deadline and the bounds, and the smallest-p pWCET unless that
+    // lies far beyond them (a very heavy fitted tail would squash everything else).
+    let span = [data.max(), deadline_us].into_iter().chain(bounds.iter().copied()).fold(u, f64::max);
+    let far = tail.latency(&data, smallest.min(tail.zeta * 0.5)).0;
+    let x_max = if far <= 3.0 * span { span.max(far) } else { span } * 1.02;
+    let tail_curve: Vec<TailPoint> = (0..=60)
+        .map(|i| {
+            let x = u + (x_max - u) * f64::from(i) / 60.0;
+            let pr = tail.probability(&data, x.max(u * (1.0 + 1e-12) + 1e-9));
+            TailPoint { latency_us: x, p_per_release: pr.p, interval: pr.interval }
+        })
+        .collect();
+
+    let mut caveats: Vec<String> = Vec::new();
+    for c in
+        cav.all.iter().chain(&cav.tail).chain(&cav.empirical).chain(
+            exceedance.iter().flat_map(|e| e.caveats.iter()).chain(quantiles.iter().flat_map(|q| q.caveats.iter())),
+        )
+    {
+        if !caveats.contains(c) {
+            caveats.push(c.clone());
+        }
+    }
+
+    let shape_ci = tail.region.range(|g| g.shape);
+    let scale_ci = tail.region.range(|g| g.scale);
+    let (independence, extremal_index, clusters) = match order {
+        Some(o) => {
+            let c = cluster_report(&o.clusters, &o, n, per_hour, declustered);
+            (o.independence, o.extremal_index, Some(c))
+        }
+        None => (
+            checks::not_available("Ljung–Box on the exceedance indicators", NOT_KEPT),
+            checks::not_available("Ferro–Segers intervals estimator", NOT_KEPT),
+            None,
+        ),
+    };
+    let methods = Methods {
+        fit: format!(
+            "GPD fitted by maximum likelihood (Grimshaw's profile, argmin's Brent) to the {} {} above {} µs",
+            tail.excesses.total,
+            if declustered { "cluster maxima" } else { "exceedances" },
+            sig(u)
+        ),
+        intervals: format!(
+            "profile likelihood: each figure's range over the region ℓ ≥ ℓ̂ − ½χ²₁({confidence}), traced along 32 rays; ζ_u by Clopper–Pearson{}; combined in quadrature (log scale for probabilities, µs for pWCETs)",
+            if declustered { " on the cluster count" } else { "" }
+        ),
+        probability: if declustered {
+            "p = (clusters per release) × P(cluster peak > b) × (mean cluster size) = ζ_u·(1 − F_c(b − u)); below the threshold, the counted rate".into()
+        } else {
+            "p = ζ_u·(1 − F(b − u)); below the threshold, the counted rate".into()
+        },
+        clustering: "extremal index by the Ferro–Segers (2003) intervals estimator; runs declustering, fitted to cluster maxima when Ljung–Box or θ shows clustering".into(),
+        validation: if data.series.is_some() {
+            "the first half fitted by the same rule; each level's second-half count predicted as n₂·p, its interval from the Poisson quantiles at the ends of p's interval".into()
+        } else {
+            format!("validation {NOT_KEPT}")
+        },
+    };
+    Ok(TailReport {
+        input: if data.series.is_some() { InputKind::Series } else { InputKind::Histogram },
+        samples: data.n,
+        releases_per_hour,
+        deadline_us,
+        confidence,
+        threshold_us: u,
+        threshold_rule: threshold.rule,
+        threshold_rate: Estimate { value: tail.zeta, interval: tail.zeta_interval },
+        exceedances: threshold.exceedances,
+        fitted: tail.excesses.total as u64,
+        fit_basis: if declustered { FitBasis::ClusterMaxima } else { FitBasis::AllExceedances },
+        shape: Estimate { value: tail.fit.gpd.shape, interval: shape_ci },
+        scale: Estimate { value: tail.fit.gpd.scale, interval: scale_ci },
+        exceedance,
+        quantiles,
+        checks: Checks { independence, extremal_index, stationarity, fit: fit_check, threshold: threshold_check },
+        clusters,
+        validation,
+        threshold_stability,
+        tail_curve,
+        caveats,
+        methods,
+    })
+}
+
+fn extrapolated(p: f64, n: f64) -> String {
+    format!("extrapolated {:.1} decades below the 1/{} the run itself can show", (1.0 / (n * p)).log10(), n)
+}
+
+/// `(x, P(X > x))` of a series or histogram, for [`svg`](crate::svg).
+pub fn empirical_exceedance(input: Input<'_>) -> Result<Vec<(f64, f64)>, TailError> {
+    Ok(Data::new(input)?.exceedance_curve())
+}
