@@ -10,6 +10,7 @@
 
 pub mod attitude;
 pub mod boundary;
+pub mod estimator;
 pub mod extraction;
 pub mod metrics;
 pub mod mixer;
@@ -19,6 +20,7 @@ pub mod sig;
 
 pub use attitude::{AttitudeController, AxisGains, Derivative, euler_zyx};
 pub use boundary::BoundaryFunction;
+pub use estimator::{AttitudeEstimator, PositionEstimator};
 pub use extraction::{AttitudeSetpoint, Extraction, commanded_acceleration};
 pub use metrics::{AxisError, ErrorStats, SettlingTracker};
 pub use mixer::{Mixer, MixerOutput};

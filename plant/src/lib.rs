@@ -13,6 +13,7 @@ pub mod disturbance;
 pub mod dynamics;
 pub mod esc;
 pub mod quadrotor;
+pub mod sensors;
 pub mod state;
 
 pub use airframe::Airframe;
@@ -20,6 +21,7 @@ pub use disturbance::{DisturbanceModel, Xoshiro256StarStar};
 pub use dynamics::rotor_wrench;
 pub use esc::Esc;
 pub use quadrotor::Quadrotor;
+pub use sensors::{Imu, ImuParams, PositionSensor, PositionSensorParams, SensorSuite};
 pub use state::PlantState;
 
 /// Three-vector of `f64`.
