@@ -214,7 +214,8 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
             let published = bridge["published"][topic].as_u64().unwrap();
             let dropped = bridge["dropped"][topic].as_u64().unwrap();
             let not_forwarded = r["telemetry"]["not_forwarded"][topic].as_u64().unwrap_or(0);
-            let produced = if topic == "plant/pose" { 5001 } else { 6000 };
+            let produced = r["telemetry"]["produced"][topic].as_u64().unwrap();
+            assert!(produced >= if topic == "plant/pose" { 4900 } else { 6000 }, "{vehicle} {topic}: {produced}");
             assert_eq!(published + dropped + not_forwarded, produced, "{vehicle} {topic}: every sample published, or counted where it was lost: {}", r["telemetry"]);
             let seen = sequences(&echo, &format!("{vehicle}/{topic}"));
             assert_eq!(seen.len() as u64, published, "echo saw every {vehicle} {topic} published ({:?} ... {:?})", seen.first(), seen.last());

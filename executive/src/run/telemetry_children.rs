@@ -126,6 +126,10 @@ pub struct TelemetryCounts {
     pub foxglove: serde_json::Value,
     /// Telemetry processes that died or failed, by name and how: the flight went on without them.
     pub warnings: Vec<String>,
+    /// What the run gave its telemetry, per topic, where the executive knows it (see
+    /// `RunOutcome::produced`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub produced: BTreeMap<&'static str, u64>,
     /// Samples of the run the bridge neither published nor counted as dropped, per topic: still
     /// queued for it when their publishers left the run (it was that far behind), they never came.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
@@ -135,6 +139,7 @@ pub struct TelemetryCounts {
 impl TelemetryCounts {
     /// Holds the bridge's counts against what the run `produced` per topic.
     pub fn account(&mut self, produced: &[(&'static str, u64)]) {
+        self.produced = produced.iter().copied().collect();
         let count = |what: &str, topic: &str| self.bridge[what][topic].as_u64();
         self.not_forwarded = produced
             .iter()
@@ -292,6 +297,7 @@ impl Telemetry {
             recorder,
             foxglove,
             warnings: warnings.into_inner(),
+            produced: BTreeMap::new(),
             not_forwarded: BTreeMap::new(),
         }
     }
