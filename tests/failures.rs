@@ -238,7 +238,7 @@ fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
     let at_ms = 1000 + u64::from(std::process::id() * 7919 + u32::from(cell) * 104_729) % 1000;
     std::thread::sleep(Duration::from_millis(at_ms));
     let target = bench.pid(who);
-    let (sent, sent_ns) = (Instant::now(), bus::time::now_ns());
+    let (sent, sent_ns) = (Instant::now(), realtime::time::now_ns());
     signal(target, signal_name);
     let cell_name = format!("{signal_name} {who} at {at_ms} ms");
     let detected = if who == "executive" {

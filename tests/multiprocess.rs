@@ -311,7 +311,7 @@ fn the_trace_holds_every_release_every_state_and_the_hops_between_them() {
 #[test]
 fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
     let _machine = exclusive();
-    if !is_root() || bus::rt::online_cpus() < 2 {
+    if !is_root() || realtime::setup::online_cpus() < 2 {
         eprintln!("skipped: needs root (SCHED_FIFO) and two CPUs");
         return;
     }
@@ -326,7 +326,7 @@ fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
     let hog = std::thread::Builder::new()
         .name("hog-test".into())
         .spawn(|| {
-            assert!(bus::rt::pin_to_cpu(1).granted && bus::rt::set_fifo(90).granted, "root may pin and raise itself");
+            assert!(realtime::setup::pin_to_cpu(1).granted() && realtime::setup::set_fifo(90).granted(), "root may pin and raise itself");
             let started = std::time::Instant::now();
             while started.elapsed() < Duration::from_millis(50) {
                 std::hint::spin_loop();

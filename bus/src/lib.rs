@@ -9,25 +9,19 @@
 //! * [`participant`]: joining a run (spec, real-time settings, announcement).
 //! * [`port`]: opening the node and the ports with the project's quality of service, and cleaning
 //!   up after participants that died.
-//! * [`time`]: CLOCK_MONOTONIC stamps and absolute-deadline sleeps, shared by every process.
 //! * [`wait`]: bounded polling for lockstep hand-offs.
-//! * [`diag`]: diagnostic lines written whole, so processes sharing a stderr never interleave.
-//! * [`lifecycle`]: signals, the parent-death signal and the executive watch that end every
-//!   process with its run.
-//! * [`rt`]: real-time set-up (pinning, SCHED_FIFO, mlockall, timer slack, cpu_dma_latency),
-//!   each step reported as granted or refused.
+//! * [`watch`]: a participant started by hand watches the executive's heartbeat and leaves when
+//!   it stops.
 //!
-//! This crate knows iceoryx2 and nothing of control or dynamics.
+//! This crate knows iceoryx2 and nothing of control or dynamics; the operating system's side of a
+//! run (real-time set-up, clocks, signals) is the `realtime` crate's.
 
-pub mod diag;
-pub mod lifecycle;
 pub mod msg;
 pub mod participant;
 pub mod port;
-pub mod rt;
-pub mod time;
 pub mod topic;
 pub mod wait;
+pub mod watch;
 
 pub use port::{Bus, BusError, RunId};
 pub use topic::Topic;

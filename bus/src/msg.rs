@@ -196,12 +196,56 @@ impl JoinMsg {
     pub const FIFO: u32 = 1;
     pub const PINNED: u32 = 2;
     pub const MLOCKED: u32 = 4;
+
+    /// `role`'s announcement from this process, with what its real-time set-up was granted.
+    pub fn new(role: Role, setup: &realtime::setup::RtSetup) -> Self {
+        use realtime::setup::{Grant, Setting};
+        let mut join = Self { role: role as u32, pid: std::process::id(), cpu: -1, ..Self::default() };
+        for g in &setup.grants {
+            match g {
+                Grant::Granted(Setting::Affinity { cpu }) => {
+                    join.granted |= Self::PINNED;
+                    join.cpu = *cpu as i32;
+                }
+                Grant::Granted(Setting::Fifo { priority }) => {
+                    join.granted |= Self::FIFO;
+                    join.priority = i32::from(*priority);
+                }
+                Grant::Granted(Setting::LockMemory { .. }) => join.granted |= Self::MLOCKED,
+                _ => {}
+            }
+        }
+        join
+    }
+
+    /// The CPU it was pinned to, if it was.
+    pub fn pinned_cpu(&self) -> Option<usize> {
+        (self.granted & Self::PINNED != 0).then_some(self.cpu as usize)
+    }
 }
 
 /// Run modes.
 pub mod mode {
     pub const LOCKSTEP: u32 = 1;
     pub const REALTIME: u32 = 2;
+}
+
+/// The airframe's parameters (the paper's Table 1 and the rotor limits), as the plant is built from
+/// them: m, g, d, k_T, k_Q, J (x, y, z), T_m, Ω_min, Ω_max. Each side converts it once, from its
+/// plan and into its plant.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Airframe")]
+pub struct AirframeMsg {
+    pub mass: f64,
+    pub gravity: f64,
+    pub arm_length: f64,
+    pub thrust_coeff: f64,
+    pub drag_coeff: f64,
+    pub inertia: [f64; 3],
+    pub motor_time_constant: f64,
+    pub rotor_speed_min: f64,
+    pub rotor_speed_max: f64,
 }
 
 /// Everything a participant needs to play its part, published once (with history) by the
@@ -217,23 +261,15 @@ pub struct RunSpecMsg {
     pub tick_ns: u64,
     pub ticks: u64,
     pub integration_step_s: f64,
-    /// Airframe: m, g, d, k_T, k_Q, J (x, y, z), T_m, Ω_min, Ω_max.
-    pub mass: f64,
-    pub gravity: f64,
-    pub arm_length: f64,
-    pub thrust_coeff: f64,
-    pub drag_coeff: f64,
-    pub inertia: [f64; 3],
-    pub motor_time_constant: f64,
-    pub rotor_speed_min: f64,
-    pub rotor_speed_max: f64,
+    pub airframe: AirframeMsg,
     /// Where the vehicle starts, hovering at rest (NED).
     pub start_position: [f64; 3],
     pub disturbance_amplitude: f64,
     pub disturbance_seed: u64,
     pub disturbance_hold_ticks: u32,
-    /// Real-time settings for the participants: SCHED_FIFO priority (0: none), CPU (−1: none),
-    /// mlockall (0/1).
+    /// Real-time settings for the participants: SCHED_FIFO priority (0: none), CPU
+    /// ([`RunSpecMsg::NO_CPU`]: none), mlockall (0/1); read as one request,
+    /// [`RunSpecMsg::participant_request`].
     pub participant_priority: i32,
     pub participant_cpu: i32,
     pub lock_memory: u32,
@@ -251,6 +287,25 @@ pub struct RunSpecMsg {
     /// Real time: the plant finishes the sleep to each tick with a spin this long (ns; 0: sleep
     /// only), as the dispatcher does with `realtime.spin_us`.
     pub spin_ns: u64,
+}
+
+impl RunSpecMsg {
+    /// `participant_cpu` when the participants are not pinned.
+    pub const NO_CPU: i32 = -1;
+
+    /// What a participant of a real-time run asks of the kernel (lockstep: nothing).
+    pub fn participant_request(&self) -> realtime::setup::RtRequest {
+        if self.mode != mode::REALTIME {
+            return realtime::setup::RtRequest::default();
+        }
+        realtime::setup::RtRequest {
+            cpu: usize::try_from(self.participant_cpu).ok(),
+            fifo: u8::try_from(self.participant_priority).ok().filter(|&p| p > 0),
+            lock_memory: self.lock_memory != 0,
+            timer_slack_ns: Some(1),
+            cpu_dma_latency: false,
+        }
+    }
 }
 
 /// The reference the position task flew at one of its releases (NED).
@@ -382,7 +437,7 @@ impl RunEventMsg {
         buf[..end].copy_from_slice(&text.as_bytes()[..end]);
         Self {
             seq,
-            published_ns: crate::time::now_ns(),
+            published_ns: realtime::time::now_ns(),
             kind,
             role: role.map_or(0, |r| r as u32),
             text_len: end as u32,

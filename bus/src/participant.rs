@@ -3,11 +3,11 @@
 //! then, once per tick, read the executive's orders and decide whether to stay (a signal, or an
 //! executive silent past the spec's bound, ends its part).
 
-use crate::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
+use crate::msg::{ControlMsg, JoinMsg, Role, RunSpecMsg};
 use crate::port::{Bus, BusError, Pub, RunId, Sub, latest, send};
-use crate::rt;
+use realtime::setup as rt;
 use crate::topic::Topic;
-use crate::lifecycle::ExecutiveWatch;
+use crate::watch::ExecutiveWatch;
 use crate::wait::Backoff;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -57,7 +57,7 @@ impl ParticipantError {
 /// for the run spec; applies the spec's real-time settings (real-time runs only). From here on a
 /// signal ends the participant's wait or loop with [`ParticipantError::Signalled`].
 pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, ParticipantError> {
-    let stop = crate::lifecycle::stop_on_signals().map_err(ParticipantError::Protocol)?;
+    let stop = realtime::signals::stop_on_signals().map_err(ParticipantError::Protocol)?;
     let bus = Bus::new(run, role.name())?;
     let spec_sub = bus.subscriber::<RunSpecMsg>(Topic::RunSpec)?;
     let control = bus.subscriber::<ControlMsg>(Topic::Control)?;
@@ -74,34 +74,9 @@ pub fn join(run: &RunId, role: Role, timeout: Duration) -> Result<Joined, Partic
             return Err(ParticipantError::NoSpec { run: run.to_string(), waited: backoff.waited() });
         }
     };
-    let mut join = JoinMsg { role: role as u32, pid: std::process::id(), cpu: -1, ..Default::default() };
-    let mut grants = Vec::new();
-    if spec.mode == mode::REALTIME {
-        if spec.participant_cpu >= 0 {
-            let g = rt::pin_to_cpu(spec.participant_cpu as usize);
-            if g.granted {
-                join.granted |= JoinMsg::PINNED;
-                join.cpu = spec.participant_cpu;
-            }
-            grants.push(g);
-        }
-        if spec.participant_priority > 0 {
-            let g = rt::set_fifo(spec.participant_priority);
-            if g.granted {
-                join.granted |= JoinMsg::FIFO;
-                join.priority = spec.participant_priority;
-            }
-            grants.push(g);
-        }
-        if spec.lock_memory != 0 {
-            let g = rt::lock_memory(256 * 1024);
-            if g.granted {
-                join.granted |= JoinMsg::MLOCKED;
-            }
-            grants.push(g);
-        }
-        grants.push(rt::set_timer_slack(1));
-    }
+    let setup = rt::apply(&spec.participant_request());
+    let join = JoinMsg::new(role, &setup);
+    let grants = setup.grants;
     Ok(Joined { bus, spec, control, grants, role, announce, join, stop })
 }
 
@@ -124,14 +99,14 @@ impl Joined {
                         _ => Ok(*first),
                     };
                 }
-                watch.get_or_insert_with(|| self.executive_watch()).heard(crate::time::now_ns());
+                watch.get_or_insert_with(|| self.executive_watch()).heard(realtime::time::now_ns());
             }
             if let Some(w) = &watch {
                 self.still_in_run(w)?;
             } else if self.stop.load(Ordering::Relaxed) {
                 return Err(ParticipantError::Signalled);
             }
-            let now = crate::time::now_ns();
+            let now = realtime::time::now_ns();
             if now >= next_announce {
                 send(&self.announce, self.join);
                 next_announce = now + 5_000_000;
@@ -149,7 +124,7 @@ impl Joined {
         if self.stop.load(Ordering::Relaxed) {
             return Err(ParticipantError::Signalled);
         }
-        if watch.silent(crate::time::now_ns()) {
+        if watch.silent(realtime::time::now_ns()) {
             return Err(ParticipantError::quiet(watch));
         }
         Ok(())
@@ -169,7 +144,7 @@ impl Joined {
             }
         }
         if heard {
-            watch.heard(crate::time::now_ns());
+            watch.heard(realtime::time::now_ns());
         }
         self.still_in_run(watch)?;
         Ok(order)
@@ -188,8 +163,8 @@ impl Joined {
     pub fn refusals(&self) -> Vec<String> {
         self.grants
             .iter()
-            .filter(|g| !g.granted)
-            .map(|g| format!("{} {} refused: {}", g.setting, g.requested, g.detail))
+            .filter(|g| !g.granted())
+            .map(|g| format!("{} {} refused: {}", g.setting().name(), g.setting().requested(), g.reason()))
             .collect()
     }
 }
@@ -201,11 +176,11 @@ pub fn exit(role: Role, result: Result<(), ParticipantError>) -> ! {
     match result {
         Ok(()) => std::process::exit(0),
         Err(ParticipantError::Signalled) => {
-            crate::diag!("{name}: stopped by a signal, leaving the run");
+            realtime::diag!("{name}: stopped by a signal, leaving the run");
             std::process::exit(130)
         }
         Err(e) => {
-            crate::diag!("{name}: error: {e}");
+            realtime::diag!("{name}: error: {e}");
             std::process::exit(1)
         }
     }

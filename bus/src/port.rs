@@ -31,7 +31,7 @@ impl RunId {
 
     /// A fresh name for this process: `run-<pid>-<nanoseconds>`.
     pub fn unique() -> Self {
-        Self(format!("run-{}-{}", std::process::id(), crate::time::now_ns() % 1_000_000_000))
+        Self(format!("run-{}-{}", std::process::id(), realtime::time::now_ns() % 1_000_000_000))
     }
 
     pub fn as_str(&self) -> &str {

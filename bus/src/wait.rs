@@ -3,7 +3,7 @@
 //! would starve a two-core machine when several runs share it; sleeping alone would cost a
 //! wake-up (tens of microseconds on this VM) per hand-off.
 
-use crate::time::now_ns;
+use realtime::time::now_ns;
 use std::time::Duration;
 
 /// Escalating back-off with a deadline.

@@ -3,9 +3,9 @@
 //! gives any periodic thread; the executive's release latency is judged against it.
 
 use crate::plan::Plan;
-use crate::run::realtime_setup;
+use crate::run::dispatcher_request;
 use crate::scheduling::timing::{Distribution, LatencyHistogram};
-use bus::time::{now_ns, wait_until_ns};
+use realtime::time::{now_ns, wait_until_ns};
 use serde::Serialize;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -28,9 +28,9 @@ pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
     std::thread::Builder::new()
         .name("baseline".into())
         .spawn(move || {
-            let (grants, _dma) = realtime_setup(&plan);
-            let cpu = grants.iter().find(|g| g.setting == "affinity" && g.granted).map(|_| plan.config.realtime.cpu as usize);
-            let (policy, priority) = bus::rt::current_policy();
+            let rt = realtime::setup::apply(&dispatcher_request(&plan));
+            let cpu = rt.pinned_cpu();
+            let (policy, priority) = realtime::setup::current_policy();
             let period = u64::from(plan.config.schedule.attitude_period_us) * 1000;
             let spin = u64::from(plan.config.realtime.spin_us) * 1000;
             let mut histogram = LatencyHistogram::default();

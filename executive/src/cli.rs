@@ -345,7 +345,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
         });
     let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some() };
     if !args.json {
-        bus::diag!(
+        realtime::diag!(
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
             args.mode.name(),
             plan.duration_s(),
@@ -354,7 +354,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
         );
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));
-    bus::diag!("executive: {}", readiness.one_line());
+    realtime::diag!("executive: {}", readiness.one_line());
     let mut outcome = crate::run::run(&plan, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
     let mut report = RunReport::new(&plan, &outcome);
     report.readiness = Some(readiness);
@@ -374,7 +374,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
         let timeline = dir.join("trace.json");
         let kept = crate::run::timeline::write_trace_json(&timeline, &plan, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
         if kept.releases_not_kept > 0 {
-            bus::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
+            realtime::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
         }
         if !args.json {
             println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt, jitter.svg and trace.json to {}", dir.display());
@@ -386,7 +386,7 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
 fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     let config = load_config(args.config.as_deref())?;
     let started = std::time::Instant::now();
-    let report = reproduce(&config, args.out.as_deref(), |step| bus::diag!("reproduce: {step} ...")).map_err(|e| match e {
+    let report = reproduce(&config, args.out.as_deref(), |step| realtime::diag!("reproduce: {step} ...")).map_err(|e| match e {
         ReproduceError::Config(c) => CliError::Input(c.to_string()),
         other => CliError::Failed(other.to_string()),
     })?;
@@ -395,9 +395,9 @@ fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     } else {
         print!("{}", tables(&report));
     }
-    bus::diag!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len() + 4 * report.readings.len(), started.elapsed().as_secs_f64());
+    realtime::diag!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len() + 4 * report.readings.len(), started.elapsed().as_secs_f64());
     if let Some(dir) = &args.out {
-        bus::diag!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
+        realtime::diag!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
     }
     Ok(0)
 }
@@ -418,7 +418,7 @@ fn run_replay(args: ReplayArgs) -> Result<i32, CliError> {
         ReplayError::Input { .. } => CliError::Input(e.to_string()),
         ReplayError::Io { .. } => CliError::Failed(e.to_string()),
     })?;
-    bus::diag!("plant-replay: wrote {rows} states to {}", args.out.display());
+    realtime::diag!("plant-replay: wrote {rows} states to {}", args.out.display());
     Ok(0)
 }
 
@@ -455,7 +455,7 @@ fn run_compare(args: CompareArgs) -> Result<i32, CliError> {
         print!("{}", compare::table(&c));
     }
     if let Some(path) = plot {
-        bus::diag!("compare: wrote {}", path.display());
+        realtime::diag!("compare: wrote {}", path.display());
     }
     Ok(0)
 }
@@ -474,7 +474,7 @@ fn run_doctor(args: DoctorArgs) -> Result<i32, CliError> {
     let plan = Plan::new(load_config(args.config.as_deref())?).map_err(|e| CliError::Input(e.to_string()))?;
     let dead = bus::Bus::dead_nodes(args.clean);
     if args.clean && !dead.is_empty() {
-        bus::diag!("doctor: removed what {} dead node(s) left: {}", dead.len(), dead.join(", "));
+        realtime::diag!("doctor: removed what {} dead node(s) left: {}", dead.len(), dead.join(", "));
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), if args.clean { &[] } else { &dead });
     if args.json {

@@ -13,7 +13,7 @@ fn main() {
     match executive::cli::run(cli) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
-            bus::diag!("executive: error: {e}");
+            realtime::diag!("executive: error: {e}");
             std::process::exit(e.exit_code());
         }
     }

@@ -63,10 +63,10 @@ fn main() -> Result<(), String> {
         Role::Pub { key, seconds, zenoh } => {
             let session = zenoh::open(zenoh.config(zconf::Side::Bridge)?).wait().map_err(|e| e.to_string())?;
             let publisher = session.declare_publisher(key).congestion_control(zenoh::qos::CongestionControl::Block).express(true).wait().map_err(|e| e.to_string())?;
-            let start = bus::time::now_ns() + 100_000_000;
+            let start = realtime::time::now_ns() + 100_000_000;
             let n = (seconds * 1000.0) as u64;
             for seq in 0..n {
-                bus::time::sleep_until_ns(start + seq * 1_000_000);
+                realtime::time::sleep_until_ns(start + seq * 1_000_000);
                 let mut payload = system_ns().to_le_bytes().to_vec();
                 payload.extend(seq.to_le_bytes());
                 publisher.put(payload).wait().map_err(|e| e.to_string())?;

@@ -34,7 +34,7 @@ pub struct SystemClock {
 impl SystemClock {
     /// Measures the offset on this machine now.
     pub fn measure() -> Self {
-        Self { offset_ns: bus::time::system_minus_monotonic_ns() }
+        Self { offset_ns: realtime::time::system_minus_monotonic_ns() }
     }
 
     /// The system time of a CLOCK_MONOTONIC instant.

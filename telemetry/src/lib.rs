@@ -21,7 +21,7 @@ pub mod vehicles;
 pub mod wire;
 pub mod zconf;
 
-pub use bus::lifecycle::stop_on_signals;
+pub use realtime::signals::stop_on_signals;
 
 /// Prints a tool's closing line (its JSON report) on stdout. A reader that went away (the
 /// executive that started the tool died) is no error: the work is done, the line has nowhere to go.

@@ -122,7 +122,7 @@ impl Vehicles {
 
 /// `--silence SECONDS`, checked: a positive number of seconds.
 pub fn silence_bound(seconds: f64) -> Result<Duration, String> {
-    match bus::time::checked_seconds("--silence", seconds)? {
+    match realtime::time::checked_seconds("--silence", seconds)? {
         d if d.is_zero() => Err("--silence must be positive (got 0)".into()),
         d => Ok(d),
     }

@@ -18,7 +18,7 @@ use super::stop::{LostReason, Stop};
 use crate::scheduling::dispatch::Clock;
 use bus::msg::{ControlMsg, DisturbanceMsg, Role};
 use bus::port::{Pub, Sub, send};
-use bus::time::{now_ns, sleep_until_ns, wait_until_ns};
+use realtime::time::{now_ns, sleep_until_ns, wait_until_ns};
 use bus::wait::Backoff;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::ipc;

@@ -6,7 +6,7 @@
 //! and outputs; process faults signal a process of the run (one `kill(2)` at the fault's first and
 //! last frame, the only system calls this adds to the cycle, and only in runs that ask for it).
 
-use bus::lifecycle::signal;
+use realtime::signals::signal;
 use std::fmt;
 use std::str::FromStr;
 

@@ -30,8 +30,8 @@ use crate::sinks::{FlightMetrics, Trace, TrajectoryDigest};
 use crate::scheduling::timing::TimingStats;
 use bus::msg::{ControlMsg, JoinMsg, Role, RunEventMsg, RunSpecMsg, event, mode};
 use bus::port::send;
-use bus::rt::{self, Grant};
-use bus::time::now_ns;
+use realtime::setup::{self, Grant};
+use realtime::time::now_ns;
 use bus::wait::Backoff;
 use bus::{Bus, RunId, TELEMETRY_ROLE, Topic};
 use clocks::{LockstepClock, RealtimeClock, SensorClock};
@@ -209,15 +209,17 @@ fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
         tick_ns: u64::from(plan.config.schedule.attitude_period_us) * 1000,
         ticks: plan.scenario.ticks,
         integration_step_s: plan.integration_step_s,
-        mass: a.mass,
-        gravity: a.gravity,
-        arm_length: a.arm_length,
-        thrust_coeff: a.thrust_coeff,
-        drag_coeff: a.drag_coeff,
-        inertia: a.inertia.into(),
-        motor_time_constant: a.motor_time_constant,
-        rotor_speed_min: a.rotor_speed_min,
-        rotor_speed_max: a.rotor_speed_max,
+        airframe: bus::msg::AirframeMsg {
+            mass: a.mass,
+            gravity: a.gravity,
+            arm_length: a.arm_length,
+            thrust_coeff: a.thrust_coeff,
+            drag_coeff: a.drag_coeff,
+            inertia: a.inertia.into(),
+            motor_time_constant: a.motor_time_constant,
+            rotor_speed_min: a.rotor_speed_min,
+            rotor_speed_max: a.rotor_speed_max,
+        },
         start_position: plan.scenario.start.into(),
         disturbance_amplitude: plan.disturbance.amplitude,
         disturbance_seed: plan.disturbance.seed,
@@ -278,34 +280,23 @@ fn await_participants(
     }
 }
 
-/// Applies the dispatcher thread's real-time settings to the calling thread; returns the grants
-/// and the cpu_dma_latency file to hold open.
-pub fn realtime_setup(plan: &Plan) -> (Vec<Grant>, Option<std::fs::File>) {
+/// What the dispatcher thread (and `executive baseline`, which stands in for it) asks of the
+/// kernel.
+pub fn dispatcher_request(plan: &Plan) -> setup::RtRequest {
     let r = &plan.config.realtime;
-    let mut grants = Vec::new();
-    if r.cpu >= 0 {
-        grants.push(rt::pin_to_cpu(r.cpu as usize));
+    setup::RtRequest {
+        cpu: usize::try_from(r.cpu).ok(),
+        fifo: u8::try_from(r.priority).ok().filter(|&p| p > 0),
+        lock_memory: r.lock_memory,
+        timer_slack_ns: Some(1),
+        cpu_dma_latency: r.cpu_dma_latency,
     }
-    if r.lock_memory {
-        grants.push(rt::lock_memory(512 * 1024));
-    }
-    grants.push(rt::set_timer_slack(1));
-    let mut dma = None;
-    if r.cpu_dma_latency {
-        let (g, f) = rt::cpu_dma_latency(0);
-        grants.push(g);
-        dma = f;
-    }
-    if r.priority > 0 {
-        grants.push(rt::set_fifo(r.priority));
-    }
-    (grants, dma)
 }
 
 /// The first CPU of the machine that is not `cpu`: where threads that read `/proc` (the
 /// supervisor, the cause sampler) keep off the dispatcher's.
 fn cpu_other_than(cpu: usize) -> Option<usize> {
-    (0..bus::rt::online_cpus()).find(|&c| c != cpu)
+    (0..realtime::setup::online_cpus()).find(|&c| c != cpu)
 }
 
 fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fault_list: Vec<faults::Fault>, bridge_pid: u32, timeline: bool) -> Result<DispatchOutcome, String> {
@@ -346,16 +337,15 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         event(event::JOINED, role, &format!("{} joined: pid {}", role.map_or("?", Role::name), j.pid));
     }
     // The offset to system time, for tools that line this run up with other machines' data.
-    let system_minus_monotonic_ns = bus::time::system_minus_monotonic_ns();
+    let system_minus_monotonic_ns = realtime::time::system_minus_monotonic_ns();
     event(event::STARTED, None, &format!("{} run `{run}` of {} s started; system time - CLOCK_MONOTONIC = {system_minus_monotonic_ns} ns", mode.name(), plan.duration_s()));
     // The first notify connects the notifier to the generator's listener (which allocates):
     // do it now, outside the cycle.
     let _ = wake.notify();
 
-    let (grants, _dma) = if mode == Mode::Realtime { realtime_setup(&plan) } else { (Vec::new(), None) };
-    let cpu = grants.iter().find(|g| g.setting == "affinity" && g.granted).map(|_| plan.config.realtime.cpu as usize);
-    let mlocked = grants.iter().any(|g| g.setting == "mlockall" && g.granted);
-    let policy = rt::current_policy();
+    let rt = if mode == Mode::Realtime { setup::apply(&dispatcher_request(&plan)) } else { setup::RtSetup::default() };
+    let (cpu, mlocked) = (rt.pinned_cpu(), rt.memory_locked());
+    let policy = setup::current_policy();
 
     let ticks = plan.scenario.ticks;
     let sinks: Sinks = (TrajectoryDigest::default(), (FlightMetrics::new(&plan), Trace::for_plan(&plan)));
@@ -422,7 +412,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
             let stop_sampling = Arc::new(AtomicBool::new(false));
             let sampling = cpu.filter(|_| r.cause_sampler).and_then(|cpu| {
                 let stop = stop_sampling.clone();
-                let mut watched = vec![sampler::Watched { name: "dispatcher", pid: std::process::id(), tid: bus::rt::thread_id() }];
+                let mut watched = vec![sampler::Watched { name: "dispatcher", pid: std::process::id(), tid: realtime::setup::thread_id() }];
                 // The plant steps on its main thread; its state releases each frame.
                 watched.extend((plant_pid != 0).then_some(sampler::Watched { name: "plant", pid: plant_pid, tid: plant_pid }));
                 // SCHED_OTHER (it would inherit the dispatcher's FIFO), and never on the
@@ -432,9 +422,9 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
                 std::thread::Builder::new()
                     .name("sampler".into())
                     .spawn(move || {
-                        let _ = bus::rt::set_normal();
+                        let _ = realtime::setup::set_normal();
                         if let Some(c) = elsewhere {
-                            let _ = bus::rt::pin_to_cpu(c);
+                            let _ = realtime::setup::pin_to_cpu(c);
                         }
                         sampler::sample(watched, stop)
                     })
@@ -513,7 +503,7 @@ fn dispatcher_main(plan: Plan, run: RunId, mode: Mode, flags: Arc<RunFlags>, fau
         summary,
         stop,
         joined,
-        grants,
+        grants: rt.grants,
         policy,
         cpu,
         mlocked,
@@ -586,7 +576,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
     if let Some((role, pid)) = Bus::live_nodes_of_run(&run).into_iter().find(|(role, _)| !may_wait(role)) {
         return Err(RunError(format!("run `{run}` still has a live `{role}` node (pid {pid}): choose another --run name, or stop it")));
     }
-    let flags = RunFlags::new(bus::lifecycle::stop_on_signals().map_err(RunError)?);
+    let flags = RunFlags::new(realtime::signals::stop_on_signals().map_err(RunError)?);
     let join_timeout = Duration::from_millis(u64::from(plan.config.lockstep.join_timeout_ms));
     let telemetry = match &opts.telemetry {
         Some(t) => {
@@ -611,7 +601,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
                 // Off the dispatcher's CPU: its /proc and iceoryx2 reads run in the kernel,
                 // where the dispatcher waits for them (the cause sampler named it).
                 if let Some(c) = away_from_dispatcher {
-                    let _ = bus::rt::pin_to_cpu(c);
+                    let _ = realtime::setup::pin_to_cpu(c);
                 }
                 participants::supervise(run, children, flags)
             })
@@ -632,7 +622,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunOutcome, RunError> {
         std::thread::sleep(Duration::from_millis(50));
         if opts.progress && std::time::Instant::now() >= next_report {
             let frame = flags.frame.load(std::sync::atomic::Ordering::Relaxed);
-            bus::diag!("executive: {:.1} of {:.1} s flown", frame as f64 * tick_s, ticks as f64 * tick_s);
+            realtime::diag!("executive: {:.1} of {:.1} s flown", frame as f64 * tick_s, ticks as f64 * tick_s);
             next_report += Duration::from_secs(5);
         }
     }

@@ -13,7 +13,7 @@ use super::flags::RunFlags;
 use super::stop::LostReason;
 use bus::msg::{ControlMsg, HEARTBEAT_PERIOD_MS, Role};
 use bus::port::send;
-use bus::time::now_ns;
+use realtime::time::now_ns;
 use bus::{Bus, RunId, Topic};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
@@ -76,7 +76,7 @@ pub fn spawn(run: &RunId, dir: &Path, join_timeout: Duration) -> Result<Vec<Chil
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             .process_group(0);
-        bus::lifecycle::die_with_parent(&mut command);
+        realtime::signals::die_with_parent(&mut command);
         let child = command
             .spawn()
             .map_err(|e| format!("cannot start {}: {e}", path.display()));
@@ -104,7 +104,7 @@ fn kill_all(children: &mut [ChildParticipant]) {
 pub fn supervise(run: RunId, mut children: Vec<ChildParticipant>, flags: Arc<RunFlags>) -> (Vec<ChildParticipant>, Losses) {
     let mut losses = Losses::default();
     let bus = Bus::new(&run, "supervisor").ok();
-    // The heartbeat participants watch (bus::lifecycle::ExecutiveWatch): from this thread, not
+    // The heartbeat participants watch (bus::watch::ExecutiveWatch): from this thread, not
     // the dispatcher, so it says "the executive process lives", and it costs the cycle nothing.
     let heartbeat = bus.as_ref().and_then(|b| b.publisher::<ControlMsg>(Topic::Control).ok());
     let beat_every = HEARTBEAT_PERIOD_MS / 5;
@@ -161,7 +161,7 @@ pub fn stop(children: &mut [ChildParticipant], grace: Duration, lost: &[Role]) {
         std::thread::sleep(Duration::from_millis(5));
     }
     for c in children.iter_mut().filter(|c| c.status.is_none()) {
-        bus::lifecycle::signal(c.child.id(), libc::SIGTERM);
+        realtime::signals::signal(c.child.id(), libc::SIGTERM);
     }
     let deadline = now_ns() + 1_000_000_000;
     while !reap(children) && now_ns() < deadline {

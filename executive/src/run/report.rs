@@ -261,7 +261,7 @@ impl RunReport {
             },
         });
         let t = &d.timing.tasks;
-        let (kernel, preempt_rt) = bus::rt::kernel();
+        let (kernel, preempt_rt) = realtime::setup::kernel();
         let mut processes = vec![ProcessFacts {
             process: "executive",
             pid: std::process::id(),
@@ -274,7 +274,7 @@ impl RunReport {
         let settings = d
             .grants
             .iter()
-            .map(|g| Setting { process: "executive", setting: g.setting, requested: g.requested.clone(), granted: g.granted, detail: g.detail.clone() })
+            .map(|g| Setting { process: "executive", setting: g.setting().name(), requested: g.setting().requested(), granted: g.granted(), detail: g.reason().to_owned() })
             .collect();
         let wall_s = d.wall_ns as f64 * 1e-9;
         Self {
@@ -309,7 +309,7 @@ impl RunReport {
                 sensor_misses: d.sensor.map(|s| s.missed),
                 lockstep_wait_ms: d.lockstep_waits.map(|(p, w)| LockstepWaits { plant: p as f64 * 1e-6, disturbance: w as f64 * 1e-6 }),
             },
-            system: System { kernel, preempt_rt, cpus: bus::rt::available_cpus(), processes, settings },
+            system: System { kernel, preempt_rt, cpus: realtime::setup::available_cpus(), processes, settings },
             wall_s,
             speed_x_realtime: if wall_s > 0.0 { flown_s / wall_s } else { 0.0 },
             epoch_monotonic_ns: d.epoch_ns,

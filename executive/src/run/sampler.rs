@@ -12,7 +12,7 @@
 //! thread caused. Nothing of this runs in the cycle; [`super::causes`] reads the samples
 //! after the run.
 
-use bus::time::now_ns;
+use realtime::time::now_ns;
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

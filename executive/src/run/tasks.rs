@@ -24,7 +24,7 @@ use crate::scheduling::schedule::TaskId;
 use crate::scheduling::timing::LatencyHistogram;
 use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, ReferenceMsg, RotorCommandMsg};
 use bus::port::{Pub, Sub, latest, send};
-use bus::time::now_ns;
+use realtime::time::now_ns;
 use controllers::{AttitudeSetpoint, PositionOutput};
 use nalgebra::{Quaternion, UnitQuaternion};
 use plant::{PlantState, Vec3, Vec4};
@@ -460,7 +460,7 @@ impl<S: FlightSink> ExecutiveTasks<S> {
     fn lose_disturbance(&mut self, cycle: u64, how: LostReason) {
         self.stats.disturbance_lost = Some((cycle, how));
         self.failsafe.raise(Cause::DisturbanceLost, cycle);
-        bus::lifecycle::signal(self.watch.disturbance_pid, libc::SIGKILL);
+        realtime::signals::signal(self.watch.disturbance_pid, libc::SIGKILL);
         self.faults.forget_disturbance();
     }
 }

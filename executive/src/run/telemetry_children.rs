@@ -162,7 +162,7 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
     }
     let mut command = Command::new(&path);
     command.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit()).process_group(0);
-    bus::lifecycle::die_with_parent(&mut command);
+    realtime::signals::die_with_parent(&mut command);
     let mut child = command
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
@@ -261,8 +261,8 @@ impl Telemetry {
                     }
                     Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
                     Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                        bus::diag!("executive: warning: `{}` did not end within {timeout:?}; stopping it", r.name);
-                        bus::lifecycle::signal(r.child.id(), libc::SIGINT);
+                        realtime::diag!("executive: warning: `{}` did not end within {timeout:?}; stopping it", r.name);
+                        realtime::signals::signal(r.child.id(), libc::SIGINT);
                         std::thread::sleep(Duration::from_millis(500));
                         let _ = r.child.kill();
                         break;
@@ -281,7 +281,7 @@ impl Telemetry {
         let mut bridge_child = self.bridge;
         if matches!(bridge_child.child.try_wait(), Ok(Some(status)) if !status.success()) {
             for r in self.recorder.iter().chain(&self.foxglove) {
-                bus::lifecycle::signal(r.child.id(), libc::SIGINT);
+                realtime::signals::signal(r.child.id(), libc::SIGINT);
             }
         }
         let recorder = self.recorder.map(collect).unwrap_or(serde_json::Value::Null);

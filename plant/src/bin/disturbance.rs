@@ -11,7 +11,7 @@
 use bus::msg::{ControlMsg, DisturbanceMsg, Role, mode};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, send};
-use bus::time::{now_ns, sleep_until_ns};
+use realtime::time::{now_ns, sleep_until_ns};
 use bus::{RunId, Topic};
 use clap::Parser;
 use iceoryx2::port::listener::Listener;
@@ -90,10 +90,10 @@ fn realtime(joined: &Joined, generator: &mut Generator, first: ControlMsg) -> Re
 
 fn run(args: &Args) -> Result<(), ParticipantError> {
     let run = RunId::new(&args.run)?;
-    let wait = bus::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
+    let wait = realtime::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
     let joined = join(&run, Role::Disturbance, wait)?;
     for warning in joined.refusals() {
-        bus::diag!("disturbance: warning: {warning}");
+        realtime::diag!("disturbance: warning: {warning}");
     }
     let spec = joined.spec;
     let mut generator = Generator {

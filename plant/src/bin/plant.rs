@@ -22,7 +22,7 @@
 use bus::msg::{ControlMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, Role, RotorCommandMsg, RunSpecMsg, mode};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, Sub, latest, send};
-use bus::time::{now_ns, sleep_until_ns, wait_until_ns};
+use realtime::time::{now_ns, sleep_until_ns, wait_until_ns};
 use bus::wait::Backoff;
 use bus::{RunId, Topic};
 use clap::Parser;
@@ -72,16 +72,17 @@ impl HeldDisturbance {
 }
 
 fn airframe(spec: &RunSpecMsg) -> Airframe {
+    let a = &spec.airframe;
     Airframe {
-        mass: spec.mass,
-        gravity: spec.gravity,
-        arm_length: spec.arm_length,
-        thrust_coeff: spec.thrust_coeff,
-        drag_coeff: spec.drag_coeff,
-        inertia: Vec3::from(spec.inertia),
-        motor_time_constant: spec.motor_time_constant,
-        rotor_speed_min: spec.rotor_speed_min,
-        rotor_speed_max: spec.rotor_speed_max,
+        mass: a.mass,
+        gravity: a.gravity,
+        arm_length: a.arm_length,
+        thrust_coeff: a.thrust_coeff,
+        drag_coeff: a.drag_coeff,
+        inertia: Vec3::from(a.inertia),
+        motor_time_constant: a.motor_time_constant,
+        rotor_speed_min: a.rotor_speed_min,
+        rotor_speed_max: a.rotor_speed_max,
     }
 }
 
@@ -158,7 +159,7 @@ enum Order {
 /// where no command was sent, and where a disturbance is drawn (the generator counts ticks), so
 /// a tick for a cycle already stepped to is ignored. Command n − 1 is always sent before
 /// `Tick(n)`, so either order finds it queued.
-fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::lifecycle::ExecutiveWatch, published: Option<u64>, mut pending: Option<ControlMsg>) -> Result<Order, ParticipantError> {
+fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::watch::ExecutiveWatch, published: Option<u64>, mut pending: Option<ControlMsg>) -> Result<Order, ParticipantError> {
     let next = published.map_or(0, |c| c + 1);
     let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
     loop {
@@ -285,10 +286,10 @@ fn realtime(joined: &Joined, ports: &Ports, quad: &mut Quadrotor, first: Control
 
 fn run(args: &Args) -> Result<(), ParticipantError> {
     let run = RunId::new(&args.run)?;
-    let wait = bus::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
+    let wait = realtime::time::checked_seconds("--wait", args.wait).map_err(ParticipantError::Protocol)?;
     let joined = join(&run, Role::Plant, wait)?;
     for warning in joined.refusals() {
-        bus::diag!("plant: warning: {warning}");
+        realtime::diag!("plant: warning: {warning}");
     }
     let spec = joined.spec;
     let airframe = airframe(&spec);

@@ -21,13 +21,13 @@
 //! closes its session it flushes (see [`flush`]): a TCP connection closed with a backlog still
 //! queued may be reset, and the backlog, the `stopped` event last of all, with it.
 
-use bus::lifecycle::ExecutiveWatch;
+use bus::watch::ExecutiveWatch;
 use bus::msg::{
     AttitudeSetpointMsg, ControlMsg, DisturbanceMsg, EVENT_TEXT, PlantStateMsg, ReferenceMsg, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
     TimingSummaryMsg, event,
 };
 use bus::port::Sub;
-use bus::time::now_ns;
+use realtime::time::now_ns;
 use bus::{Bus, RunId, Topic};
 use clap::Parser;
 use std::sync::atomic::Ordering;
@@ -156,11 +156,11 @@ impl Link {
         if self.up && !up {
             self.lost += 1;
             self.lost_at_s.push(at);
-            bus::diag!("bridge: warning: lost the Zenoh router {at:.3} s in; counting what is not delivered until it is back");
+            realtime::diag!("bridge: warning: lost the Zenoh router {at:.3} s in; counting what is not delivered until it is back");
         } else if !self.up && up && self.lost > 0 {
             self.reconnected += 1;
             self.reconnected_at_s.push(at);
-            bus::diag!("bridge: reconnected to the Zenoh router {at:.3} s in ({} samples not delivered meanwhile)", self.undelivered);
+            realtime::diag!("bridge: reconnected to the Zenoh router {at:.3} s in ({} samples not delivered meanwhile)", self.undelivered);
         }
         self.up = up;
     }
@@ -388,7 +388,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     }
     // Sleeps end on time to the microsecond, not the 50 µs of a normal thread's timer slack: the
     // bridge wakes for each state just after it is due.
-    let _ = bus::rt::set_timer_slack(1_000);
+    let _ = realtime::setup::set_timer_slack(1_000);
     telemetry::print_line("bridge: ready");
     let mut buf = vec![0u8; EVENT_TEXT + 1024];
     // Watched from the first word heard: a bridge may be started before its run.
@@ -413,12 +413,12 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
             let text = format!(r#"{{"executive_lost":"no heartbeat for {} ms: the executive died or is frozen"}}"#, args.executive_silence_ms);
             let event = RunEventMsg::new(seq, event::STOPPED, None, &text);
             bridge.put(events, encode::run_event(&mut buf, bridge.clock, &event), seq, event.published_ns);
-            bus::diag!("bridge: warning: the executive of run `{run}` went silent; ending its telemetry");
+            realtime::diag!("bridge: warning: the executive of run `{run}` went silent; ending its telemetry");
             executive_lost = true;
             break;
         }
         if moved == 0 {
-            bus::time::sleep_until_ns(bridge.cadence.wake_at(now_ns()));
+            realtime::time::sleep_until_ns(bridge.cadence.wake_at(now_ns()));
         }
     }
     let mut published = serde_json::Map::new();
@@ -433,7 +433,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     }
     let flushed = flush(&session, bridge.link.as_ref(), &args.scope.selector("bridge/flush"), FLUSH_TIMEOUT);
     if flushed.done == Some(false) {
-        bus::diag!("bridge: warning: what was put last did not reach a router (none connected, or none answered within {FLUSH_TIMEOUT:?}): the last samples may be lost");
+        realtime::diag!("bridge: warning: what was put last did not reach a router (none connected, or none answered within {FLUSH_TIMEOUT:?}): the last samples may be lost");
     }
     let report = serde_json::json!({
         "published_total": total(&published),
@@ -457,7 +457,7 @@ fn main() {
     match run(&args) {
         Ok(report) => telemetry::print_line(&report.to_string()),
         Err(e) => {
-            bus::diag!("bridge: error: {e}");
+            realtime::diag!("bridge: error: {e}");
             std::process::exit(1);
         }
     }

@@ -41,13 +41,13 @@ fn run(args: &Args) -> Result<(), String> {
     let mut vehicles = Vehicles::new(vehicles::silence_bound(args.silence)?);
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     let stop = telemetry::stop_on_signals()?;
-    bus::diag!("echo: listening on {selector}");
+    realtime::diag!("echo: listening on {selector}");
     let mut seen = 0;
     let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
     let written = |r: std::io::Result<()>| r.map_err(|e| format!("cannot write to stdout: {e}"));
     while !stop.load(Ordering::Relaxed) {
         for gone in vehicles.fell_silent(Instant::now()) {
-            bus::diag!("echo: warning: {gone} fell silent: nothing for {:?} and no `stopped` event", vehicles.silence());
+            realtime::diag!("echo: warning: {gone} fell silent: nothing for {:?} and no `stopped` event", vehicles.silence());
         }
         let sample = match subscriber.try_recv() {
             Ok(Some(s)) => s,
@@ -65,7 +65,7 @@ fn run(args: &Args) -> Result<(), String> {
                 if k.topic == "events" && encode::is_stop_event(&payload) {
                     vehicles.stopped(k.namespace, Instant::now());
                 } else if vehicles.heard(k.namespace, Instant::now()) {
-                    bus::diag!("echo: {} is heard again", k.namespace);
+                    realtime::diag!("echo: {} is heard again", k.namespace);
                 }
                 let topic = if args.scope.is_fleet() { format!("{}/{}", k.namespace, k.topic) } else { k.topic.to_owned() };
                 match encode::describe(&k.ros_type, &payload) {
@@ -88,7 +88,7 @@ fn run(args: &Args) -> Result<(), String> {
 
 fn main() {
     if let Err(e) = run(&Args::parse()) {
-        bus::diag!("echo: error: {e}");
+        realtime::diag!("echo: error: {e}");
         std::process::exit(1);
     }
 }

@@ -46,7 +46,7 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
-    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    let limit = args.duration.map(|d| realtime::time::checked_seconds("--duration", d)).transpose()?;
     let mut vehicle = Vehicles::new(vehicles::silence_bound(args.silence)?);
     if args.scope.is_fleet() {
         return Err("--namespace '*': the Foxglove view shows one vehicle; give its namespace (record takes every vehicle)".into());
@@ -66,12 +66,12 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
     let (session, subscriber) = args.zenoh.subscribe(&args.scope.selector("**"))?;
     let mut forwarded = [0u64; schema::TOPICS.len()];
     let server_port = server.port();
-    bus::diag!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
+    realtime::diag!("foxglove: open ws://{}:{server_port} in Foxglove (Open connection, Foxglove WebSocket)", args.host);
     telemetry::print_line("foxglove: ready");
     let mut stop_at = limit.and_then(|d| Instant::now().checked_add(d));
     while !stop.load(Ordering::Relaxed) && stop_at.is_none_or(|t| Instant::now() < t) {
         if args.exit_after_run && stop_at.is_none() && !vehicle.fell_silent(Instant::now()).is_empty() {
-            bus::diag!("foxglove: warning: the run fell silent: nothing for {:?} and no `stopped` event; ending", vehicle.silence());
+            realtime::diag!("foxglove: warning: the run fell silent: nothing for {:?} and no `stopped` event; ending", vehicle.silence());
             break;
         }
         let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(50)) else { continue };
@@ -106,7 +106,7 @@ fn main() {
     match run(&Args::parse()) {
         Ok(report) => telemetry::print_line(&report.to_string()),
         Err(e) => {
-            bus::diag!("foxglove: error: {e}");
+            realtime::diag!("foxglove: error: {e}");
             std::process::exit(1);
         }
     }

@@ -37,7 +37,7 @@ struct Args {
 }
 
 fn run(args: &Args) -> Result<serde_json::Value, String> {
-    let limit = args.duration.map(|d| bus::time::checked_seconds("--duration", d)).transpose()?;
+    let limit = args.duration.map(|d| realtime::time::checked_seconds("--duration", d)).transpose()?;
     let silence = vehicles::silence_bound(args.silence)?;
     let stop = telemetry::stop_on_signals()?;
     let file = std::fs::File::create(&args.out).map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
@@ -73,7 +73,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
             break;
         }
         for gone in vehicles.fell_silent(Instant::now()) {
-            bus::diag!("record: warning: {gone} fell silent: nothing for {:?} and no `stopped` event; counted as gone", vehicles.silence());
+            realtime::diag!("record: warning: {gone} fell silent: nothing for {:?} and no `stopped` event; counted as gone", vehicles.silence());
         }
         if stop_at.is_none() && vehicles.all_ended() {
             // Give the samples still in flight a moment to arrive.
@@ -96,7 +96,7 @@ fn run(args: &Args) -> Result<serde_json::Value, String> {
         if topic == "events" && encode::is_stop_event(&payload) {
             vehicles.stopped(key.namespace, Instant::now());
         } else if vehicles.heard(key.namespace, Instant::now()) {
-            bus::diag!("record: {} is heard again", key.namespace);
+            realtime::diag!("record: {} is heard again", key.namespace);
         }
     }
     mcap.finish().map_err(|e| e.to_string())?;
@@ -121,7 +121,7 @@ fn main() {
     match run(&Args::parse()) {
         Ok(report) => telemetry::print_line(&report.to_string()),
         Err(e) => {
-            bus::diag!("record: error: {e}");
+            realtime::diag!("record: error: {e}");
             std::process::exit(1);
         }
     }

@@ -145,7 +145,7 @@ fn run(args: &Args) -> Result<(), String> {
 
 fn main() {
     if let Err(e) = run(&Args::parse()) {
-        bus::diag!("top: error: {e}");
+        realtime::diag!("top: error: {e}");
         std::process::exit(1);
     }
 }

@@ -1,32 +1,157 @@
-//! Real-time set-up of the calling thread or process. Every step returns a [`Grant`] saying
-//! whether the kernel agreed, so a refusal becomes a warning in the report, never a silent
-//! difference. None of these run inside the cycle.
+//! Real-time set-up of the calling thread or process, asked for in one [`RtRequest`] and applied
+//! by [`apply`] in one order for every process: pin, lock memory (pre-faulting the stack), timer
+//! slack, `/dev/cpu_dma_latency`, and SCHED_FIFO last (so the page faults of the lock are not taken
+//! at real-time priority). Every step returns a [`Grant`]: the kernel agreed, or it refused and
+//! why, so a refusal becomes a warning in the report, never a silent difference. None of these
+//! run inside the cycle.
 
 use std::fs::File;
 use std::io::Write;
 
-/// The outcome of one set-up step.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Grant {
-    /// What was asked: "sched_fifo", "affinity", "mlockall", "timer_slack", "cpu_dma_latency".
-    pub setting: &'static str,
-    /// The value asked for, as text ("80", "cpu 1", …).
-    pub requested: String,
-    pub granted: bool,
-    /// The reason when refused (the OS error), or a note.
-    pub detail: String,
+/// A real-time setting, with the value asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Setting {
+    /// The calling thread pinned to this CPU.
+    Affinity { cpu: usize },
+    /// SCHED_FIFO at this priority (1–99).
+    Fifo { priority: u8 },
+    /// Back to SCHED_OTHER (a thread spawned by a real-time one inherits its policy).
+    Normal,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE), this much of the stack pre-faulted.
+    LockMemory { stack_bytes: usize },
+    /// The kernel's licence to delay this thread's wake-ups.
+    TimerSlack { ns: u64 },
+    /// The CPUs kept out of deep idle (wake-up latency at most this), while the file is held.
+    CpuDmaLatency { us: i32 },
 }
 
-fn grant(setting: &'static str, requested: impl Into<String>, result: Result<(), String>) -> Grant {
-    let (granted, detail) = match result {
-        Ok(()) => (true, String::new()),
-        Err(e) => (false, e),
-    };
-    Grant { setting, requested: requested.into(), granted, detail }
+impl Setting {
+    /// Its name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Affinity { .. } => "affinity",
+            Self::Fifo { .. } => "sched_fifo",
+            Self::Normal => "sched_other",
+            Self::LockMemory { .. } => "mlockall",
+            Self::TimerSlack { .. } => "timer_slack",
+            Self::CpuDmaLatency { .. } => "cpu_dma_latency",
+        }
+    }
+
+    /// The value asked for, as a person reads it.
+    pub fn requested(self) -> String {
+        match self {
+            Self::Affinity { cpu } => format!("cpu {cpu}"),
+            Self::Fifo { priority } => priority.to_string(),
+            Self::Normal => "0".to_owned(),
+            Self::LockMemory { .. } => "MCL_CURRENT|MCL_FUTURE".to_owned(),
+            Self::TimerSlack { ns } => format!("{ns} ns"),
+            Self::CpuDmaLatency { us } => format!("{us} us"),
+        }
+    }
+}
+
+/// The outcome of one set-up step.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Grant {
+    Granted(Setting),
+    /// Refused, with the kernel's reason (or why it was not attempted).
+    Refused { setting: Setting, reason: String },
+}
+
+impl Grant {
+    pub fn setting(&self) -> Setting {
+        match self {
+            Self::Granted(s) | Self::Refused { setting: s, .. } => *s,
+        }
+    }
+
+    pub fn granted(&self) -> bool {
+        matches!(self, Self::Granted(_))
+    }
+
+    /// The reason of a refusal; empty when granted.
+    pub fn reason(&self) -> &str {
+        match self {
+            Self::Granted(_) => "",
+            Self::Refused { reason, .. } => reason,
+        }
+    }
+}
+
+fn grant(setting: Setting, result: Result<(), String>) -> Grant {
+    match result {
+        Ok(()) => Grant::Granted(setting),
+        Err(reason) => Grant::Refused { setting, reason },
+    }
 }
 
 fn os_error(rc: libc::c_int) -> Result<(), String> {
     if rc == 0 { Ok(()) } else { Err(std::io::Error::last_os_error().to_string()) }
+}
+
+/// What a thread asks of the kernel before its cycle. `None`: leave that setting as it is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RtRequest {
+    pub cpu: Option<usize>,
+    /// A SCHED_FIFO priority, 1–99.
+    pub fifo: Option<u8>,
+    pub lock_memory: bool,
+    pub timer_slack_ns: Option<u64>,
+    pub cpu_dma_latency: bool,
+}
+
+/// How much stack [`apply`] pre-faults when it locks memory: the deepest a cycle goes, with room.
+pub const STACK_PREFAULT_BYTES: usize = 512 * 1024;
+
+/// The calling thread after [`apply`]: what was granted, and the `/dev/cpu_dma_latency` file to
+/// hold open for as long as the request should last.
+#[derive(Debug, Default)]
+pub struct RtSetup {
+    pub grants: Vec<Grant>,
+    pub cpu_dma_latency: Option<File>,
+}
+
+impl RtSetup {
+    /// The CPU the thread was pinned to, if it was.
+    pub fn pinned_cpu(&self) -> Option<usize> {
+        self.grants.iter().find_map(|g| match g {
+            Grant::Granted(Setting::Affinity { cpu }) => Some(*cpu),
+            _ => None,
+        })
+    }
+
+    pub fn memory_locked(&self) -> bool {
+        self.grants.iter().any(|g| matches!(g, Grant::Granted(Setting::LockMemory { .. })))
+    }
+
+    pub fn fifo(&self) -> bool {
+        self.grants.iter().any(|g| matches!(g, Grant::Granted(Setting::Fifo { .. })))
+    }
+}
+
+/// Applies `request` to the calling thread (and, for the memory lock, its process), in the one
+/// order of the module header.
+pub fn apply(request: &RtRequest) -> RtSetup {
+    let mut setup = RtSetup::default();
+    if let Some(cpu) = request.cpu {
+        setup.grants.push(pin_to_cpu(cpu));
+    }
+    if request.lock_memory {
+        setup.grants.push(lock_memory(STACK_PREFAULT_BYTES));
+    }
+    if let Some(ns) = request.timer_slack_ns {
+        setup.grants.push(set_timer_slack(ns));
+    }
+    if request.cpu_dma_latency {
+        let (g, file) = cpu_dma_latency(0);
+        setup.grants.push(g);
+        setup.cpu_dma_latency = file;
+    }
+    if let Some(priority) = request.fifo {
+        setup.grants.push(set_fifo(priority));
+    }
+    setup
 }
 
 /// Pins the calling thread to `cpu`.
@@ -40,17 +165,17 @@ pub fn pin_to_cpu(cpu: usize) -> Grant {
     } else {
         Err("sched_setaffinity refused".into())
     };
-    grant("affinity", format!("cpu {cpu}"), result)
+    grant(Setting::Affinity { cpu }, result)
 }
 
 /// Moves the calling thread to SCHED_FIFO at `priority` (1–99).
-pub fn set_fifo(priority: i32) -> Grant {
-    let param = libc::sched_param { sched_priority: priority };
+pub fn set_fifo(priority: u8) -> Grant {
+    let param = libc::sched_param { sched_priority: i32::from(priority) };
     // SAFETY: `param` is valid for the call; pthread_self() is the calling thread.
     #[allow(unsafe_code)]
     let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
     let result = if rc == 0 { Ok(()) } else { Err(std::io::Error::from_raw_os_error(rc).to_string()) };
-    grant("sched_fifo", priority.to_string(), result)
+    grant(Setting::Fifo { priority }, result)
 }
 
 /// Moves the calling thread back to SCHED_OTHER (a thread a real-time one spawns inherits its
@@ -61,7 +186,7 @@ pub fn set_normal() -> Grant {
     #[allow(unsafe_code)]
     let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param) };
     let result = if rc == 0 { Ok(()) } else { Err(std::io::Error::from_raw_os_error(rc).to_string()) };
-    grant("sched_other", "0".to_string(), result)
+    grant(Setting::Normal, result)
 }
 
 /// The calling thread's scheduling policy name and priority.
@@ -125,7 +250,7 @@ pub fn lock_memory(stack_bytes: usize) -> Grant {
     if result.is_ok() {
         prefault_stack(stack_bytes);
     }
-    grant("mlockall", "MCL_CURRENT|MCL_FUTURE", result)
+    grant(Setting::LockMemory { stack_bytes }, result)
 }
 
 #[inline(never)]
@@ -146,7 +271,7 @@ pub fn set_timer_slack(ns: u64) -> Grant {
     // SAFETY: PR_SET_TIMERSLACK takes one integer argument.
     #[allow(unsafe_code)]
     let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, ns as libc::c_ulong, 0, 0, 0) };
-    grant("timer_slack", format!("{ns} ns"), os_error(rc))
+    grant(Setting::TimerSlack { ns }, os_error(rc))
 }
 
 /// Asks the CPUs to stay out of deep idle states (wake-up latency ≤ `us` µs) for as long as the
@@ -154,8 +279,8 @@ pub fn set_timer_slack(ns: u64) -> Grant {
 pub fn cpu_dma_latency(us: i32) -> (Grant, Option<File>) {
     let open = File::options().write(true).open("/dev/cpu_dma_latency");
     match open.and_then(|mut f| f.write_all(&us.to_ne_bytes()).map(|()| f)) {
-        Ok(f) => (grant("cpu_dma_latency", format!("{us} us"), Ok(())), Some(f)),
-        Err(e) => (grant("cpu_dma_latency", format!("{us} us"), Err(e.to_string())), None),
+        Ok(f) => (Grant::Granted(Setting::CpuDmaLatency { us }), Some(f)),
+        Err(e) => (Grant::Refused { setting: Setting::CpuDmaLatency { us }, reason: e.to_string() }, None),
     }
 }
 
@@ -194,15 +319,23 @@ mod tests {
 
     #[test]
     fn timer_slack_is_granted_to_anyone() {
-        assert!(set_timer_slack(1).granted);
+        assert!(set_timer_slack(1).granted());
     }
 
     #[test]
     fn refusals_carry_the_os_reason() {
-        let g = set_fifo(1000);
-        assert!(!g.granted);
-        assert!(!g.detail.is_empty());
-        assert!(!pin_to_cpu(100_000).granted);
+        let g = pin_to_cpu(100_000);
+        assert!(!g.granted());
+        assert!(g.reason().contains("100000"), "{g:?}");
+    }
+
+    #[test]
+    fn a_request_is_applied_in_one_order_and_each_step_answered() {
+        let setup = apply(&RtRequest { cpu: Some(100_000), timer_slack_ns: Some(1), ..RtRequest::default() });
+        let names: Vec<&str> = setup.grants.iter().map(|g| g.setting().name()).collect();
+        assert_eq!(names, ["affinity", "timer_slack"]);
+        assert_eq!(setup.pinned_cpu(), None, "refused: not pinned");
+        assert!(setup.grants[1].granted(), "{:?}", setup.grants[1]);
     }
 
     #[test]
