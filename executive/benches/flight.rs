@@ -24,16 +24,16 @@ fn controllers(c: &mut Criterion) {
     let reference = Reference::Helix { radius: 2.0, angular_rate: 0.5, climb_rate: 2.0 }.sample(3.3);
     let (pos, vel) = (Vec3::new(0.1, 1.9, -6.5), Vec3::new(0.8, -0.5, -2.1));
     c.bench_function("position step (NTSMC + extraction)", |b| {
-        b.iter(|| plan.position.step(black_box(&pos), black_box(&vel), black_box(&reference)))
+        b.iter(|| plan.flight.control.position.step(black_box(&pos), black_box(&vel), black_box(&reference)))
     });
-    let mut attitude = plan.attitude.clone();
+    let mut attitude = plan.flight.control.attitude.clone();
     let q = UnitQuaternion::from_euler_angles(0.05, -0.03, 0.2);
     let rates = Vec3::new(0.1, -0.2, 0.05);
     let sp = AttitudeSetpoint { thrust: 15.0, roll: 0.02, pitch: -0.04, yaw: 0.0 };
     c.bench_function("attitude step (cascade PID + mixer)", |b| {
         b.iter(|| {
             let torque = attitude.step(black_box(&q), black_box(&rates), black_box(&sp), true);
-            plan.mixer.mix(sp.thrust, &torque)
+            plan.flight.control.mixer.mix(sp.thrust, &torque)
         })
     });
 }

@@ -3,8 +3,8 @@
 //! gives any periodic thread; the executive's release latency is judged against it.
 
 use crate::plan::Plan;
-use crate::run::dispatcher_request;
-use crate::scheduling::timing::{Distribution, LatencyHistogram};
+use crate::run::report::Distribution;
+use scheduling::timing::LatencyHistogram;
 use realtime::time::{now_ns, wait_until_ns};
 use serde::Serialize;
 
@@ -28,13 +28,13 @@ pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
     std::thread::Builder::new()
         .name("baseline".into())
         .spawn(move || {
-            let rt = realtime::setup::apply(&dispatcher_request(&plan));
+            let rt = realtime::setup::apply(&plan.realtime.dispatcher);
             let cpu = rt.pinned_cpu();
             let (policy, priority) = realtime::setup::current_policy();
-            let period = u64::from(plan.config.schedule.attitude_period_us) * 1000;
-            let spin = u64::from(plan.config.realtime.spin_us) * 1000;
+            let period = u64::from(plan.flight.minor_us()) * 1000;
+            let spin = plan.realtime.spin_ns;
             let mut histogram = LatencyHistogram::default();
-            let deadline_ns = u64::from(plan.config.schedule.attitude_deadline_us) * 1000;
+            let deadline_ns = u64::from(plan.flight.control.attitude_release.deadline_us) * 1000;
             let (mut over, mut over_deadline) = (0, 0);
             let start = now_ns() + 10 * period;
             for k in 0..cycles {
@@ -46,12 +46,12 @@ pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
                 over_deadline += u64::from(late > deadline_ns);
             }
             BaselineReport {
-                period_us: plan.config.schedule.attitude_period_us,
+                period_us: plan.flight.minor_us(),
                 cycles,
                 policy,
                 priority,
                 cpu,
-                latency_us: histogram.distribution().expect("at least one cycle"),
+                latency_us: Distribution::of(&histogram).expect("at least one cycle"),
                 over_one_period: over,
                 over_deadline,
             }

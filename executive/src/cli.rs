@@ -12,12 +12,14 @@ use crate::{
     plots::{Labelled, write_run_plots},
     replay::{ReplayError, replay},
     reproduce::{ReproduceError, reproduce, tables},
-    sim::{simulate, summary},
-    sinks::Trace,
+    sim::{simulate_custom, summary},
 };
 use clap::{Args, Parser, Subcommand};
+use flight::sinks::Trace;
+use flight::tasks::Customisation;
 use std::io::{BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Debug, Parser)]
 #[command(name = "executive", version, about = "Quadrotor control executive: NTSMC/SMC position, cascade-PID attitude, deterministic schedule")]
@@ -266,7 +268,7 @@ fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
                 r.thrust,
                 r.roll_cmd,
                 r.pitch_cmd,
-                r.failsafe.map_or("", crate::failsafe::Action::name)
+                r.failsafe.map_or("", flight::failsafe::Action::name)
             )?;
         }
         w.flush()
@@ -307,9 +309,9 @@ fn write_flight_outputs(dir: &Path, plan: &Plan, json: &str, r: &SimReport, trac
     Ok(())
 }
 
-fn run_sim(args: SimArgs) -> Result<i32, CliError> {
+fn run_sim(args: SimArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    let outcome = simulate(&plan, args.out.is_some());
+    let outcome = simulate_custom(&plan, custom, args.out.is_some()).map_err(|e| CliError::Input(e.to_string()))?;
     let json = serde_json::to_string(&outcome.report).expect("report serialises");
     if args.json {
         println!("{json}");
@@ -325,12 +327,13 @@ fn run_sim(args: SimArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
-fn run_run(args: RunArgs) -> Result<i32, CliError> {
+fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
+    plan.schedule(custom.as_ref()).map_err(|e| CliError::Input(e.to_string()))?;
     let faults = args
         .faults
         .iter()
-        .map(|f| crate::run::faults::Fault::of(f, plan.tick_s, plan.scenario.ticks))
+        .map(|f| crate::run::faults::Fault::of(f, plan.tick_s(), plan.ticks()))
         .collect::<Result<Vec<_>, _>>()
         .map_err(CliError::Input)?;
     let telemetry = (args.telemetry || args.record.is_some() || args.foxglove.is_some())
@@ -349,13 +352,13 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
             "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
             args.mode.name(),
             plan.duration_s(),
-            plan.scenario.kind.name(),
-            plan.controller.name()
+            plan.choices.scenario.name(),
+            plan.choices.controller.name()
         );
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));
     realtime::diag!("executive: {}", readiness.one_line());
-    let mut outcome = crate::run::run(&plan, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
+    let mut outcome = crate::run::run(&plan, custom, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
     let mut report = RunReport::new(&plan, &outcome);
     report.readiness = Some(readiness);
     report.telemetry = outcome.finish_telemetry(&serde_json::to_string(&report).expect("report serialises"));
@@ -367,12 +370,12 @@ fn run_run(args: RunArgs) -> Result<i32, CliError> {
     }
     if let Some(dir) = &args.out {
         write_flight_outputs(dir, &plan, &json, &report.flight, &outcome.dispatch.trace)?;
-        jitter::write_histogram(&dir.join("histogram.txt"), &outcome.dispatch.timing, &plan)
+        jitter::write_histogram(&dir.join("histogram.txt"), &outcome.dispatch.timing, &outcome.dispatch.table)
             .map_err(|e| failed(&dir.join("histogram.txt"), e))?;
-        jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &plan)
+        jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &outcome.dispatch.table)
             .map_err(|e| CliError::Failed(format!("cannot draw jitter.svg: {e}")))?;
         let timeline = dir.join("trace.json");
-        let kept = crate::run::timeline::write_trace_json(&timeline, &plan, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
+        let kept = crate::run::timeline::write_trace_json(&timeline, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
         if kept.releases_not_kept > 0 {
             realtime::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
         }
@@ -427,7 +430,7 @@ fn run_baseline(args: BaselineArgs) -> Result<i32, CliError> {
     if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= 3600.0) {
         return Err(CliError::Input(format!("--duration {}: must be between 0 and 3600 s", args.duration)));
     }
-    let cycles = (args.duration / plan.tick_s).round().max(1.0) as u64;
+    let cycles = (args.duration / plan.tick_s()).round().max(1.0) as u64;
     let r = crate::baseline::baseline(&plan, cycles);
     if args.json {
         println!("{}", serde_json::to_string(&r).expect("report serialises"));
@@ -463,11 +466,11 @@ fn run_compare(args: CompareArgs) -> Result<i32, CliError> {
 /// What `doctor` checks for a plan: the CPUs its real-time threads are pinned to, and their
 /// priority.
 pub fn doctor_target(plan: &Plan) -> doctor::Target {
-    let r = &plan.config.realtime;
-    let mut cpus: Vec<usize> = [r.cpu, r.participant_cpu].into_iter().filter_map(|c| usize::try_from(c).ok()).collect();
+    let r = &plan.realtime;
+    let mut cpus: Vec<usize> = [r.dispatcher.cpu, r.participants.cpu].into_iter().flatten().collect();
     cpus.sort_unstable();
     cpus.dedup();
-    doctor::Target { cpus, priority: r.priority.max(r.participant_priority).clamp(0, 99) as u8 }
+    doctor::Target { cpus, priority: r.dispatcher.fifo.max(r.participants.priority).unwrap_or(0) }
 }
 
 fn run_doctor(args: DoctorArgs) -> Result<i32, CliError> {
@@ -485,11 +488,12 @@ fn run_doctor(args: DoctorArgs) -> Result<i32, CliError> {
     Ok(if readiness.fail > 0 { 1 } else { 0 })
 }
 
-/// Runs the parsed command line; returns the exit code.
-pub fn run(cli: Cli) -> Result<i32, CliError> {
+/// Runs the parsed command line, with `custom`'s changes to the flight (a user's position law and
+/// tasks; [`flight::tasks::BuiltIn`] for none); returns the exit code.
+pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
     match cli.command {
-        Command::Sim(a) => run_sim(a),
-        Command::Run(a) => run_run(*a),
+        Command::Sim(a) => run_sim(a, custom.as_ref()),
+        Command::Run(a) => run_run(*a, custom),
         Command::Reproduce(a) => run_reproduce(a),
         Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
@@ -498,6 +502,23 @@ pub fn run(cli: Cli) -> Result<i32, CliError> {
         Command::Config(_) => {
             print!("{DEFAULT_TOML}");
             Ok(0)
+        }
+    }
+}
+
+/// The `executive` command line as a program: parses the arguments, runs them with `custom`'s
+/// changes to the flight, and exits with the code the outcome maps to. The `executive` binary is
+/// `main_with(Arc::new(BuiltIn))`; a user's own program (`executive/examples/user_controller.rs`)
+/// passes its own position law and tasks, and gets every subcommand with them. A program that
+/// installs [`scheduling::cycle_alloc::CycleAllocator`] as its global allocator marks it
+/// installed first, so its runs count the cycle's allocations.
+pub fn main_with(custom: Arc<dyn Customisation>) -> ! {
+    let cli = Cli::parse();
+    match run(cli, custom) {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            realtime::diag!("executive: error: {e}");
+            std::process::exit(e.exit_code());
         }
     }
 }

@@ -168,7 +168,7 @@ pub struct RealtimeConfig {
     /// polls for it, spinning (µs); a state not there this long after it was due is a miss.
     pub sensor_margin_us: u32,
     pub sensor_window_us: u32,
-    pub overrun_policy: crate::scheduling::dispatch::OverrunPolicy,
+    pub overrun_policy: OverrunPolicyKind,
     /// Real time: a plant that publishes nothing new for this long is declared lost (ms). A dead
     /// plant is noticed sooner, by the supervisor; this catches one that hangs. It is well above
     /// the VM's stalls of several milliseconds.
@@ -195,10 +195,30 @@ impl Default for RealtimeConfig {
             release_offset_us: 500,
             sensor_margin_us: 50,
             sensor_window_us: 500,
-            overrun_policy: crate::scheduling::dispatch::OverrunPolicy::Skip,
+            overrun_policy: OverrunPolicyKind::Skip,
             plant_silence_ms: 250,
             cause_sampler: true,
             late_threshold_us: 0,
+        }
+    }
+}
+
+/// What the dispatcher does when a frame runs past the next frame's release
+/// (`realtime.overrun_policy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverrunPolicyKind {
+    /// Skip the frames that can meet no deadline; run late those that still can.
+    Skip,
+    /// Run every release, late, and count it.
+    RunLate,
+}
+
+impl OverrunPolicyKind {
+    pub fn policy(self) -> scheduling::OverrunPolicy {
+        match self {
+            Self::Skip => scheduling::OverrunPolicy::Skip,
+            Self::RunLate => scheduling::OverrunPolicy::RunLate,
         }
     }
 }
@@ -292,6 +312,10 @@ pub enum BoundaryKind {
 }
 
 impl BoundaryKind {
+    pub fn name(self) -> &'static str {
+        self.function().name()
+    }
+
     pub fn function(self) -> controllers::BoundaryFunction {
         match self {
             Self::Sigmoid => controllers::BoundaryFunction::PaperSigmoid,

@@ -1,8 +1,8 @@
 //! Timing outputs of a run folder: a cyclictest-style histogram file (one row per microsecond
 //! of release latency, one column per task) and a jitter plot of the same histograms.
 
-use crate::plan::Plan;
-use crate::scheduling::timing::TimingStats;
+use scheduling::ScheduleTable;
+use scheduling::timing::TimingStats;
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::Path;
@@ -11,8 +11,8 @@ use std::path::Path;
 const BUCKETS: usize = 2000;
 
 /// Writes `histogram.txt` in cyclictest's `-h` layout.
-pub fn write_histogram(path: &Path, timing: &TimingStats, plan: &Plan) -> std::io::Result<()> {
-    let tasks = plan.schedule.tasks();
+pub fn write_histogram(path: &Path, timing: &TimingStats, table: &ScheduleTable) -> std::io::Result<()> {
+    let tasks = table.tasks();
     let columns: Vec<Vec<u64>> = timing.tasks.iter().map(|t| t.release_latency.per_microsecond(BUCKETS)).collect();
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(w, "# release latency histogram, 1 µs buckets; columns: {}", tasks.iter().map(|t| t.name).collect::<Vec<_>>().join(" "))?;
@@ -27,7 +27,7 @@ pub fn write_histogram(path: &Path, timing: &TimingStats, plan: &Plan) -> std::i
         }
         writeln!(w)?;
     }
-    let stat = |f: &dyn Fn(&crate::scheduling::timing::Distribution) -> f64| -> String {
+    let stat = |f: &dyn Fn(&scheduling::timing::Distribution) -> f64| -> String {
         timing
             .tasks
             .iter()
@@ -46,11 +46,11 @@ pub fn write_histogram(path: &Path, timing: &TimingStats, plan: &Plan) -> std::i
 }
 
 /// Writes `jitter.svg`: the release latency histogram of every task, counts on a log scale.
-pub fn write_plot(path: &Path, timing: &TimingStats, plan: &Plan) -> Result<(), String> {
+pub fn write_plot(path: &Path, timing: &TimingStats, table: &ScheduleTable) -> Result<(), String> {
     let series: Vec<(&str, Vec<(u32, u64)>)> = timing
         .tasks
         .iter()
-        .zip(plan.schedule.tasks())
+        .zip(table.tasks())
         .map(|(t, spec)| {
             let column = t.release_latency.per_microsecond(BUCKETS);
             (spec.name, column.iter().enumerate().filter(|(_, n)| **n > 0).map(|(us, n)| (us as u32, *n)).collect())

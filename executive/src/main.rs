@@ -1,7 +1,6 @@
-//! `executive`: a thin main that maps errors to exit codes; the work lives in the library.
+//! `executive`: a thin main; the work lives in the library ([`executive::cli::main_with`]).
 
-use clap::Parser;
-use executive::scheduling::cycle_alloc::CycleAllocator;
+use scheduling::cycle_alloc::CycleAllocator;
 
 /// Keeps the real-time cycle off the heap and counts what it asks for; every run reports it.
 #[global_allocator]
@@ -9,12 +8,5 @@ static ALLOCATOR: CycleAllocator = CycleAllocator;
 
 fn main() {
     CycleAllocator::mark_installed();
-    let cli = executive::cli::Cli::parse();
-    match executive::cli::run(cli) {
-        Ok(code) => std::process::exit(code),
-        Err(e) => {
-            realtime::diag!("executive: error: {e}");
-            std::process::exit(e.exit_code());
-        }
-    }
+    executive::cli::main_with(std::sync::Arc::new(flight::tasks::BuiltIn));
 }

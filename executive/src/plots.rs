@@ -1,7 +1,7 @@
 //! SVG plots of runs: trajectory against reference, error per axis, sliding variables, and the
 //! commanded thrust and angles. Several runs (e.g. NTSMC and SMC) overlay in one figure.
 
-use crate::sinks::Trace;
+use flight::sinks::Trace;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -66,7 +66,7 @@ fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
     root.present().map_err(|e| e.to_string())
 }
 
-fn per_run(runs: &[Labelled<'_>], value: impl Fn(&crate::sinks::TraceRow) -> f64) -> Vec<Series> {
+fn per_run(runs: &[Labelled<'_>], value: impl Fn(&flight::sinks::TraceRow) -> f64) -> Vec<Series> {
     runs.iter()
         .enumerate()
         .map(|(i, r)| Series {

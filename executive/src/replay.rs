@@ -38,7 +38,8 @@ pub fn replay(plan: &Plan, input: impl BufRead, origin: &str, mut output: impl W
     out_header.extend(PlantState::FIELDS);
     writeln!(output, "{}", out_header.join(",")).map_err(io)?;
 
-    let mut plant = Quadrotor::new(plan.airframe, PlantState::hovering_at(Vec3::zeros(), &plan.airframe), plan.integration_step_s);
+    let v = &plan.flight.vehicle;
+    let mut plant = Quadrotor::new(v.airframe, PlantState::hovering_at(Vec3::zeros(), &v.airframe), v.integration_step_s);
     let mut held: Option<(f64, [f64; 4])> = None;
     let mut rows = 0;
     for (n, line) in lines {

@@ -346,7 +346,7 @@ pub fn reproduce(base: &Config, out: Option<&Path>, progress: impl FnMut(&str)) 
             std::fs::write(&path, text).map_err(|source| ReproduceError::Write { path: path.display().to_string(), source })
         };
         std::fs::create_dir_all(dir).map_err(|source| ReproduceError::Write { path: dir.display().to_string(), source })?;
-        let pair = |a: &SimOutcome, b: &SimOutcome| -> [(String, crate::sinks::Trace); 2] {
+        let pair = |a: &SimOutcome, b: &SimOutcome| -> [(String, flight::sinks::Trace); 2] {
             [
                 ("NTSMC".to_owned(), a.trace.clone().unwrap_or_default()),
                 ("SMC".to_owned(), b.trace.clone().unwrap_or_default()),

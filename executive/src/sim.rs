@@ -1,11 +1,10 @@
 //! One in-process run, start to finish, and its report: the `sim` subcommand's engine and the
-//! unit that `reproduce` repeats.
+//! unit that `reproduce` repeats. The flight itself is the flight crate's, through the same
+//! dispatcher and schedule as every run ([`flight::simulate`]).
 
-use crate::{
-    flight::Flight,
-    plan::Plan,
-    sinks::{FlightMetrics, Trace, TrajectoryDigest, axes},
-};
+use crate::plan::Plan;
+use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest, axes};
+use flight::tasks::{BuiltIn, Customisation, TaskSetError};
 use serde::Serialize;
 
 /// Settling time per axis and total (s); `None` ("null") for an axis that never settles.
@@ -31,8 +30,8 @@ impl From<[f64; 3]> for Xyz {
     }
 }
 
-/// Flight metrics as PAPER-NOTES item 11 defines them: settling for the set-point, error
-/// statistics for the helix.
+/// Flight metrics as the reproduction defines them (docs/reproduction.md): settling for the
+/// set-point, error statistics for the helix.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Metrics {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -88,40 +87,48 @@ pub fn metrics_of(plan: &Plan, m: &FlightMetrics) -> Metrics {
         rmse_steady_m: pick(m.steady.rmse()),
         max_err_m: pick(m.whole.max_abs()),
         max_err_steady_m: pick(m.steady.max_abs()),
-        steady_from_s: helix.then_some(plan.scenario.steady_from_s),
+        steady_from_s: helix.then_some(plan.flight.scenario.steady_from_s),
     }
 }
 
-/// The report fields that describe what was flown (everything but the results).
-pub fn report_of(plan: &Plan, metrics: Metrics, trajectory_digest: String) -> SimReport {
+/// The report fields that describe what was flown (everything but the results); `controller`
+/// names the position law flown.
+pub fn report_of(plan: &Plan, controller: &'static str, metrics: Metrics, trajectory_digest: String) -> SimReport {
+    let smc = controller == crate::config::ControllerKind::Smc.name();
     SimReport {
-        scenario: plan.scenario.kind.name(),
-        controller: plan.controller.name(),
-        boundary: plan.position.boundary.name(),
-        disturbance: plan.disturbance.enabled,
-        seed: plan.disturbance.seed,
+        scenario: plan.choices.scenario.name(),
+        controller,
+        boundary: plan.choices.boundary.name(),
+        disturbance: plan.flight.disturbance.enabled,
+        seed: plan.flight.disturbance.seed,
         duration_s: plan.duration_s(),
-        smc_lambda: (plan.controller == crate::config::ControllerKind::Smc).then(|| Xyz::from(plan.smc_lambda)),
+        smc_lambda: smc.then(|| Xyz::from(plan.smc_lambda)),
         metrics,
         trajectory_digest,
     }
 }
 
-/// Flies `plan` in-process, in lockstep, and reports.
+/// The sinks of an in-process run: the digest, the metrics, and the trace when one is asked for
+/// (empty otherwise: it reserves nothing).
+pub type SimSinks = (TrajectoryDigest, (FlightMetrics, Trace));
+
+/// The sinks for `plan`.
+pub fn sinks_for(plan: &Plan, with_trace: bool) -> SimSinks {
+    let trace = if with_trace { Trace::for_plan(&plan.flight) } else { Trace::default() };
+    (TrajectoryDigest::default(), (FlightMetrics::new(&plan.flight), trace))
+}
+
+/// Flies `plan` in-process, in virtual time, and reports.
 pub fn simulate(plan: &Plan, with_trace: bool) -> SimOutcome {
-    let mut flight = Flight::new(plan);
-    let mut digest = TrajectoryDigest::default();
-    let mut metrics = FlightMetrics::new(plan);
-    let mut trace = if with_trace { Trace::for_plan(plan) } else { Trace::default() };
-    if with_trace {
-        flight.run(&mut (&mut digest, (&mut metrics, &mut trace)));
-    } else {
-        flight.run(&mut (&mut digest, &mut metrics));
-    }
-    SimOutcome {
-        report: report_of(plan, metrics_of(plan, &metrics), digest.hex()),
-        trace: with_trace.then_some(trace),
-    }
+    simulate_custom(plan, &BuiltIn, with_trace).expect("a plan's own schedule was validated with it")
+}
+
+/// [`simulate`], with a user's position law and tasks.
+pub fn simulate_custom(plan: &Plan, custom: &dyn Customisation, with_trace: bool) -> Result<SimOutcome, TaskSetError> {
+    let tasks = flight::simulate(&plan.flight, custom, sinks_for(plan, with_trace), &mut ())?;
+    let controller = tasks.position_law();
+    let ((digest, (metrics, trace)), _, _, _) = tasks.into_parts();
+    Ok(SimOutcome { report: report_of(plan, controller, metrics_of(plan, &metrics), digest.hex()), trace: with_trace.then_some(trace) })
 }
 
 fn secs(v: Option<f64>) -> String {

@@ -4,7 +4,7 @@
 //! cost the cycle no more than any other sample; the summary's quantile comes from 64 fixed
 //! logarithmic buckets, not from the full histograms.
 
-use crate::scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
+use scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
 use bus::msg::{TaskTimingMsg, TimingSummaryMsg};
 use bus::port::{Pub, send};
 

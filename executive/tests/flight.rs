@@ -4,10 +4,11 @@
 use controllers::{Mixer, Vec3};
 use executive::{
     config::{Config, ScenarioKind},
-    flight::{Flight, FlightSink, Sample},
     plan::Plan,
     sim::simulate,
 };
+use flight::sample::{FlightSink, Sample};
+use flight::tasks::BuiltIn;
 use plant::{Airframe, Vec4, rotor_wrench};
 use proptest::prelude::*;
 
@@ -73,8 +74,8 @@ fn position_runs_every_fifth_tick_and_the_disturbance_every_hundredth() {
         c.disturbance.enabled = true;
         c.scenario.duration_s = 1.0;
     });
-    let mut sut = Schedule::default();
-    Flight::new(&p).run(&mut sut);
+    let tasks = flight::simulate(&p.flight, &BuiltIn, Schedule::default(), &mut ()).unwrap();
+    let (sut, _, _, _) = tasks.into_parts();
     assert_eq!(sut.samples, 1001);
     assert_eq!(sut.position_ticks, (0..1000).step_by(5).collect::<Vec<u64>>());
     assert_eq!(sut.disturbance_changes, (0..1000).step_by(100).collect::<Vec<u64>>());

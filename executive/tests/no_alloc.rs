@@ -1,14 +1,18 @@
-//! The flight loop allocates nothing per tick: a counting global allocator sees zero
-//! allocations across thousands of ticks once the run has started (every sink attached).
+//! The flight's cycle allocates nothing per tick: a counting global allocator sees zero
+//! allocations across thousands of in-process frames, through the dispatcher and the flight's
+//! task set, once the run has started (every sink attached).
 //! Only the measuring thread's allocations count: the test harness's own threads allocate when
 //! they please (they did, 4 times in one run of 5 s, and failed the test).
 
 use executive::{
     config::{Config, ScenarioKind},
-    flight::Flight,
     plan::Plan,
-    sinks::{FlightMetrics, Trace, TrajectoryDigest},
+    sim::sinks_for,
 };
+use flight::faults::DataFaults;
+use flight::sim::{SimClock, SimIo};
+use flight::tasks::{BuiltIn, FlightTasks};
+use scheduling::{Dispatcher, OverrunPolicy};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -56,22 +60,23 @@ fn flight_ticks_do_not_allocate() {
         config.disturbance.enabled = disturbed;
         config.scenario.duration_s = 5.0;
         let plan = Plan::new(config).unwrap();
-        let mut flight = Flight::new(&plan);
-        let mut sinks = (TrajectoryDigest::default(), (FlightMetrics::new(&plan), Trace::for_plan(&plan)));
-        // Warm-up: the first ticks may touch lazily initialised state (none is expected).
-        for _ in 0..10 {
-            flight.step(&mut sinks);
-        }
+        let mut tasks = FlightTasks::new(&plan.flight, &BuiltIn, sinks_for(&plan, true), DataFaults::default(), false);
+        let table = tasks.table().unwrap();
+        let mut dispatcher = Dispatcher::new(&table, OverrunPolicy::RunLate);
+        let (mut clock, mut io) = (SimClock::new(&plan.flight), SimIo::new(&plan.flight));
+        let mut timing = scheduling::timing::TimingStats::new(table.tasks().len());
+        // Warm-up: the first frames may touch lazily initialised state (none is expected).
+        assert!(dispatcher.run(0, 10, &mut clock, &mut tasks, &mut io, &mut timing).is_none());
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         MEASURED.with(|m| m.set(true));
-        let mut ticks = 0;
-        while flight.step(&mut sinks) {
-            ticks += 1;
-        }
+        let stopped = dispatcher.run(10, plan.ticks(), &mut clock, &mut tasks, &mut io, &mut timing);
         MEASURED.with(|m| m.set(false));
+        assert!(stopped.is_none());
         let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
-        assert_eq!(allocated, 0, "{ticks} ticks of {scenario:?} allocated {allocated} times");
-        assert_eq!(ticks, 4990);
-        assert_eq!(sinks.0.states(), 5001, "initial state + one per tick");
+        let frames = dispatcher.summary().frames_run - 10;
+        assert_eq!(allocated, 0, "{frames} frames of {scenario:?} allocated {allocated} times");
+        assert_eq!(frames, 4990);
+        let ((digest, _), _, _, _) = tasks.into_parts();
+        assert_eq!(digest.states(), 5000, "the initial state + one per frame so far");
     }
 }

@@ -1,44 +1,31 @@
 //! The schedule, asserted exactly in virtual time: the releases of each task, their order inside
-//! every frame, position before attitude where both are due. The real plan's table and the real
-//! dispatcher run against a clock where no machine noise enters.
+//! every frame, position before attitude where both are due, and a user's third task at a rate
+//! of its own. The real plan's table and the real dispatcher run against the one virtual clock
+//! (`scheduling::VirtualClock`), where no machine noise enters.
 
 use executive::config::Config;
-use executive::scheduling::dispatch::{Clock, OverrunPolicy, ReleaseRecord, TaskSet, TimingSink, dispatch, flags};
-use executive::plan::{ATTITUDE_TASK, POSITION_TASK, Plan};
-use executive::scheduling::schedule::TaskId;
+use executive::plan::Plan;
+use flight::plan::{FlightPlan, Release};
+use flight::tasks::{BuiltIn, Customisation, Signal, Task, TaskContext};
+use flight::{ATTITUDE_TASK, POSITION_TASK};
+use scheduling::dispatch::flags;
+use scheduling::{Clock, Dispatcher, OverrunPolicy, ReleaseRecord, TaskId, TaskSet, TimingSink, VirtualClock, VirtualTime};
 
-/// Frame n is released at exactly n × 1 ms; time does not pass while tasks run.
-struct VirtualClock {
-    minor_ns: u64,
-    now: u64,
-}
-
-impl Clock for VirtualClock {
-    type Stop = ();
-    fn release(&mut self, frame: u64) -> Result<u64, ()> {
-        self.now = frame * self.minor_ns;
-        Ok(self.now)
-    }
-    fn nominal(&self, frame: u64) -> Option<u64> {
-        Some(frame * self.minor_ns)
-    }
-    fn now(&self) -> u64 {
-        self.now
-    }
-}
-
+/// Records which task ran in which frame, at what virtual time; each run costs `cost_ns`.
 #[derive(Default)]
 struct Recorder {
-    ran: Vec<(u64, TaskId)>,
+    ran: Vec<(u64, TaskId, u64)>,
     frames_ended: Vec<u64>,
+    cost_ns: u64,
 }
 
-impl TaskSet for Recorder {
+impl TaskSet<VirtualTime> for Recorder {
     type Stop = ();
-    fn run(&mut self, task: TaskId, frame: u64) {
-        self.ran.push((frame, task));
+    fn run(&mut self, task: TaskId, frame: u64, time: &mut VirtualTime) {
+        self.ran.push((frame, task, time.now_ns));
+        time.advance(self.cost_ns);
     }
-    fn end_frame(&mut self, frame: u64) -> Result<(), ()> {
+    fn end_frame(&mut self, frame: u64, _: &mut VirtualTime) -> Result<(), ()> {
         self.frames_ended.push(frame);
         Ok(())
     }
@@ -53,28 +40,28 @@ impl TimingSink for Records {
     }
 }
 
-fn run(config: Config, frames: u64) -> (Recorder, Records, [u64; 2]) {
+fn run(config: Config, custom: &dyn Customisation, frames: u64) -> (Recorder, Records, Vec<u64>) {
     let plan = Plan::new(config).unwrap();
-    let mut clock = VirtualClock { minor_ns: u64::from(plan.schedule.minor_us()) * 1000, now: 0 };
+    let table = plan.schedule(custom).unwrap();
     let mut tasks = Recorder::default();
     let mut records = Records::default();
-    let mut releases = [0; 2];
-    let (summary, stop) = dispatch(&plan.schedule, frames, OverrunPolicy::Skip, &mut clock, &mut tasks, &mut records, &mut releases);
+    let mut d = Dispatcher::new(&table, OverrunPolicy::Skip);
+    let stop = d.run(0, frames, &mut VirtualClock::new(u64::from(table.minor_us()) * 1000), &mut tasks, &mut VirtualTime::default(), &mut records);
     assert_eq!(stop, None);
-    assert_eq!((summary.frames_run, summary.frames_skipped), (frames, 0));
-    (tasks, records, releases)
+    assert_eq!((d.summary().frames_run, d.summary().frames_skipped), (frames, 0));
+    (tasks, records, d.releases().to_vec())
 }
 
 #[test]
 fn the_default_schedule_releases_attitude_every_ms_and_position_every_5_ms_first() {
     let frames = 1000;
-    let (tasks, records, releases) = run(Config::default(), frames);
+    let (tasks, records, releases) = run(Config::default(), &BuiltIn, frames);
     let mut expected = Vec::new();
     for f in 0..frames {
         if f % 5 == 0 {
-            expected.push((f, POSITION_TASK));
+            expected.push((f, POSITION_TASK, f * 1_000_000));
         }
-        expected.push((f, ATTITUDE_TASK));
+        expected.push((f, ATTITUDE_TASK, f * 1_000_000));
     }
     assert_eq!(tasks.ran, expected);
     assert_eq!(tasks.frames_ended, (0..frames).collect::<Vec<_>>());
@@ -100,58 +87,85 @@ fn other_rates_follow_the_configuration() {
     c.schedule.attitude_deadline_us = 1000;
     c.plant.integration_step_s = 0.001;
     c.disturbance.hold_s = 0.1;
-    let (tasks, _, releases) = run(c, 30);
+    let (tasks, _, releases) = run(c, &BuiltIn, 30);
     // Minor frame 2 ms: attitude every frame, position every third, first.
     assert_eq!(releases, [10, 30]);
-    assert_eq!(&tasks.ran[..5], &[(0, POSITION_TASK), (0, ATTITUDE_TASK), (1, ATTITUDE_TASK), (2, ATTITUDE_TASK), (3, POSITION_TASK)]);
+    let ran: Vec<(u64, TaskId)> = tasks.ran.iter().map(|r| (r.0, r.1)).take(5).collect();
+    assert_eq!(ran, [(0, POSITION_TASK), (0, ATTITUDE_TASK), (1, ATTITUDE_TASK), (2, ATTITUDE_TASK), (3, POSITION_TASK)]);
+}
+
+/// A 100 Hz task after the built-in two: it reads the state and the command.
+struct Every10;
+
+impl Task for Every10 {
+    fn name(&self) -> &'static str {
+        "health"
+    }
+    fn release(&self) -> Release {
+        Release { every: 10, deadline_us: 1000, order: 30, budget_us: 50 }
+    }
+    fn reads(&self) -> &'static [Signal] {
+        &[Signal::State, Signal::Command]
+    }
+    fn run(&mut self, _: &mut TaskContext<'_>) {}
+}
+
+struct WithHealth;
+
+impl Customisation for WithHealth {
+    fn tasks(&self, _: &FlightPlan) -> Vec<Box<dyn Task>> {
+        vec![Box::new(Every10)]
+    }
+}
+
+#[test]
+fn a_users_third_task_at_100_hz_runs_every_tenth_frame_after_position_and_attitude() {
+    let frames = 100;
+    let (tasks, records, releases) = run(Config::default(), &WithHealth, frames);
+    let mut expected = Vec::new();
+    for f in 0..frames {
+        if f % 5 == 0 {
+            expected.push((f, POSITION_TASK, f * 1_000_000));
+        }
+        expected.push((f, ATTITUDE_TASK, f * 1_000_000));
+        if f % 10 == 0 {
+            expected.push((f, 2, f * 1_000_000));
+        }
+    }
+    assert_eq!(tasks.ran, expected, "three rates, one order in every frame");
+    assert_eq!(releases, [20, 100, 10]);
+    assert!(records.0.iter().all(|r| r.flags == 0));
 }
 
 /// Sensor release in virtual time, as `run::clocks::SensorClock` does it: frame k is released
 /// when state k arrives (`arrivals[k]`, ns), stamped with its arrival; a state that never comes
 /// (`None`) is given up at the end of its window, and the frame is stamped with its tick (so it
-/// starts a window late, against a deadline from the tick). Each task run takes `cost_ns`.
+/// starts a window late, against a deadline from the tick).
 struct SensorVirtualClock {
     arrivals: Vec<Option<u64>>,
     window_ns: u64,
-    now: std::rc::Rc<std::cell::Cell<u64>>,
 }
 
-impl Clock for SensorVirtualClock {
+impl Clock<VirtualTime> for SensorVirtualClock {
     type Stop = ();
-    fn release(&mut self, frame: u64) -> Result<u64, ()> {
+    fn release(&mut self, frame: u64, time: &mut VirtualTime) -> Result<u64, ()> {
         let due = frame * 1_000_000;
         let arrival = self.arrivals[frame as usize];
-        self.now.set(self.now.get().max(arrival.unwrap_or(due + self.window_ns)));
+        time.now_ns = time.now_ns.max(arrival.unwrap_or(due + self.window_ns));
         Ok(arrival.unwrap_or(due))
     }
     fn nominal(&self, frame: u64) -> Option<u64> {
         Some(frame * 1_000_000)
     }
-    fn now(&self) -> u64 {
-        self.now.get()
-    }
-}
-
-struct CostlyTasks {
-    now: std::rc::Rc<std::cell::Cell<u64>>,
-    cost_ns: u64,
-    ran: Vec<(u64, TaskId, u64)>,
-}
-
-impl TaskSet for CostlyTasks {
-    type Stop = ();
-    fn run(&mut self, task: TaskId, frame: u64) {
-        self.ran.push((frame, task, self.now.get()));
-        self.now.set(self.now.get() + self.cost_ns);
-    }
-    fn end_frame(&mut self, _frame: u64) -> Result<(), ()> {
-        Ok(())
+    fn now(&self, time: &VirtualTime) -> u64 {
+        time.now_ns
     }
 }
 
 #[test]
 fn sensor_release_runs_each_frame_when_its_state_arrives_position_first_deadlines_from_the_stamp() {
     let plan = Plan::new(Config::default()).unwrap();
+    let table = plan.schedule(&BuiltIn).unwrap();
     // States arrive 20 µs after their tick, but state 3 at 300 µs, and state 7 never.
     let arrivals: Vec<Option<u64>> = (0..10u64)
         .map(|k| match k {
@@ -160,14 +174,12 @@ fn sensor_release_runs_each_frame_when_its_state_arrives_position_first_deadline
             _ => Some(k * 1_000_000 + 20_000),
         })
         .collect();
-    let now = std::rc::Rc::new(std::cell::Cell::new(0));
-    let mut clock = SensorVirtualClock { arrivals: arrivals.clone(), window_ns: 500_000, now: now.clone() };
-    let mut tasks = CostlyTasks { now, cost_ns: 250_000, ran: Vec::new() };
+    let mut clock = SensorVirtualClock { arrivals: arrivals.clone(), window_ns: 500_000 };
+    let mut tasks = Recorder { cost_ns: 250_000, ..Recorder::default() };
     let mut records = Records::default();
-    let mut releases = [0; 2];
-    let (summary, stop) = dispatch(&plan.schedule, 10, OverrunPolicy::Skip, &mut clock, &mut tasks, &mut records, &mut releases);
-    assert_eq!(stop, None);
-    assert_eq!(summary.frames_run, 10);
+    let mut d = Dispatcher::new(&table, OverrunPolicy::Skip);
+    assert_eq!(d.run(0, 10, &mut clock, &mut tasks, &mut VirtualTime::default(), &mut records), None);
+    assert_eq!(d.summary().frames_run, 10);
     // Position first on frames 0 and 5, each task 250 µs after the one before it.
     let order: Vec<(u64, TaskId, u64)> = tasks.ran.iter().filter(|r| r.0 == 0 || r.0 == 5).copied().collect();
     assert_eq!(order, [(0, POSITION_TASK, 20_000), (0, ATTITUDE_TASK, 270_000), (5, POSITION_TASK, 5_020_000), (5, ATTITUDE_TASK, 5_270_000)]);

@@ -45,6 +45,43 @@ impl Xoshiro256StarStar {
     }
 }
 
+/// The hold rule: the generator draws at cycle 0 and every `hold_ticks` cycles after, and each
+/// draw is in force from its cycle until the next draw. The in-process flight, the lockstep clock
+/// and both participants ask this one rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DisturbanceHold {
+    hold_ticks: u64,
+}
+
+impl DisturbanceHold {
+    /// Draws held `hold_ticks` ticks each (at least 1).
+    pub fn new(hold_ticks: u64) -> Self {
+        Self { hold_ticks: hold_ticks.max(1) }
+    }
+
+    pub fn hold_ticks(self) -> u64 {
+        self.hold_ticks
+    }
+
+    /// Whether a draw is made at `cycle`.
+    #[inline]
+    pub fn draws_at(self, cycle: u64) -> bool {
+        cycle % self.hold_ticks == 0
+    }
+
+    /// The cycle of the draw in force at `cycle`.
+    #[inline]
+    pub fn in_force(self, cycle: u64) -> u64 {
+        cycle - cycle % self.hold_ticks
+    }
+
+    /// The cycle of the `k`-th draw.
+    #[inline]
+    pub fn draw_cycle(self, k: u64) -> u64 {
+        k * self.hold_ticks
+    }
+}
+
 /// Draws disturbance accelerations, uniform in `[−amplitude, amplitude)` per axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DisturbanceModel {
@@ -71,6 +108,15 @@ impl DisturbanceModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_draw_is_in_force_from_its_cycle_to_the_next() {
+        let hold = DisturbanceHold::new(100);
+        assert!(hold.draws_at(0) && hold.draws_at(200) && !hold.draws_at(150));
+        assert_eq!((hold.in_force(0), hold.in_force(99), hold.in_force(100), hold.in_force(250)), (0, 0, 100, 200));
+        assert_eq!(hold.draw_cycle(3), 300);
+        assert_eq!(DisturbanceHold::new(0).hold_ticks(), 1, "at least one tick");
+    }
 
     #[test]
     fn xoshiro_matches_the_reference_sequence() {

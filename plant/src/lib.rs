@@ -11,14 +11,16 @@
 pub mod airframe;
 pub mod disturbance;
 pub mod dynamics;
+pub mod engine;
 pub mod esc;
 pub mod quadrotor;
 pub mod sensors;
 pub mod state;
 
 pub use airframe::Airframe;
-pub use disturbance::{DisturbanceModel, Xoshiro256StarStar};
+pub use disturbance::{DisturbanceHold, DisturbanceModel, Xoshiro256StarStar};
 pub use dynamics::rotor_wrench;
+pub use engine::{PlantEngine, PlantTiming};
 pub use esc::Esc;
 pub use quadrotor::Quadrotor;
 pub use sensors::{Imu, ImuParams, PositionSensor, PositionSensorParams, SensorSuite};

@@ -18,8 +18,8 @@
 //! shows as steal; it shows as such a stall.
 
 use super::sampler::{Sample, Sampled, ThreadSample};
-use crate::scheduling::bounded_log::BoundedLog;
-use crate::scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
+use scheduling::bounded_log::BoundedLog;
+use scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
 use serde::Serialize;
 use std::collections::HashMap;
 

@@ -1,4 +1,6 @@
-//! The three clocks of a multi-process run.
+//! The three clocks of a multi-process run, over the run's [`RunIo`]: what a release waits for
+//! (a state arriving, the participants' hand-offs) is in the `Io` the dispatcher hands them, and
+//! so is what they learn (a disturbance generator lost at its hand-off).
 //!
 //! * [`RealtimeClock`] (time release): frame n is released at `epoch + n·minor + offset` on
 //!   CLOCK_MONOTONIC, reached with an absolute `clock_nanosleep` (optionally finished by a short
@@ -12,16 +14,16 @@
 //!   every time; from then on the plant alone is waited for.
 
 use super::flags::RunFlags;
-use super::inbox::StateInbox;
-use super::tasks::{DisturbanceLoss, LastCommand};
+use super::io::RunIo;
 use super::stop::{LostReason, Stop};
-use crate::scheduling::dispatch::Clock;
 use bus::msg::{ControlMsg, DisturbanceMsg, Role};
 use bus::port::{Pub, Sub, send};
-use realtime::time::{now_ns, sleep_until_ns, wait_until_ns};
 use bus::wait::Backoff;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::ipc;
+use plant::DisturbanceHold;
+use realtime::time::{now_ns, sleep_until_ns, wait_until_ns};
+use scheduling::Clock;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -34,11 +36,11 @@ pub struct RealtimeClock {
     pub flags: Arc<RunFlags>,
 }
 
-impl Clock for RealtimeClock {
+impl Clock<RunIo> for RealtimeClock {
     type Stop = Stop;
 
     #[inline]
-    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+    fn release(&mut self, frame: u64, _io: &mut RunIo) -> Result<u64, Stop> {
         let t = self.epoch_ns + frame * self.minor_ns + self.offset_ns;
         wait_until_ns(t, self.spin_ns);
         self.flags.check(frame)?;
@@ -51,7 +53,7 @@ impl Clock for RealtimeClock {
     }
 
     #[inline]
-    fn now(&self) -> u64 {
+    fn now(&self, _io: &RunIo) -> u64 {
         now_ns()
     }
 }
@@ -63,7 +65,6 @@ impl Clock for RealtimeClock {
 /// with tick k, so its release latency shows the window and its deadline counts from the tick.
 #[derive(Debug)]
 pub struct SensorClock {
-    pub states: StateInbox,
     pub epoch_ns: u64,
     pub minor_ns: u64,
     pub margin_ns: u64,
@@ -74,18 +75,18 @@ pub struct SensorClock {
     pub missed: u64,
 }
 
-impl Clock for SensorClock {
+impl Clock<RunIo> for SensorClock {
     type Stop = Stop;
 
     #[inline]
-    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
+    fn release(&mut self, frame: u64, io: &mut RunIo) -> Result<u64, Stop> {
         let due = self.epoch_ns + frame * self.minor_ns;
         sleep_until_ns(due.saturating_sub(self.margin_ns));
         let spin_from = now_ns();
         let give_up = due + self.window_ns;
         let released = 'poll: loop {
             // An older state is one a skipped frame left behind.
-            if let Some(state) = self.states.arrived(frame) {
+            if let Some(state) = io.ports.states.arrived(frame) {
                 break 'poll state.published_ns;
             }
             if now_ns() >= give_up {
@@ -105,22 +106,27 @@ impl Clock for SensorClock {
     }
 
     #[inline]
-    fn now(&self) -> u64 {
+    fn now(&self, _io: &RunIo) -> u64 {
         now_ns()
     }
 }
 
+/// The lockstep clock's own ports: the notifier that wakes the disturbance generator, and the
+/// subscription to its draws (a hand-off is complete when the draw of the cycle has come).
 #[derive(Debug)]
-pub struct LockstepClock {
-    pub control: Pub<ControlMsg>,
+pub struct LockstepPorts {
     pub wake_disturbance: Notifier<ipc::Service>,
-    pub states: StateInbox,
     pub disturbances: Sub<DisturbanceMsg>,
-    pub hold_ticks: u64,
+}
+
+#[derive(Debug)]
+pub struct LockstepClock<'p> {
+    /// The executive's orders: ticks, and STOP at the end.
+    pub control: &'p Pub<ControlMsg>,
+    pub ports: &'p LockstepPorts,
+    pub hold: DisturbanceHold,
     pub timeout: Duration,
     pub flags: Arc<RunFlags>,
-    pub disturbance_loss: DisturbanceLoss,
-    pub last_command: LastCommand,
     /// The pids admitted, named on every tick (see [`ControlMsg::admitted`]).
     pub admitted: [u32; 2],
     /// Wall time spent in the hand-offs so far (ns): from the order (the tick, or the command
@@ -130,20 +136,19 @@ pub struct LockstepClock {
     pub disturbance_wait_ns: u64,
 }
 
-impl LockstepClock {
+impl LockstepClock<'_> {
     /// Waits until `arrived` says the sample of `cycle` has come from `role`, checking the
     /// run's flags meanwhile (and, for the disturbance generator, whether the supervisor found
     /// it lost).
-    fn await_cycle(&self, mut arrived: impl FnMut() -> bool, cycle: u64, role: Role) -> Result<(), Stop> {
-        let participant = role.name();
-        let mut backoff = Backoff::new(self.timeout);
+    fn await_cycle(flags: &RunFlags, timeout: Duration, mut arrived: impl FnMut() -> bool, cycle: u64, participant: Role) -> Result<(), Stop> {
+        let mut backoff = Backoff::new(timeout);
         loop {
             if arrived() {
                 return Ok(());
             }
-            self.flags.check(cycle)?;
-            if role == Role::Disturbance
-                && let Some(reason) = self.flags.disturbance_lost()
+            flags.check(cycle)?;
+            if participant == Role::Disturbance
+                && let Some(reason) = flags.disturbance_lost()
             {
                 return Err(Stop::ParticipantLost { participant, reason, cycle });
             }
@@ -155,36 +160,34 @@ impl LockstepClock {
     }
 }
 
-impl Clock for LockstepClock {
+impl Clock<RunIo> for LockstepClock<'_> {
     type Stop = Stop;
 
-    fn release(&mut self, frame: u64) -> Result<u64, Stop> {
-        let draws = frame % self.hold_ticks == 0 && self.disturbance_loss.get().is_none();
+    fn release(&mut self, frame: u64, io: &mut RunIo) -> Result<u64, Stop> {
+        let draws = self.hold.draws_at(frame) && io.disturbance_loss().is_none();
         // Command frame − 1 already ordered the plant on (see the plant's lockstep); a tick goes
         // where none was sent, and where the generator draws (it counts ticks).
-        let by_command = self.last_command.get().filter(|&(cycle, _)| cycle + 1 == frame);
+        let by_command = io.last_command.filter(|&(cycle, _)| cycle + 1 == frame);
         let ordered = by_command.map_or_else(now_ns, |(_, sent_ns)| sent_ns);
         if by_command.is_none() || draws {
-            send(&self.control, ControlMsg::tick(frame).admitting(self.admitted));
+            send(self.control, ControlMsg::tick(frame).admitting(self.admitted));
         }
         if draws {
-            let _ = self.wake_disturbance.notify();
+            let _ = self.ports.wake_disturbance.notify();
         }
-        self.await_cycle(|| self.states.arrived(frame).is_some_and(|s| s.cycle == frame), frame, Role::Plant)?;
+        Self::await_cycle(&self.flags, self.timeout, || io.ports.states.arrived(frame).is_some_and(|s| s.cycle == frame), frame, Role::Plant)?;
         let mut now = now_ns();
         self.plant_wait_ns += now - ordered;
         if draws {
             let drawn = || {
                 let mut found = false;
-                while let Ok(Some(d)) = self.disturbances.receive() {
+                while let Ok(Some(d)) = self.ports.disturbances.receive() {
                     found |= d.cycle == frame;
                 }
                 found
             };
-            match self.await_cycle(drawn, frame, Role::Disturbance) {
-                Err(Stop::ParticipantLost { participant, reason, .. }) if participant == Role::Disturbance.name() => {
-                    self.disturbance_loss.declare(frame, reason);
-                }
+            match Self::await_cycle(&self.flags, self.timeout, drawn, frame, Role::Disturbance) {
+                Err(Stop::ParticipantLost { participant: Role::Disturbance, reason, .. }) => io.declare_disturbance_lost(frame, reason),
                 other => other?,
             }
             let drawn = now_ns();
@@ -199,7 +202,7 @@ impl Clock for LockstepClock {
     }
 
     #[inline]
-    fn now(&self) -> u64 {
+    fn now(&self, _io: &RunIo) -> u64 {
         now_ns()
     }
 }

@@ -1,11 +1,13 @@
 //! Fault injection, like PX4's `failure` command: `executive run --fault KIND@SECONDS[:DURATION]`.
 //!
-//! Every fault is tied to attitude cycles, not to wall time, and applied by the dispatcher at the
-//! start of its frame, so in lockstep the same fault at the same cycle gives the same flight every
-//! time. Data faults (`nan-state`, `nan-command`, `drop-commands`) act on the tasks' own inputs
-//! and outputs; process faults signal a process of the run (one `kill(2)` at the fault's first and
-//! last frame, the only system calls this adds to the cycle, and only in runs that ask for it).
+//! Every fault is tied to attitude cycles, not to wall time, so in lockstep the same fault at the
+//! same cycle gives the same flight every time. Data faults (`nan-state`, `nan-command`,
+//! `drop-commands`) act on the tasks' own inputs and outputs: they are the flight's
+//! ([`flight::faults`]). Process faults signal a process of the run at the start of their frame's
+//! attitude release (one `kill(2)` at the fault's first and last frame, the only system calls this
+//! adds to the cycle, and only in runs that ask for it).
 
+use flight::faults::{DataFault, DataFaults};
 use realtime::signals::signal;
 use std::fmt;
 use std::str::FromStr;
@@ -46,6 +48,16 @@ impl FaultKind {
 
     fn is_kill(self) -> bool {
         matches!(self, Self::KillPlant | Self::KillDisturbance | Self::KillBridge)
+    }
+
+    /// The fault on the tasks' data this is, if it is one.
+    pub fn data(self) -> Option<DataFault> {
+        match self {
+            Self::NanState => Some(DataFault::NanState),
+            Self::NanCommand => Some(DataFault::NanCommand),
+            Self::DropCommands => Some(DataFault::DropCommands),
+            _ => None,
+        }
     }
 }
 
@@ -115,6 +127,11 @@ impl Fault {
     }
 }
 
+/// The data faults among `faults`, for the flight's tasks.
+pub fn data_faults(faults: &[Fault]) -> DataFaults {
+    DataFaults::new(faults.iter().filter_map(|f| Some((f.kind.data()?, f.from_cycle, f.until_cycle))).collect())
+}
+
 /// The pids a process fault may signal (0: not known, nothing sent).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct FaultTargets {
@@ -123,7 +140,8 @@ pub struct FaultTargets {
     pub bridge: u32,
 }
 
-/// The run's faults, as the dispatcher applies them.
+/// The run's process faults, as the dispatcher applies them (data faults are in the list too, and
+/// signal nothing).
 #[derive(Debug, Clone, Default)]
 pub struct Faults {
     faults: Vec<Fault>,
@@ -137,12 +155,6 @@ impl Faults {
     pub fn new(faults: Vec<Fault>, targets: FaultTargets) -> Self {
         assert!(faults.len() <= 32, "at most 32 faults");
         Self { faults, targets, begun: 0, ended: 0 }
-    }
-
-    /// Whether a data fault of `kind` is in force at `cycle`.
-    #[inline]
-    pub fn active(&self, kind: FaultKind, cycle: u64) -> bool {
-        self.faults.iter().any(|f| f.kind == kind && (f.from_cycle..f.until_cycle).contains(&cycle))
     }
 
     fn target(&self, kind: FaultKind) -> u32 {
@@ -225,9 +237,9 @@ mod tests {
         assert_eq!(Fault::of(&spec("drop-commands@1"), 0.001, 10_000).unwrap().until_cycle, 10_001);
         assert_eq!(Fault::of(&spec("kill-plant@1"), 0.001, 10_000).unwrap().until_cycle, 1001);
         assert!(Fault::of(&spec("kill-plant@10"), 0.001, 10_000).unwrap_err().contains("after the run's end"));
-        let faults = Faults::new(vec![Fault::of(&spec("nan-command@0.002:0.002"), 0.001, 100).unwrap()], FaultTargets::default());
-        let active: Vec<u64> = (0..6).filter(|c| faults.active(FaultKind::NanCommand, *c)).collect();
+        let faults = data_faults(&[Fault::of(&spec("nan-command@0.002:0.002"), 0.001, 100).unwrap(), Fault::of(&spec("kill-plant@0.05"), 0.001, 100).unwrap()]);
+        let active: Vec<u64> = (0..6).filter(|c| faults.active(DataFault::NanCommand, *c)).collect();
         assert_eq!(active, [2, 3]);
-        assert!(!faults.active(FaultKind::NanState, 2));
+        assert!(!faults.active(DataFault::NanState, 2));
     }
 }

@@ -73,7 +73,7 @@ impl RunFlags {
             None => Ok(()),
             Some(role) => {
                 let reason = reason_of(self.lost_how.load(Ordering::Relaxed)).unwrap_or(LostReason::ProcessEnded);
-                Err(Stop::ParticipantLost { participant: role.name(), reason, cycle })
+                Err(Stop::ParticipantLost { participant: role, reason, cycle })
             }
         }
     }

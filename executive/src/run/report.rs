@@ -2,14 +2,44 @@
 //! timing of every task in the shape cyclictest users know, the sensor-to-actuator latency, and
 //! the system facts that explain the timing (kernel, policy and priority granted, CPUs, mlockall).
 
-use super::{Mode, RunOutcome};
 use super::stop::{LostReason, Stop};
+use super::{Mode, RunOutcome};
 use crate::plan::Plan;
 use crate::sim::{SimReport, metrics_of, report_of};
-use crate::scheduling::timing::{Distribution, TaskStats};
 use bus::msg::{JoinMsg, Role};
-use serde::Serialize;
+use scheduling::timing::{LatencyHistogram, TaskStats};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt::Write;
+
+/// A latency distribution, in microseconds, as reports carry it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Distribution {
+    pub min: f64,
+    pub avg: f64,
+    pub p50: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+impl Distribution {
+    /// `h`'s, `None` when it is empty.
+    pub fn of(h: &LatencyHistogram) -> Option<Self> {
+        h.distribution().map(|d| Self { min: d.min, avg: d.avg, p50: d.p50, p99: d.p99, p999: d.p999, max: d.max })
+    }
+}
+
+/// How many heap allocations the cycle made, as reports carry it (see
+/// [`scheduling::cycle_alloc`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct CycleAllocations {
+    /// Requests that reached the system heap: must be 0.
+    pub heap: u64,
+    /// Requests served from the fixed pool (iceoryx2's chunk states), and the pool's peak use.
+    pub pooled: u64,
+    pub pool_peak: u64,
+}
 
 /// Timing of one task.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -27,9 +57,9 @@ pub struct TaskTiming {
 impl TaskTiming {
     fn of(s: &TaskStats) -> Self {
         Self {
-            release_latency_us: s.release_latency.distribution(),
-            exec_us: s.exec.distribution(),
-            response_us: s.response.distribution(),
+            release_latency_us: Distribution::of(&s.release_latency),
+            exec_us: Distribution::of(&s.exec),
+            response_us: Distribution::of(&s.response),
             releases: s.releases,
             deadline_misses: s.deadline_misses,
             overruns: s.overruns,
@@ -38,10 +68,32 @@ impl TaskTiming {
     }
 }
 
+/// Every task's timing, by name, in the schedule's task order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskTimings(pub Vec<(&'static str, TaskTiming)>);
+
+impl TaskTimings {
+    pub fn get(&self, name: &str) -> Option<&TaskTiming> {
+        self.0.iter().find(|(n, _)| *n == name).map(|(_, t)| t)
+    }
+}
+
+impl Serialize for TaskTimings {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (name, t) in &self.0 {
+            map.serialize_entry(name, t)?;
+        }
+        map.end()
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Timing {
-    pub attitude: TaskTiming,
-    pub position: TaskTiming,
+    /// Per task, under its name (`timing.attitude`, `timing.position`, a user's task's).
+    #[serde(flatten)]
+    pub tasks: TaskTimings,
     /// From the plant publishing state k to the plant taking the rotor command computed from it.
     pub sensor_to_actuator_us: Option<Distribution>,
     /// From the plant publishing state k to the attitude task sending the command for it
@@ -165,34 +217,34 @@ pub struct FailsafeReport {
 
 /// "the plant was lost: its process ended (killed by SIGKILL)": how the dispatcher found it,
 /// and how its process ended, if the supervisor knows.
-fn lost_detail(o: &RunOutcome, participant: &str, reason: LostReason) -> String {
-    let status = o.exits.iter().find(|(r, _)| r.name() == participant).map(|(_, s)| s.clone());
-    let how = o.losses.lost.iter().find(|l| l.0.name() == participant).and_then(|l| l.3.clone()).or(status);
-    format!("the {participant} was lost: {reason}{}", how.map_or_else(String::new, |s| format!(" ({s})")))
+fn lost_detail(o: &RunOutcome, participant: Role, reason: LostReason) -> String {
+    let status = o.exits.iter().find(|(r, _)| *r == participant).map(|(_, s)| s.clone());
+    let how = o.losses.lost.iter().find(|l| l.0 == participant).and_then(|l| l.3.clone()).or(status);
+    format!("the {} was lost: {reason}{}", participant.name(), how.map_or_else(String::new, |s| format!(" ({s})")))
 }
 
 impl FailsafeReport {
     fn of(plan: &Plan, o: &RunOutcome) -> Self {
         let d = &o.dispatch;
         let trip = d.failsafe.trip();
-        let lost = match (d.stop, d.monitor.disturbance_lost) {
+        let lost = match (d.stop, d.disturbance_lost) {
             (Some(Stop::ParticipantLost { participant, reason, cycle }), _) => Some((lost_detail(o, participant, reason), cycle)),
-            (_, Some((cycle, reason))) => Some((lost_detail(o, Role::Disturbance.name(), reason), cycle)),
+            (_, Some((cycle, reason))) => Some((lost_detail(o, Role::Disturbance, reason), cycle)),
             _ => None,
         };
         Self {
             triggered: trip.is_some(),
             cause: trip.map(|t| t.cause.name()),
             cycle: trip.map(|t| t.cycle),
-            t_s: trip.map(|t| t.cycle as f64 * plan.tick_s),
+            t_s: trip.map(|t| t.cycle as f64 * plan.tick_s()),
             action: trip.map(|t| t.action.name()),
-            final_action: d.failsafe.worst_action().map(crate::failsafe::Action::name),
-            commands_shaped: d.monitor.failsafe_commands,
-            non_finite_commands_sent: d.monitor.non_finite_commands_sent,
-            esc_timed_out_ticks: d.monitor.esc_timed_out_ticks,
-            esc_non_finite_commands: d.monitor.esc_non_finite_commands,
+            final_action: d.failsafe.worst_action().map(flight::failsafe::Action::name),
+            commands_shaped: d.stats.failsafe_commands,
+            non_finite_commands_sent: d.stats.non_finite_commands_sent,
+            esc_timed_out_ticks: d.stats.esc_timed_out_ticks,
+            esc_non_finite_commands: d.stats.esc_non_finite_commands,
             would_have_tripped: d.failsafe.would_have_tripped,
-            lost_at_s: lost.as_ref().map(|l| l.1 as f64 * plan.tick_s),
+            lost_at_s: lost.as_ref().map(|l| l.1 as f64 * plan.tick_s()),
             lost: lost.map(|l| l.0),
             faults: d.faults.clone(),
         }
@@ -223,7 +275,10 @@ pub struct RunReport {
     /// run's telemetry moves its header stamps by, into system time.
     pub system_minus_monotonic_ns: i64,
     /// Allocation requests inside the cycle: `heap` must be 0 (`null` if not counted).
-    pub cycle_allocations: Option<crate::scheduling::cycle_alloc::CycleAllocations>,
+    pub cycle_allocations: Option<CycleAllocations>,
+    /// What a user's own tasks found, by task and figure.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub task_figures: BTreeMap<&'static str, BTreeMap<&'static str, f64>>,
     /// Dead participant nodes whose shared-memory resources were removed.
     pub cleaned_up_nodes: Vec<String>,
     /// `executive doctor`'s checks of this machine, taken before the run: on what kind of
@@ -248,16 +303,16 @@ fn process_facts(j: &JoinMsg) -> ProcessFacts {
 impl RunReport {
     pub fn new(plan: &Plan, o: &RunOutcome) -> Self {
         let d = &o.dispatch;
-        let flight = report_of(plan, metrics_of(plan, &d.metrics), d.digest.hex());
-        let flown_cycles = d.monitor.newest_cycle.unwrap_or(0);
-        let flown_s = flown_cycles as f64 * plan.tick_s;
+        let flight = report_of(plan, d.position_law, metrics_of(plan, &d.metrics), d.digest.hex());
+        let flown_cycles = d.stats.newest_cycle.unwrap_or(0);
+        let flown_s = flown_cycles as f64 * plan.tick_s();
         let aborted = d.stop.map(|stop| match stop {
             Stop::Signal => Aborted { reason: "signal", participant: None, detail: "interrupted (SIGINT, SIGTERM or SIGHUP)".into(), at_s: flown_s },
             Stop::ParticipantLost { participant, reason, cycle } => Aborted {
                 reason: "participant_lost",
-                participant: Some(participant),
+                participant: Some(participant.name()),
                 detail: lost_detail(o, participant, reason),
-                at_s: cycle as f64 * plan.tick_s,
+                at_s: cycle as f64 * plan.tick_s(),
             },
         });
         let t = &d.timing.tasks;
@@ -285,26 +340,25 @@ impl RunReport {
             aborted,
             failsafe: FailsafeReport::of(plan, o),
             actuation: Actuation {
-                actuation: plan.config.plant.actuation.name(),
-                delay_us: (plan.actuation_delay_s > 0.0).then_some(plan.config.plant.actuation_delay_us),
-                command_slack_us: d.monitor.command_slack.distribution(),
-                late_commands: d.monitor.late_commands,
-                late_disturbances: d.monitor.late_disturbances,
-                diverged_at_cycle: d.monitor.diverged_at_cycle,
-                diverged_at_s: d.monitor.diverged_at_cycle.map(|c| c as f64 * plan.tick_s),
+                actuation: plan.choices.actuation.name(),
+                delay_us: (plan.flight.vehicle.actuation_delay_s > 0.0).then(|| (plan.flight.vehicle.actuation_delay_s * 1e6).round() as u32),
+                command_slack_us: Distribution::of(&d.stats.command_slack),
+                late_commands: d.stats.late_commands,
+                late_disturbances: d.stats.late_disturbances,
+                diverged_at_cycle: d.stats.diverged_at_cycle,
+                diverged_at_s: d.stats.diverged_at_cycle.map(|c| c as f64 * plan.tick_s()),
             },
             timing: Timing {
-                attitude: TaskTiming::of(&t[crate::plan::ATTITUDE_TASK]),
-                position: TaskTiming::of(&t[crate::plan::POSITION_TASK]),
-                sensor_to_actuator_us: d.monitor.sensor_to_actuator.distribution(),
-                state_to_command_us: d.monitor.state_to_command.distribution(),
-                stale_inputs: d.monitor.stale_inputs,
-                states_unrecorded: d.monitor.states_unrecorded,
+                tasks: TaskTimings(d.table.tasks().iter().zip(t).map(|(spec, s)| (spec.name, TaskTiming::of(s))).collect()),
+                sensor_to_actuator_us: Distribution::of(&d.stats.sensor_to_actuator),
+                state_to_command_us: Distribution::of(&d.stats.state_to_command),
+                stale_inputs: d.stats.stale_inputs,
+                states_unrecorded: d.states_unrecorded,
                 causes: d.causes.clone(),
-                send_failures: d.monitor.send_failures,
+                send_failures: d.stats.send_failures,
                 frames_skipped: d.summary.frames_skipped,
                 frames_run_late: d.summary.frames_run_late,
-                release: (o.mode == Mode::Realtime).then(|| plan.config.schedule.release.name()),
+                release: (o.mode == Mode::Realtime).then(|| plan.realtime.release.kind().name()),
                 sensor_spin_ms_per_s: d.sensor.map(|s| if wall_s > 0.0 { s.spun_ns as f64 * 1e-6 / wall_s } else { 0.0 }),
                 sensor_misses: d.sensor.map(|s| s.missed),
                 lockstep_wait_ms: d.lockstep_waits.map(|(p, w)| LockstepWaits { plant: p as f64 * 1e-6, disturbance: w as f64 * 1e-6 }),
@@ -314,7 +368,8 @@ impl RunReport {
             speed_x_realtime: if wall_s > 0.0 { flown_s / wall_s } else { 0.0 },
             epoch_monotonic_ns: d.epoch_ns,
             system_minus_monotonic_ns: d.system_minus_monotonic_ns,
-            cycle_allocations: d.cycle_allocations,
+            cycle_allocations: d.cycle_allocations.map(|a| CycleAllocations { pooled: a.pooled, pool_peak: a.pool_peak, heap: a.heap }),
+            task_figures: d.task_figures.iter().filter(|(_, f)| !f.is_empty()).map(|(name, f)| (*name, f.iter().copied().collect())).collect(),
             cleaned_up_nodes: o.losses.cleaned.clone(),
             readiness: None,
             telemetry: None,
@@ -388,7 +443,7 @@ pub fn summary(r: &RunReport) -> String {
         let _ = writeln!(out, "  fault injected: {} over cycles {}..{}", fault.kind.name(), fault.from_cycle, fault.until_cycle);
     }
     let _ = writeln!(out, "  timing (µs)             min       avg       p50       p99     p99.9       max");
-    for (name, t) in [("position", &r.timing.position), ("attitude", &r.timing.attitude)] {
+    for (name, t) in &r.timing.tasks.0 {
         let _ = writeln!(
             out,
             "  T: {name:<9} C: {:<7} deadline misses {} | overruns {} | skipped {}",
@@ -466,7 +521,7 @@ pub fn summary(r: &RunReport) -> String {
                 a.heap,
                 a.pooled,
                 a.pool_peak,
-                crate::scheduling::cycle_alloc::CycleAllocations::POOL_BLOCKS
+                scheduling::cycle_alloc::CycleAllocations::POOL_BLOCKS
             );
         }
         None => {

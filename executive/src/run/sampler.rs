@@ -230,6 +230,27 @@ fn near_threads(before: &HashMap<u32, Scanned>, now: &HashMap<u32, Scanned>, thr
         .collect()
 }
 
+/// Starts the sampler beside a dispatcher pinned to `cpu` (the calling thread), watching it and
+/// the plant's stepping thread (`plant_pid`, 0: none), until `stop`. SCHED_OTHER (it would inherit
+/// the dispatcher's FIFO), and never on the dispatcher's CPU: its reads of /proc run in the
+/// kernel, where even a real-time thread waits for them.
+pub fn spawn(cpu: usize, plant_pid: u32, stop: Arc<AtomicBool>) -> Option<std::thread::JoinHandle<Sampled>> {
+    let mut watched = vec![Watched { name: "dispatcher", pid: std::process::id(), tid: realtime::setup::thread_id() }];
+    // The plant steps on its main thread; its state releases each frame.
+    watched.extend((plant_pid != 0).then_some(Watched { name: "plant", pid: plant_pid, tid: plant_pid }));
+    let elsewhere = super::cpu_other_than(cpu);
+    std::thread::Builder::new()
+        .name("sampler".into())
+        .spawn(move || {
+            let _ = realtime::setup::set_normal();
+            if let Some(c) = elsewhere {
+                let _ = realtime::setup::pin_to_cpu(c);
+            }
+            sample(watched, stop)
+        })
+        .ok()
+}
+
 /// Samples the `watched` threads until `stop`.
 pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
     let started = now_ns();

@@ -1,13 +1,15 @@
 //! Why a multi-process run ends before its last frame, as the run's clocks and tasks report it
 //! to the dispatcher (which only passes it on). Plain data, so stopping allocates nothing.
 
+use bus::msg::Role;
+
 /// Why a run ends before its last frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
     /// Ctrl-C, SIGTERM or SIGHUP.
     Signal,
     /// A participant died, exited or fell silent; `cycle` is the frame that noticed.
-    ParticipantLost { participant: &'static str, reason: LostReason, cycle: u64 },
+    ParticipantLost { participant: Role, reason: LostReason, cycle: u64 },
 }
 
 /// How a participant was found lost.

@@ -10,10 +10,10 @@
 //! after the run, from the logs the cycle filled ([`super::DispatchOutcome::releases_log`],
 //! `states_log`).
 
-use super::DispatchOutcome;
-use super::tasks::StateSeen;
-use crate::plan::{ATTITUDE_TASK, Plan};
-use crate::scheduling::dispatch::{ReleaseRecord, flags};
+use super::dispatcher::DispatchOutcome;
+use flight::ATTITUDE_TASK;
+use flight::monitor::StateSeen;
+use scheduling::dispatch::{ReleaseRecord, flags};
 use bus::msg::{NO_CYCLE, Role};
 use serde::Serialize;
 use std::collections::HashMap;
@@ -38,8 +38,8 @@ pub struct TimelineCounts {
 const DISPATCHER_TID: u32 = 1;
 const PLANT_TID: u32 = 1;
 
-pub fn write_trace_json(path: &Path, plan: &Plan, d: &DispatchOutcome) -> std::io::Result<TimelineCounts> {
-    let tasks = plan.schedule.tasks();
+pub fn write_trace_json(path: &Path, d: &DispatchOutcome) -> std::io::Result<TimelineCounts> {
+    let tasks = d.table.tasks();
     let releases: &[ReleaseRecord] = d.releases_log.entries();
     let states: &[StateSeen] = d.states_log.entries();
     let executive_pid = std::process::id();

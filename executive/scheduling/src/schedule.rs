@@ -1,10 +1,13 @@
 //! The static schedule: a table of minor frames built once, before any thread starts, from the
-//! task set (period, offset, deadline, order, budget), and validated.
+//! minor frame and the task set (period, offset, deadline, order, budget), and validated.
 //!
-//! The minor frame is the greatest common divisor of the periods and offsets (1 ms for the
-//! default 1 kHz attitude and 200 Hz position tasks), the major frame their least common multiple
-//! (5 ms). Inside a frame tasks run in ascending `order`: position before attitude, so attitude
-//! flies the setpoint computed from the same state.
+//! The minor frame is given (the plant's tick: 1 ms by default); every period and offset is a
+//! whole number of minor frames, and the major frame is the least common multiple of the periods
+//! (5 ms for the default 1 kHz attitude and 200 Hz position tasks; 10 ms with a 100 Hz task
+//! beside them). Inside a frame tasks run in ascending `order` (position before attitude, so
+//! attitude flies the setpoint computed from the same state).
+
+use crate::dispatch::MAX_TASKS_PER_FRAME;
 
 /// Index of a task in the task set.
 pub type TaskId = usize;
@@ -28,6 +31,10 @@ pub struct TaskSpec {
 pub enum ScheduleError {
     #[error("the task set is empty")]
     Empty,
+    #[error("the minor frame must be positive")]
+    NoMinorFrame,
+    #[error("task `{task}`: {what} {value_us} µs is not a whole number of {minor_us} µs minor frames")]
+    NotWholeFrames { task: &'static str, what: &'static str, value_us: u32, minor_us: u32 },
     #[error("task `{task}`: {what} must be positive")]
     Zero { task: &'static str, what: &'static str },
     #[error("task `{task}`: offset {offset_us} µs must be less than its period {period_us} µs")]
@@ -58,9 +65,13 @@ pub struct ScheduleTable {
 }
 
 impl ScheduleTable {
-    pub fn new(tasks: Vec<TaskSpec>) -> Result<Self, ScheduleError> {
+    /// The table of `tasks` on minor frames of `minor_us`, or why they cannot be scheduled.
+    pub fn new(minor_us: u32, tasks: Vec<TaskSpec>) -> Result<Self, ScheduleError> {
         if tasks.is_empty() {
             return Err(ScheduleError::Empty);
+        }
+        if minor_us == 0 {
+            return Err(ScheduleError::NoMinorFrame);
         }
         for t in &tasks {
             if t.period_us == 0 {
@@ -75,8 +86,13 @@ impl ScheduleTable {
             if t.deadline_us > t.period_us {
                 return Err(ScheduleError::Deadline { task: t.name, deadline_us: t.deadline_us, period_us: t.period_us });
             }
+            for (what, value_us) in [("period", t.period_us), ("offset", t.offset_us)] {
+                if value_us % minor_us != 0 {
+                    return Err(ScheduleError::NotWholeFrames { task: t.name, what, value_us, minor_us });
+                }
+            }
         }
-        let minor = tasks.iter().fold(0u64, |g, t| gcd(gcd(g, u64::from(t.period_us)), u64::from(t.offset_us)));
+        let minor = u64::from(minor_us);
         let major = tasks.iter().fold(1u64, |l, t| {
             let p = u64::from(t.period_us);
             l / gcd(l, p) * p
@@ -100,8 +116,8 @@ impl ScheduleTable {
                     .map(|(id, _)| id),
             );
             frame.sort_by_key(|&id| (tasks[id].order, id));
-            if frame.len() > crate::scheduling::dispatch::MAX_TASKS_PER_FRAME {
-                return Err(ScheduleError::FrameCrowded { frame: f, tasks: frame.len(), max: crate::scheduling::dispatch::MAX_TASKS_PER_FRAME });
+            if frame.len() > MAX_TASKS_PER_FRAME {
+                return Err(ScheduleError::FrameCrowded { frame: f, tasks: frame.len(), max: MAX_TASKS_PER_FRAME });
             }
             let needed: u32 = frame.iter().map(|&id| tasks[id].budget_us).sum();
             if u64::from(needed) > minor {
@@ -141,7 +157,7 @@ mod tests {
 
     #[test]
     fn the_default_pair_gives_1_ms_minor_and_5_ms_major_frames() {
-        let t = ScheduleTable::new(vec![task("attitude", 1000, 1), task("position", 5000, 0)]).unwrap();
+        let t = ScheduleTable::new(1000, vec![task("attitude", 1000, 1), task("position", 5000, 0)]).unwrap();
         assert_eq!((t.minor_us(), t.major_us()), (1000, 5000));
         assert_eq!(t.frame(0), &[1, 0], "position (order 0) before attitude");
         for f in 1..5 {
@@ -154,28 +170,32 @@ mod tests {
     fn offsets_shift_releases() {
         let mut p = task("position", 5000, 0);
         p.offset_us = 2000;
-        let t = ScheduleTable::new(vec![task("attitude", 1000, 1), p]).unwrap();
+        let t = ScheduleTable::new(1000, vec![task("attitude", 1000, 1), p]).unwrap();
         assert_eq!(t.frame(2), &[1, 0]);
         assert_eq!(t.frame(0), &[0]);
     }
 
     #[test]
     fn invalid_sets_are_refused_before_anything_runs() {
-        assert_eq!(ScheduleTable::new(vec![]), Err(ScheduleError::Empty));
+        assert_eq!(ScheduleTable::new(1000, vec![]), Err(ScheduleError::Empty));
         let mut late = task("a", 1000, 0);
         late.deadline_us = 2000;
-        assert!(matches!(ScheduleTable::new(vec![late]), Err(ScheduleError::Deadline { .. })));
+        assert!(matches!(ScheduleTable::new(1000, vec![late]), Err(ScheduleError::Deadline { .. })));
         let mut fat = task("a", 1000, 0);
         fat.budget_us = 1200;
-        assert!(matches!(ScheduleTable::new(vec![fat]), Err(ScheduleError::Utilisation { .. })));
+        assert!(matches!(ScheduleTable::new(1000, vec![fat]), Err(ScheduleError::Utilisation { .. })));
         let mut a = task("a", 1000, 0);
         let mut b = task("b", 2000, 1);
         a.budget_us = 600;
         b.budget_us = 600;
-        assert!(matches!(ScheduleTable::new(vec![a, b]), Err(ScheduleError::FrameOverfull { frame: 0, .. })));
-        assert!(matches!(ScheduleTable::new(vec![task("a", 997, 0), task("b", 1009, 1)]), Err(ScheduleError::MajorTooLong { .. })));
+        assert!(matches!(ScheduleTable::new(1000, vec![a, b]), Err(ScheduleError::FrameOverfull { frame: 0, .. })));
+        assert!(matches!(ScheduleTable::new(1, vec![task("a", 997, 0), task("b", 1009, 1)]), Err(ScheduleError::MajorTooLong { .. })));
+        assert_eq!(
+            ScheduleTable::new(1000, vec![task("a", 1000, 0), task("b", 3333, 1)]),
+            Err(ScheduleError::NotWholeFrames { task: "b", what: "period", value_us: 3333, minor_us: 1000 })
+        );
         let crowd: Vec<TaskSpec> = (0..9).map(|i| TaskSpec { budget_us: 1, ..task("t", 1000, i) }).collect();
-        assert!(matches!(ScheduleTable::new(crowd), Err(ScheduleError::FrameCrowded { tasks: 9, .. })));
+        assert!(matches!(ScheduleTable::new(1000, crowd), Err(ScheduleError::FrameCrowded { tasks: 9, .. })));
     }
 
     proptest! {
@@ -185,7 +205,7 @@ mod tests {
         fn each_task_is_released_once_per_period(p1 in 1u32..6, p2 in 1u32..6, off in 0u32..5) {
             let mut b = task("b", p2 * 1000, 1);
             b.offset_us = (off % p2) * 1000;
-            let t = ScheduleTable::new(vec![task("a", p1 * 1000, 0), b.clone()]).unwrap();
+            let t = ScheduleTable::new(1000, vec![task("a", p1 * 1000, 0), b.clone()]).unwrap();
             let frames = u64::from(t.major_us() / t.minor_us());
             for (id, spec) in t.tasks().iter().enumerate() {
                 let releases: Vec<u64> = (0..frames).filter(|&f| t.frame(f).contains(&id)).collect();

@@ -3,8 +3,8 @@
 
 use crate::{
     failsafe::Action,
-    flight::{FlightSink, Sample},
-    plan::Plan,
+    plan::FlightPlan,
+    sample::{FlightSink, Sample},
 };
 use controllers::{AxisError, ErrorStats, SettlingTracker};
 use plant::{PlantState, Vec3};
@@ -55,7 +55,7 @@ pub struct FlightMetrics {
 }
 
 impl FlightMetrics {
-    pub fn new(plan: &Plan) -> Self {
+    pub fn new(plan: &FlightPlan) -> Self {
         let settling = match plan.scenario.reference {
             controllers::Reference::Setpoint { target, .. } => {
                 Some(SettlingTracker::new(target - plan.scenario.start, plan.scenario.settling_band))
@@ -101,8 +101,8 @@ pub struct Trace {
 }
 
 impl Trace {
-    pub fn for_plan(plan: &Plan) -> Self {
-        Self { rows: Vec::with_capacity((plan.scenario.ticks / u64::from(plan.position_every) + 2) as usize) }
+    pub fn for_plan(plan: &FlightPlan) -> Self {
+        Self { rows: Vec::with_capacity((plan.ticks / u64::from(plan.control.position_release.every.max(1)) + 2) as usize) }
     }
 }
 

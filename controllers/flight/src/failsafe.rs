@@ -1,5 +1,4 @@
-//! The failsafe of a multi-process run: a small latched state machine between the attitude task
-//! and the rotors, after PX4's failsafe framework (a trigger picks an action; actions escalate,
+//! The failsafe: a small latched state machine between the attitude task and the rotors, after PX4's failsafe framework (a trigger picks an action; actions escalate,
 //! never relax) and Orocos's up/down overrun counter.
 //!
 //! Triggers: a non-finite value in a state or in a computed command; a stale state; a tilt beyond
@@ -10,11 +9,8 @@
 //!
 //! Pure: cycles in, rotor commands out; no clock, no I/O, no allocation.
 
-use serde::Serialize;
-
 /// What tripped the failsafe.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cause {
     NonFiniteState,
     NonFiniteCommand,
@@ -58,8 +54,7 @@ impl Cause {
 }
 
 /// What the failsafe does with the rotors.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Action {
     Hold,
     Descend,
@@ -91,7 +86,7 @@ pub struct FailsafeLimits {
 }
 
 /// The trip, as reported.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trip {
     pub cause: Cause,
     /// The attitude cycle at which it tripped.

@@ -144,7 +144,7 @@ impl Drop for CycleGuard {
 }
 
 /// Allocation counts of the cycles so far.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct CycleAllocations {
     /// Requests that reached the system heap (the figure that must be zero).
     pub heap: u64,

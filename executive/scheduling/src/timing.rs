@@ -3,12 +3,11 @@
 //! overruns and skipped releases. Recording never allocates: the histograms are sized when the
 //! run is planned (1 ns to 10 s, three significant digits).
 
-use crate::scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
+use crate::dispatch::{ReleaseRecord, TimingSink, flags};
 use hdrhistogram::Histogram;
-use serde::Serialize;
 
 /// A latency distribution, in microseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Distribution {
     pub min: f64,
     pub avg: f64,

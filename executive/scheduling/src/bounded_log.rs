@@ -2,7 +2,7 @@
 //! file (`trace.json`) needs of every release. At its capacity it keeps nothing more and counts
 //! what it did not keep.
 
-use crate::scheduling::dispatch::{ReleaseRecord, TimingSink};
+use crate::dispatch::{ReleaseRecord, TimingSink};
 
 #[derive(Debug, Clone)]
 pub struct BoundedLog<T> {

@@ -1,0 +1,87 @@
+//! The control cores the tasks delegate to, fed the same values whichever way the flight runs:
+//! the position law (the reference at the state's time, then the law), and the attitude core
+//! (cascade PID on the latest setpoint, then the mixer).
+//!
+//! The position law is a trait, so a user's own controller replaces the built-in NTSMC/SMC
+//! without touching the task set: it takes the state and the reference and returns the
+//! setpoint for the attitude task.
+
+use controllers::{AttitudeController, AttitudeSetpoint, Mixer, MixerOutput, PositionController, PositionOutput, RefSample, Reference};
+use plant::PlantState;
+
+/// A position controller: the state and the reference in, the attitude setpoint (and what it
+/// came from) out. Called at the position task's rate; no I/O, no clock, no allocation.
+pub trait PositionLaw: Send {
+    /// Its name in reports.
+    fn name(&self) -> &'static str;
+    fn step(&mut self, state: &PlantState, reference: &RefSample) -> PositionOutput;
+}
+
+impl PositionLaw for PositionController {
+    fn name(&self) -> &'static str {
+        match self.law {
+            controllers::PositionLaw::Ntsmc(_) => "ntsmc",
+            controllers::PositionLaw::Smc(_) => "smc",
+        }
+    }
+
+    #[inline]
+    fn step(&mut self, state: &PlantState, reference: &RefSample) -> PositionOutput {
+        PositionController::step(self, &state.position, &state.velocity, reference)
+    }
+}
+
+/// The run time of each cycle and the reference at it: the one formula every way of running uses.
+#[derive(Debug, Clone, Copy)]
+pub struct Timeline {
+    pub reference: Reference,
+    pub dt: f64,
+}
+
+impl Timeline {
+    /// Run time of cycle `cycle`.
+    #[inline]
+    pub fn time_of(&self, cycle: u64) -> f64 {
+        cycle as f64 * self.dt
+    }
+
+    #[inline]
+    pub fn reference_at(&self, cycle: u64) -> RefSample {
+        self.reference.sample(self.time_of(cycle))
+    }
+}
+
+/// The attitude task's computation: cascade PID on the latest setpoint, then the mixer. Holds
+/// the integrators and whether the last mix saturated (which freezes them).
+#[derive(Debug, Clone)]
+pub struct AttitudeCore {
+    attitude: AttitudeController,
+    mixer: Mixer,
+    setpoint: AttitudeSetpoint,
+    saturated: bool,
+}
+
+impl AttitudeCore {
+    /// Hovering (the setpoint `hover_thrust`, level) until the first position step, which runs
+    /// on tick 0.
+    pub fn new(attitude: AttitudeController, mixer: Mixer, hover_thrust: f64) -> Self {
+        Self { attitude, mixer, setpoint: AttitudeSetpoint { thrust: hover_thrust, ..Default::default() }, saturated: false }
+    }
+
+    #[inline]
+    pub fn set_setpoint(&mut self, setpoint: AttitudeSetpoint) {
+        self.setpoint = setpoint;
+    }
+
+    pub fn setpoint(&self) -> &AttitudeSetpoint {
+        &self.setpoint
+    }
+
+    #[inline]
+    pub fn step(&mut self, state: &PlantState) -> MixerOutput {
+        let torque = self.attitude.step(&state.attitude, &state.body_rates, &self.setpoint, !self.saturated);
+        let mix = self.mixer.mix(self.setpoint.thrust, &torque);
+        self.saturated = mix.saturated;
+        mix
+    }
+}

@@ -1,0 +1,123 @@
+//! What the flight's tasks read and write, as the world around them presents it: the plant's
+//! states, the setpoint between the position and the attitude task, the rotor commands, the
+//! disturbance in force. In-process ([`crate::sim`]) that world is a plant stepped in memory; in a
+//! multi-process run it is the executive's iceoryx2 ports. The task set is one and the same over
+//! either, so the order of a tick is written once.
+//!
+//! The samples here are the flight's own plain types: each side converts its messages into them
+//! once, at its boundary.
+
+use controllers::AttitudeSetpoint;
+use plant::PlantState;
+
+/// "No cycle" in the fields of a sample that may have none.
+pub const NO_CYCLE: u64 = u64::MAX;
+
+/// A state of the plant, as the plant published it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateSample {
+    pub cycle: u64,
+    /// Run time of the cycle (ns) and when the plant published the state (CLOCK_MONOTONIC ns,
+    /// or virtual time in-process).
+    pub time_ns: u64,
+    pub published_ns: u64,
+    pub state: PlantState,
+    /// The command the plant applied over the step that led here: its cycle ([`NO_CYCLE`]: none),
+    /// from its state's publication to its taking effect (ns), and how long before its actuation
+    /// instant it was sent (ns; 0 where not measured).
+    pub applied_command_cycle: u64,
+    pub applied_command_latency_ns: u64,
+    pub applied_command_slack_ns: u64,
+    /// Scheduled actuation's account in real time: inputs that missed their instant so far, and
+    /// the first cycle one did ([`NO_CYCLE`]: none).
+    pub late_commands: u64,
+    pub late_disturbances: u64,
+    pub diverged_at_cycle: u64,
+    /// The plant's ESCs so far: ticks with the rotors cut for want of a command, non-finite
+    /// commands refused.
+    pub esc_timed_out_ticks: u64,
+    pub esc_non_finite_commands: u64,
+}
+
+impl StateSample {
+    /// The values the failsafe checks for being finite: position, velocity, body rates.
+    pub fn flight_values(&self) -> [f64; 9] {
+        let s = &self.state;
+        [s.position.x, s.position.y, s.position.z, s.velocity.x, s.velocity.y, s.velocity.z, s.body_rates.x, s.body_rates.y, s.body_rates.z]
+    }
+
+    /// The attitude quaternion as (x, y, z, w), as it came.
+    pub fn attitude_xyzw(&self) -> [f64; 4] {
+        let q = self.state.attitude.coords;
+        [q.x, q.y, q.z, q.w]
+    }
+}
+
+/// The position task's output: the setpoint for the attitude task, with what it came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SetpointSample {
+    pub seq: u64,
+    /// The state it was computed from: its cycle, run time and publication.
+    pub cycle: u64,
+    pub time_ns: u64,
+    pub state_published_ns: u64,
+    pub published_ns: u64,
+    pub output: controllers::PositionOutput,
+    pub reference: controllers::RefSample,
+}
+
+/// The attitude task's output: the rotor command sent for a state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandSample {
+    pub seq: u64,
+    pub cycle: u64,
+    pub state_published_ns: u64,
+    pub published_ns: u64,
+    pub rotor_speeds: [f64; 4],
+    pub saturated: bool,
+}
+
+/// A disturbance draw: the acceleration in force from `cycle` until the next draw (m/s², NED).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DisturbanceSample {
+    pub cycle: u64,
+    pub acceleration: [f64; 3],
+}
+
+/// A reader's place among the states: how many it had seen when it last looked.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Seen(pub u64);
+
+/// What a task can read of the plant: the newest state since it last looked (each task has its
+/// own [`Seen`]).
+pub trait StateSource {
+    fn newest_state(&mut self, seen: &mut Seen) -> Option<StateSample>;
+}
+
+/// The world around the flight's tasks.
+pub trait FlightIo: StateSource {
+    /// Why the world can end the run (a participant lost, a signal); never, in-process.
+    type Stop;
+    /// The oldest state not recorded yet, taken: the monitor records every state once.
+    fn take_unrecorded_state(&mut self) -> Option<StateSample>;
+    /// The next disturbance draw not seen yet, taken.
+    fn take_disturbance(&mut self) -> Option<DisturbanceSample>;
+    /// Publishes the position task's output; false if it could not be sent.
+    fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool;
+    /// The newest setpoint published since the attitude task last looked.
+    fn take_setpoint(&mut self) -> Option<AttitudeSetpoint>;
+    /// Sends a rotor command to the plant; false if it could not be sent.
+    fn send_command(&mut self, command: &CommandSample) -> bool;
+    /// Now (ns): CLOCK_MONOTONIC in a run, virtual time in-process.
+    fn now_ns(&self) -> u64;
+    /// At the start of frame `frame`'s attitude release: what the world does at exact cycles
+    /// (a run's process faults).
+    fn at_frame(&mut self, _frame: u64) {}
+    /// After each frame's tasks and monitor: whatever outside the flight ends the run.
+    fn end_frame(&mut self, frame: u64) -> Result<(), Self::Stop>;
+    /// The cycle the disturbance generator was declared lost at, if it was (a run's; never
+    /// in-process).
+    fn disturbance_lost_at(&self) -> Option<u64> {
+        None
+    }
+}

@@ -1,0 +1,34 @@
+//! The flight domain, over the scheduling core: what a quadrotor's flight computer runs, and the
+//! in-process world that flies it in virtual time.
+//!
+//! * [`plan`]: the typed plan of a flight (vehicle, tick, scenario, laws, disturbance, the
+//!   built-in tasks' releases, the failsafe's limits).
+//! * [`tasks`]: the task set: position and attitude tasks and a user's own ([`tasks::Task`],
+//!   [`tasks::Customisation`]), validated into one schedule.
+//! * [`cores`]: the control cores the tasks delegate to, and [`cores::PositionLaw`], the trait a
+//!   user's position controller implements.
+//! * [`failsafe`]: between the attitude core and the rotors.
+//! * [`monitor`], [`sample`], [`sinks`], [`stats`]: what a flight records and counts.
+//! * [`io`]: the world as the tasks see it ([`io::FlightIo`]); [`sim`]: that world in memory;
+//!   [`fly`]: the cycle every mode runs.
+//! * [`faults`]: faults on the tasks' data, at exact cycles.
+//!
+//! It knows nothing of processes or transports: a multi-process run supplies its own
+//! [`io::FlightIo`] and clocks.
+
+pub mod cores;
+pub mod failsafe;
+pub mod faults;
+pub mod fly;
+pub mod io;
+pub mod monitor;
+pub mod plan;
+pub mod sample;
+pub mod sim;
+pub mod sinks;
+pub mod stats;
+pub mod tasks;
+
+pub use fly::{fly, simulate, simulate_with};
+pub use plan::FlightPlan;
+pub use tasks::{ATTITUDE_TASK, Customisation, FlightTasks, POSITION_TASK};

@@ -1,0 +1,97 @@
+//! What a flight needs to be flown, typed and validated by whoever built it (the executive's
+//! plan): the vehicle, the tick, the scenario, the control laws, the disturbance, the built-in
+//! tasks' timing and the failsafe's limits. Plain values: no configuration format reaches here.
+
+use crate::failsafe::FailsafeLimits;
+use controllers::{AttitudeController, Mixer, PositionController, Reference};
+use plant::{Airframe, DisturbanceHold, PlantTiming, Vec3};
+
+/// The vehicle and how the plant is stepped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehiclePlan {
+    pub airframe: Airframe,
+    /// Longest internal RK4 step (s).
+    pub integration_step_s: f64,
+    /// How far into each tick the command computed at its start takes effect (s; 0: at once).
+    pub actuation_delay_s: f64,
+    /// Ticks without a fresh command after which the ESCs cut the rotors.
+    pub command_timeout_ticks: u64,
+}
+
+/// The scenario: the reference flown, where the vehicle starts, and how the flight is judged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScenarioPlan {
+    pub reference: Reference,
+    /// Where the vehicle starts, hovering at rest (NED).
+    pub start: Vec3,
+    /// Start of the "steady" window for RMSE and maximum error (s).
+    pub steady_from_s: f64,
+    /// Settling band as a fraction of each axis's step (set-point scenarios).
+    pub settling_band: f64,
+}
+
+/// The disturbance as flown.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisturbancePlan {
+    pub enabled: bool,
+    /// Uniform in ±amplitude on each axis (m/s²).
+    pub amplitude: f64,
+    pub seed: u64,
+    pub hold: DisturbanceHold,
+}
+
+/// When a task is released: every `every` minor frames, due `deadline_us` after its release,
+/// at `order` among the tasks of its frame (lower first), with `budget_us` of worst-case work
+/// for the utilisation check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Release {
+    pub every: u32,
+    pub deadline_us: u32,
+    pub order: u8,
+    pub budget_us: u32,
+}
+
+/// The control laws and the built-in tasks' releases.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlPlan {
+    pub position: PositionController,
+    pub attitude: AttitudeController,
+    pub mixer: Mixer,
+    pub position_release: Release,
+    pub attitude_release: Release,
+}
+
+/// A flight, ready to fly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightPlan {
+    pub vehicle: VehiclePlan,
+    /// The minor frame and the plant's tick (s), and the number of ticks flown.
+    pub tick_s: f64,
+    pub ticks: u64,
+    pub scenario: ScenarioPlan,
+    pub control: ControlPlan,
+    pub disturbance: DisturbancePlan,
+    pub failsafe: FailsafeLimits,
+}
+
+impl FlightPlan {
+    /// The minor frame (µs).
+    pub fn minor_us(&self) -> u32 {
+        (self.tick_s * 1e6).round() as u32
+    }
+
+    /// Duration of the flight (s).
+    pub fn duration_s(&self) -> f64 {
+        self.ticks as f64 * self.tick_s
+    }
+
+    pub fn plant_timing(&self) -> PlantTiming {
+        PlantTiming { dt: self.tick_s, actuation_delay_s: self.vehicle.actuation_delay_s, command_timeout_ticks: self.vehicle.command_timeout_ticks }
+    }
+
+    /// The thrust that holds the vehicle in the air (N): the attitude task's setpoint until the
+    /// first position step.
+    pub fn hover_thrust(&self) -> f64 {
+        self.vehicle.airframe.mass * self.vehicle.airframe.gravity
+    }
+}

@@ -1,0 +1,187 @@
+//! The in-process world: the flight's tasks over a plant stepped in memory, in virtual time,
+//! through the same dispatcher and table as every run. The reference answer that a lockstep run
+//! reproduces bit for bit, and the engine of `sim`, `reproduce` and the replays.
+//!
+//! A tick, as [`SimClock::release`] and the task set take it:
+//!
+//! 1. the plant steps from n − 1 to n with the command computed from state n − 1 (if one was
+//!    sent: the ESCs hold the last otherwise) and the disturbance in force at n − 1, the command
+//!    taking effect the actuation delay into the tick;
+//! 2. on a disturbance tick, the next draw is made (in force from n);
+//! 3. state n is published; the frame's tasks run on it in the table's order (position before
+//!    attitude where both are due);
+//! 4. the monitor records state n with what the controllers did with it.
+//!
+//! After the last frame one more release delivers the final state. No wall clock enters;
+//! nothing allocates in the cycle.
+
+use crate::io::{CommandSample, DisturbanceSample, FlightIo, NO_CYCLE, Seen, SetpointSample, StateSample, StateSource};
+use crate::plan::FlightPlan;
+use controllers::AttitudeSetpoint;
+use plant::{DisturbanceHold, DisturbanceModel, PlantEngine, Vec3};
+use scheduling::{Clock, VirtualTime};
+use std::convert::Infallible;
+
+/// The plant, the disturbance and the channels between the tasks, in memory.
+#[derive(Debug, Clone)]
+pub struct SimIo {
+    time: VirtualTime,
+    engine: PlantEngine,
+    tick_ns: u64,
+    model: Option<DisturbanceModel>,
+    hold: DisturbanceHold,
+    in_force: Vec3,
+    draw: Option<DisturbanceSample>,
+    /// The newest state, how many were published (for the readers' [`Seen`]), and whether the
+    /// monitor has recorded it.
+    state: Option<StateSample>,
+    published: u64,
+    unrecorded: bool,
+    setpoint: Option<AttitudeSetpoint>,
+    command: Option<CommandSample>,
+}
+
+impl SimIo {
+    pub fn new(plan: &FlightPlan) -> Self {
+        let v = &plan.vehicle;
+        let d = &plan.disturbance;
+        Self {
+            time: VirtualTime::default(),
+            engine: PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, plan.plant_timing()),
+            tick_ns: u64::from(plan.minor_us()) * 1000,
+            model: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
+            hold: d.hold,
+            in_force: Vec3::zeros(),
+            draw: None,
+            state: None,
+            published: 0,
+            unrecorded: false,
+            setpoint: None,
+            command: None,
+        }
+    }
+
+    /// Steps the world to tick `n` (steps 1–3 of the module header).
+    fn step_to(&mut self, n: u64) {
+        let command = self.command.take();
+        if n > 0 {
+            self.engine.step_to(n, command.as_ref().map(|c| &c.rotor_speeds), &self.in_force);
+        }
+        if self.hold.draws_at(n) {
+            // Disabled, the draws are zeros on the same cycles, as the generator's are.
+            self.in_force = self.model.as_mut().map_or_else(Vec3::zeros, DisturbanceModel::draw);
+            self.draw = Some(DisturbanceSample { cycle: n, acceleration: self.in_force.into() });
+        }
+        let at = self.time.now_ns;
+        let applied = command.filter(|_| n > 0);
+        let esc = self.engine.esc();
+        self.state = Some(StateSample {
+            cycle: n,
+            time_ns: n * self.tick_ns,
+            published_ns: at,
+            state: *self.engine.state(),
+            applied_command_cycle: applied.map_or(NO_CYCLE, |c| c.cycle),
+            applied_command_latency_ns: if applied.is_some() { (self.engine.timing().actuation_delay_s * 1e9).round() as u64 } else { 0 },
+            applied_command_slack_ns: 0,
+            late_commands: 0,
+            late_disturbances: 0,
+            diverged_at_cycle: NO_CYCLE,
+            esc_timed_out_ticks: esc.timed_out_ticks,
+            esc_non_finite_commands: esc.non_finite_commands,
+        });
+        self.published += 1;
+        self.unrecorded = true;
+    }
+}
+
+impl AsRef<VirtualTime> for SimIo {
+    fn as_ref(&self) -> &VirtualTime {
+        &self.time
+    }
+}
+
+impl StateSource for SimIo {
+    #[inline]
+    fn newest_state(&mut self, seen: &mut Seen) -> Option<StateSample> {
+        if seen.0 == self.published {
+            return None;
+        }
+        seen.0 = self.published;
+        self.state
+    }
+}
+
+impl FlightIo for SimIo {
+    type Stop = Infallible;
+
+    #[inline]
+    fn take_unrecorded_state(&mut self) -> Option<StateSample> {
+        std::mem::take(&mut self.unrecorded).then_some(self.state).flatten()
+    }
+
+    #[inline]
+    fn take_disturbance(&mut self) -> Option<DisturbanceSample> {
+        self.draw.take()
+    }
+
+    #[inline]
+    fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool {
+        self.setpoint = Some(setpoint.output.setpoint);
+        true
+    }
+
+    #[inline]
+    fn take_setpoint(&mut self) -> Option<AttitudeSetpoint> {
+        self.setpoint.take()
+    }
+
+    #[inline]
+    fn send_command(&mut self, command: &CommandSample) -> bool {
+        self.command = Some(*command);
+        true
+    }
+
+    #[inline]
+    fn now_ns(&self) -> u64 {
+        self.time.now_ns
+    }
+
+    #[inline]
+    fn end_frame(&mut self, _frame: u64) -> Result<(), Infallible> {
+        Ok(())
+    }
+}
+
+/// The in-process clock: frame n is released at n minor frames of virtual time, once the world
+/// has stepped to it.
+#[derive(Debug, Clone, Copy)]
+pub struct SimClock {
+    minor_ns: u64,
+}
+
+impl SimClock {
+    pub fn new(plan: &FlightPlan) -> Self {
+        Self { minor_ns: u64::from(plan.minor_us()) * 1000 }
+    }
+}
+
+impl Clock<SimIo> for SimClock {
+    type Stop = Infallible;
+
+    #[inline]
+    fn release(&mut self, frame: u64, io: &mut SimIo) -> Result<u64, Infallible> {
+        let at = frame * self.minor_ns;
+        io.time.now_ns = at;
+        io.step_to(frame);
+        Ok(at)
+    }
+
+    fn nominal(&self, _frame: u64) -> Option<u64> {
+        None
+    }
+
+    #[inline]
+    fn now(&self, io: &SimIo) -> u64 {
+        io.time.now_ns
+    }
+}

@@ -1,0 +1,450 @@
+//! The flight's task set: the position task, the attitude task and any tasks of the user's, over
+//! one [`FlightIo`], with the failsafe between the attitude core and the rotors and the monitor
+//! after each frame. The same value runs in-process, in lockstep and in real time.
+//!
+//! * The position task reads the newest state and the reference at its time, runs the position
+//!   law (the built-in NTSMC/SMC, or a user's [`PositionLaw`]) and publishes the setpoint.
+//! * The attitude task reads the newest state and the newest setpoint, runs the cascade PID and
+//!   the mixer, passes the command through the [`Failsafe`] (so a NaN never reaches a rotor) and
+//!   sends it.
+//! * A user's [`Task`] runs at its own rate (a whole number of minor frames), at its place in the
+//!   frame, and reads the flight's signals ([`TaskContext`]).
+//!
+//! [`FlightTasks::table`] builds and validates the schedule from every task's release before any
+//! work: periods whole numbers of minor frames, deadlines within periods, the budgets fitting
+//! their frames, every signal a task reads written by someone, no signal written twice.
+
+use crate::cores::{AttitudeCore, PositionLaw, Timeline};
+use crate::failsafe::{Cause, Failsafe};
+use crate::faults::{DataFault, DataFaults};
+use crate::io::{CommandSample, FlightIo, Seen, SetpointSample, StateSample, StateSource};
+use crate::monitor::{LastOutputs, Monitor, SentCommand, StateSeen};
+use crate::plan::{FlightPlan, Release};
+use crate::sample::FlightSink;
+use crate::stats::FlightStats;
+use controllers::{AttitudeSetpoint, RefSample};
+use scheduling::bounded_log::BoundedLog;
+use scheduling::{ReleaseRecord, ScheduleError, ScheduleTable, TaskId, TaskSet, TaskSpec};
+
+/// Task ids of the built-in tasks in the schedule table; a user's tasks follow.
+pub const POSITION_TASK: TaskId = 0;
+pub const ATTITUDE_TASK: TaskId = 1;
+
+/// A signal the tasks share.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Signal {
+    /// The plant's state (written by the plant).
+    State,
+    /// The reference of the scenario (written by the scenario).
+    Reference,
+    /// The attitude setpoint (written by the position task).
+    Setpoint,
+    /// The rotor command (written by the attitude task).
+    Command,
+}
+
+impl Signal {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::State => "state",
+            Self::Reference => "reference",
+            Self::Setpoint => "setpoint",
+            Self::Command => "command",
+        }
+    }
+}
+
+/// What a user's task sees of the flight when it runs.
+pub struct TaskContext<'a> {
+    /// The frame it runs in, and that frame's run time (s).
+    pub frame: u64,
+    pub t: f64,
+    states: &'a mut dyn StateSource,
+    seen: &'a mut Seen,
+    /// The setpoint the attitude task flies, the last rotor command sent (`None` before the
+    /// first), and the reference at this frame.
+    pub setpoint: AttitudeSetpoint,
+    pub command: Option<[f64; 4]>,
+    pub reference: RefSample,
+}
+
+impl TaskContext<'_> {
+    /// The newest state of the plant since this task last looked.
+    pub fn newest_state(&mut self) -> Option<StateSample> {
+        self.states.newest_state(self.seen)
+    }
+}
+
+impl std::fmt::Debug for TaskContext<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TaskContext").field("frame", &self.frame).finish()
+    }
+}
+
+/// A user's own task: its name, when it is released, what it reads and writes, and its work.
+/// `run` is called in the cycle: it must not allocate, lock, log or make system calls.
+pub trait Task: Send {
+    fn name(&self) -> &'static str;
+    fn release(&self) -> Release;
+    fn reads(&self) -> &'static [Signal];
+    /// Signals it writes (none of the built-in ones: each has its writer).
+    fn writes(&self) -> &'static [Signal] {
+        &[]
+    }
+    fn run(&mut self, cx: &mut TaskContext<'_>);
+    /// What it found, for the run's report (name, value): read after the run.
+    fn figures(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+}
+
+/// What changes in a flight from the built-in one: a position law of the user's, and tasks of
+/// the user's. Given the flight's plan, each makes fresh values for every run.
+pub trait Customisation: Send + Sync {
+    /// The position law, instead of the plan's NTSMC or SMC (`None`: the plan's).
+    fn position_law(&self, _plan: &FlightPlan) -> Option<Box<dyn PositionLaw>> {
+        None
+    }
+    /// Tasks beside the built-in two.
+    fn tasks(&self, _plan: &FlightPlan) -> Vec<Box<dyn Task>> {
+        Vec::new()
+    }
+}
+
+/// The built-in flight, unchanged.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BuiltIn;
+
+impl Customisation for BuiltIn {}
+
+/// Why a task set cannot be flown.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TaskSetError {
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
+    #[error("task `{task}` reads the {signal}, which no task writes")]
+    Unwritten { task: &'static str, signal: &'static str },
+    #[error("task `{task}` writes the {signal}, which `{writer}` writes already")]
+    WrittenTwice { task: &'static str, signal: &'static str, writer: &'static str },
+    #[error("task `{task}`: every {every} minor frames: must be at least 1")]
+    NoRate { task: &'static str, every: u32 },
+}
+
+/// One task's declaration, for the table and its checks.
+#[derive(Clone, Copy)]
+struct Declared {
+    name: &'static str,
+    release: Release,
+    reads: &'static [Signal],
+    writes: &'static [Signal],
+}
+
+/// The declarations of `tasks` as a validated schedule on minor frames of `minor_us`.
+fn table_of(minor_us: u32, tasks: &[Declared]) -> Result<ScheduleTable, TaskSetError> {
+    let mut writers: Vec<(Signal, &'static str)> = vec![(Signal::State, "the plant"), (Signal::Reference, "the scenario")];
+    for t in tasks {
+        for &signal in t.writes {
+            if let Some((_, writer)) = writers.iter().find(|(s, _)| *s == signal) {
+                return Err(TaskSetError::WrittenTwice { task: t.name, signal: signal.name(), writer });
+            }
+            writers.push((signal, t.name));
+        }
+    }
+    for t in tasks {
+        if let Some(&signal) = t.reads.iter().find(|s| !writers.iter().any(|(w, _)| w == *s)) {
+            return Err(TaskSetError::Unwritten { task: t.name, signal: signal.name() });
+        }
+        if t.release.every == 0 {
+            return Err(TaskSetError::NoRate { task: t.name, every: 0 });
+        }
+    }
+    let specs = tasks
+        .iter()
+        .map(|t| TaskSpec {
+            name: t.name,
+            period_us: t.release.every.saturating_mul(minor_us),
+            offset_us: 0,
+            deadline_us: t.release.deadline_us,
+            order: t.release.order,
+            budget_us: t.release.budget_us,
+        })
+        .collect();
+    Ok(ScheduleTable::new(minor_us, specs)?)
+}
+
+/// The built-in tasks' declarations, from their releases.
+fn built_in(position: Release, attitude: Release) -> [Declared; 2] {
+    [
+        Declared { name: "position", release: position, reads: &[Signal::State, Signal::Reference], writes: &[Signal::Setpoint] },
+        Declared { name: "attitude", release: attitude, reads: &[Signal::State, Signal::Setpoint], writes: &[Signal::Command] },
+    ]
+}
+
+/// The schedule of `plan`'s built-in tasks and `custom`'s, validated, without flying anything:
+/// what a configuration or a user's task set is checked by before any work.
+pub fn schedule_of(plan: &FlightPlan, custom: &dyn Customisation) -> Result<ScheduleTable, TaskSetError> {
+    let c = &plan.control;
+    let mut declared = built_in(c.position_release, c.attitude_release).to_vec();
+    declared.extend(custom.tasks(plan).iter().map(|t| Declared { name: t.name(), release: t.release(), reads: t.reads(), writes: t.writes() }));
+    table_of(plan.minor_us(), &declared)
+}
+
+/// The flight's tasks, their failsafe and monitor, and what they counted.
+pub struct FlightTasks<S> {
+    position: Box<dyn PositionLaw>,
+    timeline: Timeline,
+    attitude: AttitudeCore,
+    user: Vec<Box<dyn Task>>,
+    user_seen: Vec<Seen>,
+    position_release: Release,
+    attitude_release: Release,
+    minor_us: u32,
+    pub failsafe: Failsafe,
+    faults: DataFaults,
+    /// Real time: each release's timing feeds the failsafe's miss counter (never in virtual time,
+    /// where wall time must not change the flight).
+    count_misses: bool,
+    misses: (u32, u32),
+    position_input: Option<StateSample>,
+    attitude_input: Option<StateSample>,
+    position_seen: Seen,
+    attitude_seen: Seen,
+    last: LastOutputs,
+    disturbance_lost_noted: bool,
+    monitor: Monitor<S>,
+    pub stats: FlightStats,
+}
+
+impl<S> std::fmt::Debug for FlightTasks<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FlightTasks").field("position", &self.position.name()).field("user_tasks", &self.user.len()).finish()
+    }
+}
+
+impl<S: FlightSink> FlightTasks<S> {
+    /// The task set of `plan` with `custom`'s changes, recording into `sink`; data faults
+    /// `faults`; `count_misses` in real time.
+    pub fn new(plan: &FlightPlan, custom: &dyn Customisation, sink: S, faults: DataFaults, count_misses: bool) -> Self {
+        let timeline = Timeline { reference: plan.scenario.reference, dt: plan.tick_s };
+        let user = custom.tasks(plan);
+        let hover = plan.vehicle.airframe.hover_rotor_speed();
+        Self {
+            position: custom.position_law(plan).unwrap_or_else(|| Box::new(plan.control.position)),
+            timeline,
+            attitude: AttitudeCore::new(plan.control.attitude.clone(), plan.control.mixer, plan.hover_thrust()),
+            user_seen: vec![Seen::default(); user.len()],
+            user,
+            position_release: plan.control.position_release,
+            attitude_release: plan.control.attitude_release,
+            minor_us: plan.minor_us(),
+            failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
+            faults,
+            count_misses,
+            misses: (0, 0),
+            position_input: None,
+            attitude_input: None,
+            position_seen: Seen::default(),
+            attitude_seen: Seen::default(),
+            last: LastOutputs::default(),
+            disturbance_lost_noted: false,
+            monitor: Monitor::new(sink, timeline),
+            stats: FlightStats::default(),
+        }
+    }
+
+    /// The schedule of every task, validated (see the module header).
+    pub fn table(&self) -> Result<ScheduleTable, TaskSetError> {
+        let mut declared = built_in(self.position_release, self.attitude_release).to_vec();
+        declared.extend(self.user.iter().map(|t| Declared { name: t.name(), release: t.release(), reads: t.reads(), writes: t.writes() }));
+        table_of(self.minor_us, &declared)
+    }
+
+    /// The position law's name.
+    pub fn position_law(&self) -> &'static str {
+        self.position.name()
+    }
+
+    /// The user's tasks' findings, by task.
+    pub fn task_figures(&self) -> Vec<(&'static str, Vec<(&'static str, f64)>)> {
+        self.user.iter().map(|t| (t.name(), t.figures())).collect()
+    }
+
+    /// Keeps the first `capacity` states the monitor sees, for a run's trace.
+    pub fn keep_states(&mut self, capacity: usize) {
+        self.monitor.keep_states(capacity);
+    }
+
+    /// The sink, the statistics and the states kept, once the flight is over.
+    pub fn into_parts(self) -> (S, FlightStats, Failsafe, BoundedLog<StateSeen>) {
+        let (sink, states) = self.monitor.into_parts();
+        (sink, self.stats, self.failsafe, states)
+    }
+
+    /// `s` as a task reads it at `frame`: with a NaN in its position where that fault acts.
+    fn input(&self, mut s: StateSample, frame: u64) -> StateSample {
+        if self.faults.active(DataFault::NanState, frame) {
+            s.state.position.x = f64::NAN;
+        }
+        s
+    }
+
+    fn run_position<Io: FlightIo>(&mut self, frame: u64, io: &mut Io) {
+        if let Some(s) = io.newest_state(&mut self.position_seen) {
+            self.position_input = Some(self.input(s, frame));
+        }
+        let Some(input) = self.position_input else { return };
+        // A state that cannot be flown on leaves the last setpoint in force; the attitude task's
+        // failsafe check reports it.
+        if !input.flight_values().iter().chain(&input.attitude_xyzw()).all(|v| v.is_finite()) {
+            return;
+        }
+        let reference = self.timeline.reference_at(input.cycle);
+        let output = self.position.step(&input.state, &reference);
+        let seq = self.stats.position_outputs;
+        self.stats.position_outputs += 1;
+        let sample = SetpointSample { seq, cycle: input.cycle, time_ns: input.time_ns, state_published_ns: input.published_ns, published_ns: io.now_ns(), output, reference };
+        if !io.publish_setpoint(&sample) {
+            self.stats.send_failures += 1;
+        }
+        self.last.position = Some((input.cycle, output));
+    }
+
+    fn run_attitude<Io: FlightIo>(&mut self, frame: u64, io: &mut Io) {
+        io.at_frame(frame);
+        match io.newest_state(&mut self.attitude_seen) {
+            Some(s) => self.attitude_input = Some(self.input(s, frame)),
+            None => self.stats.stale_inputs += 1,
+        }
+        if let Some(sp) = io.take_setpoint() {
+            self.attitude.set_setpoint(sp);
+        }
+        let (missed, on_time) = std::mem::take(&mut self.misses);
+        for _ in 0..missed {
+            self.failsafe.note_release(true, frame);
+        }
+        for _ in 0..on_time {
+            self.failsafe.note_release(false, frame);
+        }
+        let Some(input) = self.attitude_input else { return };
+        let flyable = self.failsafe.check_state(frame, input.cycle, &input.flight_values(), input.attitude_xyzw());
+        let mut mix = flyable.then(|| self.attitude.step(&input.state));
+        if let Some(m) = &mut mix
+            && self.faults.active(DataFault::NanCommand, frame)
+        {
+            m.rotor_speeds = [f64::NAN; 4];
+        }
+        let rotor_speeds = self.failsafe.command(frame, mix.map(|m| m.rotor_speeds));
+        let saturated = mix.is_some_and(|m| m.saturated);
+        if self.failsafe.trip().is_some() {
+            self.stats.failsafe_commands += 1;
+        }
+        if !rotor_speeds.iter().all(|w| w.is_finite()) {
+            self.stats.non_finite_commands_sent += 1;
+        }
+        let published_ns = io.now_ns();
+        self.stats.state_to_command.record(published_ns.saturating_sub(input.published_ns));
+        let command = CommandSample { seq: self.stats.commands, cycle: input.cycle, state_published_ns: input.published_ns, published_ns, rotor_speeds, saturated };
+        if !self.faults.active(DataFault::DropCommands, frame) {
+            self.stats.commands += 1;
+            if !io.send_command(&command) {
+                self.stats.send_failures += 1;
+            }
+        }
+        self.last.command = Some(SentCommand { cycle: input.cycle, rotor_speeds, saturated, setpoint: *self.attitude.setpoint(), failsafe: self.failsafe.acting() });
+    }
+
+    fn run_user<Io: FlightIo>(&mut self, index: usize, frame: u64, io: &mut Io) {
+        let mut cx = TaskContext {
+            frame,
+            t: self.timeline.time_of(frame),
+            states: io,
+            seen: &mut self.user_seen[index],
+            setpoint: *self.attitude.setpoint(),
+            command: self.last.command.map(|c| c.rotor_speeds),
+            reference: self.timeline.reference_at(frame),
+        };
+        self.user[index].run(&mut cx);
+    }
+}
+
+impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
+    type Stop = Io::Stop;
+
+    #[inline]
+    fn run(&mut self, task: TaskId, frame: u64, io: &mut Io) {
+        match task {
+            POSITION_TASK => self.run_position(frame, io),
+            ATTITUDE_TASK => self.run_attitude(frame, io),
+            user => self.run_user(user - 2, frame, io),
+        }
+    }
+
+    fn end_frame(&mut self, frame: u64, io: &mut Io) -> Result<(), Io::Stop> {
+        self.monitor.drain(io, frame, &self.last, &mut self.failsafe, &mut self.stats);
+        let world = io.end_frame(frame);
+        if !self.disturbance_lost_noted
+            && let Some(cycle) = io.disturbance_lost_at()
+        {
+            self.disturbance_lost_noted = true;
+            self.failsafe.raise(Cause::DisturbanceLost, cycle);
+        }
+        world
+    }
+
+    #[inline]
+    fn timed(&mut self, records: &[ReleaseRecord]) {
+        if self.count_misses {
+            for r in records {
+                if r.late() {
+                    self.misses.0 = self.misses.0.saturating_add(1);
+                } else {
+                    self.misses.1 = self.misses.1.saturating_add(1);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn release(every: u32, order: u8) -> Release {
+        Release { every, deadline_us: 500, order, budget_us: 50 }
+    }
+
+    fn declared(name: &'static str, every: u32, order: u8, reads: &'static [Signal], writes: &'static [Signal]) -> Declared {
+        Declared { name, release: release(every, order), reads, writes }
+    }
+
+    fn built_in() -> Vec<Declared> {
+        super::built_in(release(5, 10), release(1, 20)).to_vec()
+    }
+
+    #[test]
+    fn a_third_task_at_its_own_rate_takes_its_place_in_the_frame() {
+        let mut tasks = built_in();
+        tasks.push(declared("health", 10, 30, &[Signal::State, Signal::Command], &[]));
+        let t = table_of(1000, &tasks).unwrap();
+        assert_eq!(t.major_us(), 10_000, "lcm of 1, 5 and 10 ms");
+        assert_eq!(t.frame(0), &[0, 1, 2], "position, attitude, then health");
+        assert_eq!(t.frame(5), &[0, 1]);
+        assert_eq!(t.frame(10), &[0, 1, 2]);
+    }
+
+    #[test]
+    fn signals_nobody_writes_or_two_write_are_refused_before_any_work() {
+        let mut tasks = built_in();
+        tasks.push(declared("rogue", 1, 30, &[], &[Signal::Command]));
+        assert_eq!(table_of(1000, &tasks).unwrap_err().to_string(), "task `rogue` writes the command, which `attitude` writes already");
+        let lonely = vec![declared("attitude", 1, 20, &[Signal::State, Signal::Setpoint], &[Signal::Command])];
+        assert_eq!(table_of(1000, &lonely).unwrap_err().to_string(), "task `attitude` reads the setpoint, which no task writes");
+        let mut tasks = built_in();
+        tasks.push(declared("fat", 1, 30, &[], &[]));
+        tasks[2].release.budget_us = 950;
+        assert!(matches!(table_of(1000, &tasks), Err(TaskSetError::Schedule(ScheduleError::Utilisation { .. } | ScheduleError::FrameOverfull { .. }))));
+        let mut tasks = built_in();
+        tasks.push(declared("never", 0, 30, &[], &[]));
+        assert!(matches!(table_of(1000, &tasks), Err(TaskSetError::NoRate { task: "never", .. })));
+    }
+}
