@@ -413,7 +413,7 @@ fn two_runs_at_once_never_cross() {
     let (out_a, _) = wait_for(run_a, Duration::from_secs(10));
     assert_eq!(out_a.status.code(), Some(3), "{}", stderr(&out_a));
     let (out_b, _) = wait_for(run_b, Duration::from_secs(120));
-    assert_eq!(out_b.status.code(), Some(0), "killing run A's plant left run B alone: {}", stderr(&out_b));
+    assert_eq!(out_b.status.code(), Some(0), "killing run A's plant left run B alone: {}", failure(&out_b));
     let sim = executive(&[&["sim", "--json"][..], &long].concat());
     assert_eq!(json(&out_b)["trajectory_digest"], json(&sim)["trajectory_digest"], "run B flew its own flight");
 }

@@ -216,7 +216,11 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
             let not_forwarded = r["telemetry"]["not_forwarded"][topic].as_u64().unwrap_or(0);
             let produced = r["telemetry"]["produced"][topic].as_u64().unwrap();
             assert!(produced >= if topic == "plant/pose" { 4900 } else { 6000 }, "{vehicle} {topic}: {produced}");
-            assert_eq!(published + dropped + not_forwarded, produced, "{vehicle} {topic}: every sample published, or counted where it was lost: {}", r["telemetry"]);
+            // The executive counts the states up to the newest it saw; the plant may publish a
+            // few more before STOP reaches it, and the bridge forwards those too.
+            let accounted = published + dropped + not_forwarded;
+            let every = if topic == "plant/pose" { accounted >= produced } else { accounted == produced };
+            assert!(every, "{vehicle} {topic}: every sample published, or counted where it was lost ({accounted} of {produced}): {}", r["telemetry"]);
             let seen = sequences(&echo, &format!("{vehicle}/{topic}"));
             assert_eq!(seen.len() as u64, published, "echo saw every {vehicle} {topic} published ({:?} ... {:?})", seen.first(), seen.last());
             assert!(seen.windows(2).all(|w| w[0] < w[1]), "{vehicle} {topic}: in order");

@@ -6,6 +6,7 @@ use crate::plan::Plan;
 use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest, axes};
 use flight::tasks::{BuiltIn, Customisation, TaskSetError};
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// Settling time per axis and total (s); `None` ("null") for an axis that never settles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -64,6 +65,14 @@ pub struct SimReport {
     pub smc_lambda: Option<Xyz>,
     pub metrics: Metrics,
     pub trajectory_digest: String,
+    /// What a user's own tasks found, by task and figure.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub task_figures: BTreeMap<&'static str, BTreeMap<&'static str, f64>>,
+}
+
+/// A user's tasks' figures, as reports carry them (tasks with none left out).
+pub fn figures_of(tasks: &[(&'static str, Vec<(&'static str, f64)>)]) -> BTreeMap<&'static str, BTreeMap<&'static str, f64>> {
+    tasks.iter().filter(|(_, f)| !f.is_empty()).map(|(name, f)| (*name, f.iter().copied().collect())).collect()
 }
 
 /// A finished run: the report, and the trace when one was asked for.
@@ -105,6 +114,7 @@ pub fn report_of(plan: &Plan, controller: &'static str, metrics: Metrics, trajec
         smc_lambda: smc.then(|| Xyz::from(plan.smc_lambda)),
         metrics,
         trajectory_digest,
+        task_figures: BTreeMap::new(),
     }
 }
 
@@ -127,8 +137,10 @@ pub fn simulate(plan: &Plan, with_trace: bool) -> SimOutcome {
 pub fn simulate_custom(plan: &Plan, custom: &dyn Customisation, with_trace: bool) -> Result<SimOutcome, TaskSetError> {
     let tasks = flight::simulate(&plan.flight, custom, sinks_for(plan, with_trace), &mut ())?;
     let controller = tasks.position_law();
+    let task_figures = figures_of(&tasks.task_figures());
     let ((digest, (metrics, trace)), _, _, _) = tasks.into_parts();
-    Ok(SimOutcome { report: report_of(plan, controller, metrics_of(plan, &metrics), digest.hex()), trace: with_trace.then_some(trace) })
+    let report = SimReport { task_figures, ..report_of(plan, controller, metrics_of(plan, &metrics), digest.hex()) };
+    Ok(SimOutcome { report, trace: with_trace.then_some(trace) })
 }
 
 fn secs(v: Option<f64>) -> String {
@@ -173,6 +185,10 @@ pub fn summary(r: &SimReport) -> String {
     row(&mut out, &format!("RMSE (m), t ≥ {steady} s"), m.rmse_steady_m);
     row(&mut out, "max |e| (m), whole run", m.max_err_m);
     row(&mut out, &format!("max |e| (m), t ≥ {steady} s"), m.max_err_steady_m);
+    for (task, figures) in &r.task_figures {
+        let shown: Vec<String> = figures.iter().map(|(k, v)| format!("{k} {v:.4}")).collect();
+        let _ = writeln!(out, "  task {task}: {}", shown.join(", "));
+    }
     let _ = writeln!(out, "  trajectory digest {}", r.trajectory_digest);
     out
 }

@@ -1,6 +1,7 @@
 //! Telemetry, outside the real-time path: the bridge that republishes a run's iceoryx2 samples on
 //! Zenoh, the MCAP recorder, and the subscriber tools.
 //!
+//! * [`bridge`]: the bridge's engine, iceoryx2 to Zenoh (the `bridge` binary is a thin main).
 //! * [`cdr`]: CDR (XCDR1, little endian) encoding into fixed buffers, and decoding.
 //! * [`schema`]: the topics, their ROS 2 types and `.msg` definitions.
 //! * [`encode`]: bus samples to CDR, and CDR back to readable text.
@@ -12,6 +13,7 @@
 //!
 //! Zenoh is compiled into this crate only; no process that runs a real-time task links it.
 
+pub mod bridge;
 pub mod cdr;
 pub mod encode;
 pub mod foxglove_ws;

@@ -50,10 +50,16 @@ pub fn describe(status: &ExitStatus) -> String {
     }
 }
 
-/// The directory holding the `executive` binary, where the participant binaries are built too.
+/// The directory holding the `executive` binary, where the participant binaries are built too;
+/// for a program built as a cargo example (`target/<profile>/examples/`), the profile's directory
+/// above it.
 pub fn binary_dir() -> Result<PathBuf, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate the executive binary: {e}"))?;
-    exe.parent().map(Path::to_path_buf).ok_or_else(|| "the executive binary has no parent directory".into())
+    let dir = exe.parent().ok_or("the executive binary has no parent directory")?;
+    match dir.parent() {
+        Some(profile) if dir.file_name().is_some_and(|n| n == "examples") && !dir.join("plant").is_file() => Ok(profile.to_path_buf()),
+        _ => Ok(dir.to_path_buf()),
+    }
 }
 
 /// Starts `plant` and `disturbance` for `run` from `dir`.

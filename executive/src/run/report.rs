@@ -9,7 +9,6 @@ use crate::sim::{SimReport, metrics_of, report_of};
 use bus::msg::{JoinMsg, Role};
 use scheduling::timing::{LatencyHistogram, TaskStats};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::fmt::Write;
 
 /// A latency distribution, in microseconds, as reports carry it.
@@ -276,9 +275,6 @@ pub struct RunReport {
     pub system_minus_monotonic_ns: i64,
     /// Allocation requests inside the cycle: `heap` must be 0 (`null` if not counted).
     pub cycle_allocations: Option<CycleAllocations>,
-    /// What a user's own tasks found, by task and figure.
-    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
-    pub task_figures: BTreeMap<&'static str, BTreeMap<&'static str, f64>>,
     /// Dead participant nodes whose shared-memory resources were removed.
     pub cleaned_up_nodes: Vec<String>,
     /// `executive doctor`'s checks of this machine, taken before the run: on what kind of
@@ -303,7 +299,7 @@ fn process_facts(j: &JoinMsg) -> ProcessFacts {
 impl RunReport {
     pub fn new(plan: &Plan, o: &RunOutcome) -> Self {
         let d = &o.dispatch;
-        let flight = report_of(plan, d.position_law, metrics_of(plan, &d.metrics), d.digest.hex());
+        let flight = SimReport { task_figures: crate::sim::figures_of(&d.task_figures), ..report_of(plan, d.position_law, metrics_of(plan, &d.metrics), d.digest.hex()) };
         let flown_cycles = d.stats.newest_cycle.unwrap_or(0);
         let flown_s = flown_cycles as f64 * plan.tick_s();
         let aborted = d.stop.map(|stop| match stop {
@@ -369,7 +365,6 @@ impl RunReport {
             epoch_monotonic_ns: d.epoch_ns,
             system_minus_monotonic_ns: d.system_minus_monotonic_ns,
             cycle_allocations: d.cycle_allocations.map(|a| CycleAllocations { pooled: a.pooled, pool_peak: a.pool_peak, heap: a.heap }),
-            task_figures: d.task_figures.iter().filter(|(_, f)| !f.is_empty()).map(|(name, f)| (*name, f.iter().copied().collect())).collect(),
             cleaned_up_nodes: o.losses.cleaned.clone(),
             readiness: None,
             telemetry: None,
@@ -418,98 +413,10 @@ pub fn summary(r: &RunReport) -> String {
     if let Some(a) = &r.aborted {
         let _ = writeln!(out, "  ABORTED at t = {:.3} s: {}", a.at_s, a.detail);
     }
-    let f = &r.failsafe;
-    if let (Some(cause), Some(t), Some(cycle)) = (f.cause, f.t_s, f.cycle) {
-        let _ = writeln!(
-            out,
-            "  FAILSAFE at t = {t:.3} s (cycle {cycle}): {cause}; {}, ended in {}; {} commands shaped, {} non-finite sent",
-            f.action.unwrap_or("?"),
-            f.final_action.unwrap_or("?"),
-            f.commands_shaped,
-            f.non_finite_commands_sent
-        );
-        if let (Some(lost), None) = (&f.lost, &r.aborted) {
-            let _ = writeln!(out, "  {lost}; flown on without it");
-        }
-    }
-    if f.esc_timed_out_ticks > 0 || f.esc_non_finite_commands > 0 {
-        let _ = writeln!(
-            out,
-            "  plant ESCs: rotors cut on {} ticks for want of a command, {} non-finite commands refused",
-            f.esc_timed_out_ticks, f.esc_non_finite_commands
-        );
-    }
-    for fault in &f.faults {
-        let _ = writeln!(out, "  fault injected: {} over cycles {}..{}", fault.kind.name(), fault.from_cycle, fault.until_cycle);
-    }
-    let _ = writeln!(out, "  timing (µs)             min       avg       p50       p99     p99.9       max");
-    for (name, t) in &r.timing.tasks.0 {
-        let _ = writeln!(
-            out,
-            "  T: {name:<9} C: {:<7} deadline misses {} | overruns {} | skipped {}",
-            t.releases, t.deadline_misses, t.overruns, t.skipped
-        );
-        dist_row(&mut out, "release latency", &t.release_latency_us);
-        dist_row(&mut out, "execution", &t.exec_us);
-        dist_row(&mut out, "response", &t.response_us);
-    }
-    let _ = writeln!(out, "  latency across processes (from the plant publishing state k):");
-    dist_row(&mut out, "→ command k sent", &r.timing.state_to_command_us);
-    dist_row(&mut out, "→ plant takes it", &r.timing.sensor_to_actuator_us);
-    let a = &r.actuation;
-    if let Some(delay) = a.delay_us {
-        dist_row(&mut out, "command slack", &a.command_slack_us);
-        let flew = match (a.diverged_at_cycle, a.diverged_at_s) {
-            (Some(c), Some(t)) => format!("diverged from the model at cycle {c} (t = {t:.3} s)"),
-            _ => "flew the model throughout".to_owned(),
-        };
-        let _ = writeln!(
-            out,
-            "  actuation scheduled {delay} µs after each state | late commands {}, late disturbance samples {}: {flew}",
-            a.late_commands, a.late_disturbances
-        );
-    } else {
-        let _ = writeln!(out, "  actuation: latest (the newest command at each tick)");
-    }
-    if let Some(w) = r.timing.lockstep_wait_ms {
-        let _ = writeln!(out, "  lockstep hand-offs: {:.1} ms waiting for the plant, {:.1} ms for the disturbance draws", w.plant, w.disturbance);
-    }
-    if let (Some(spin), Some(missed)) = (r.timing.sensor_spin_ms_per_s, r.timing.sensor_misses) {
-        let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
-    }
-    let t = &r.timing;
-    if let Some(c) = t.causes.as_ref().filter(|c| c.late_releases > 0) {
-        let later_than = if c.threshold == "deadline" { "their deadline".to_owned() } else { c.threshold.clone() };
-        let _ = writeln!(out, "  late releases {} (later than {later_than}, or skipped), by likeliest cause:", c.late_releases);
-        for row in &c.table {
-            let _ = writeln!(out, "    {:<44} {:>6}  {:>5.1} %  worst {:.0} µs", row.cause, row.count, 100.0 * row.share, row.worst_us);
-        }
-    }
-    if t.stale_inputs > 0 || t.states_unrecorded > 0 || t.send_failures > 0 || t.frames_run_late > 0 {
-        let _ = writeln!(
-            out,
-            "  stale inputs {} | states unrecorded {} | send failures {} | frames run late within their deadline {}",
-            t.stale_inputs, t.states_unrecorded, t.send_failures, t.frames_run_late
-        );
-    }
-    let s = &r.system;
-    let _ = writeln!(out, "  kernel {} ({}) | {} CPUs", s.kernel, if s.preempt_rt { "PREEMPT_RT" } else { "not PREEMPT_RT" }, s.cpus);
-    for p in &s.processes {
-        let cpu = p.cpu.map_or_else(|| "any CPU".to_owned(), |c| format!("CPU {c}"));
-        let _ = writeln!(
-            out,
-            "  {:<12} pid {:<8} {} {} on {} | mlockall {}",
-            p.process,
-            p.pid,
-            p.policy,
-            p.priority,
-            cpu,
-            if p.mlockall { "yes" } else { "no" }
-        );
-    }
-    for g in s.settings.iter().filter(|g| !g.granted) {
-        let _ = writeln!(out, "  warning: {} {} {} refused: {}", g.process, g.setting, g.requested, g.detail);
-    }
+    failsafe_lines(&mut out, r);
+    timing_lines(&mut out, r);
+    actuation_lines(&mut out, r);
+    system_lines(&mut out, &r.system);
     if let Some(t) = &r.telemetry {
         telemetry_lines(&mut out, t);
     }
@@ -529,6 +436,92 @@ pub fn summary(r: &RunReport) -> String {
         }
     }
     out
+}
+
+/// The failsafe's trip, the ESCs' cuts and the faults injected.
+fn failsafe_lines(out: &mut String, r: &RunReport) {
+    let f = &r.failsafe;
+    if let (Some(cause), Some(t), Some(cycle)) = (f.cause, f.t_s, f.cycle) {
+        let _ = writeln!(
+            out,
+            "  FAILSAFE at t = {t:.3} s (cycle {cycle}): {cause}; {}, ended in {}; {} commands shaped, {} non-finite sent",
+            f.action.unwrap_or("?"),
+            f.final_action.unwrap_or("?"),
+            f.commands_shaped,
+            f.non_finite_commands_sent
+        );
+        if let (Some(lost), None) = (&f.lost, &r.aborted) {
+            let _ = writeln!(out, "  {lost}; flown on without it");
+        }
+    }
+    if f.esc_timed_out_ticks > 0 || f.esc_non_finite_commands > 0 {
+        let _ = writeln!(out, "  plant ESCs: rotors cut on {} ticks for want of a command, {} non-finite commands refused", f.esc_timed_out_ticks, f.esc_non_finite_commands);
+    }
+    for fault in &f.faults {
+        let _ = writeln!(out, "  fault injected: {} over cycles {}..{}", fault.kind.name(), fault.from_cycle, fault.until_cycle);
+    }
+}
+
+/// Every task's timing, as cyclictest users read it, and the latency across processes.
+fn timing_lines(out: &mut String, r: &RunReport) {
+    let _ = writeln!(out, "  timing (µs)             min       avg       p50       p99     p99.9       max");
+    for (name, t) in &r.timing.tasks.0 {
+        let _ = writeln!(out, "  T: {name:<9} C: {:<7} deadline misses {} | overruns {} | skipped {}", t.releases, t.deadline_misses, t.overruns, t.skipped);
+        dist_row(out, "release latency", &t.release_latency_us);
+        dist_row(out, "execution", &t.exec_us);
+        dist_row(out, "response", &t.response_us);
+    }
+    let _ = writeln!(out, "  latency across processes (from the plant publishing state k):");
+    dist_row(out, "→ command k sent", &r.timing.state_to_command_us);
+    dist_row(out, "→ plant takes it", &r.timing.sensor_to_actuator_us);
+}
+
+/// When the commands took effect, what releasing the frames cost, and the late releases by cause.
+fn actuation_lines(out: &mut String, r: &RunReport) {
+    let a = &r.actuation;
+    if let Some(delay) = a.delay_us {
+        dist_row(out, "command slack", &a.command_slack_us);
+        let flew = match (a.diverged_at_cycle, a.diverged_at_s) {
+            (Some(c), Some(t)) => format!("diverged from the model at cycle {c} (t = {t:.3} s)"),
+            _ => "flew the model throughout".to_owned(),
+        };
+        let _ = writeln!(out, "  actuation scheduled {delay} µs after each state | late commands {}, late disturbance samples {}: {flew}", a.late_commands, a.late_disturbances);
+    } else {
+        let _ = writeln!(out, "  actuation: latest (the newest command at each tick)");
+    }
+    let t = &r.timing;
+    if let Some(w) = t.lockstep_wait_ms {
+        let _ = writeln!(out, "  lockstep hand-offs: {:.1} ms waiting for the plant, {:.1} ms for the disturbance draws", w.plant, w.disturbance);
+    }
+    if let (Some(spin), Some(missed)) = (t.sensor_spin_ms_per_s, t.sensor_misses) {
+        let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
+    }
+    if let Some(c) = t.causes.as_ref().filter(|c| c.late_releases > 0) {
+        let later_than = if c.threshold == "deadline" { "their deadline".to_owned() } else { c.threshold.clone() };
+        let _ = writeln!(out, "  late releases {} (later than {later_than}, or skipped), by likeliest cause:", c.late_releases);
+        for row in &c.table {
+            let _ = writeln!(out, "    {:<44} {:>6}  {:>5.1} %  worst {:.0} µs", row.cause, row.count, 100.0 * row.share, row.worst_us);
+        }
+    }
+    if t.stale_inputs > 0 || t.states_unrecorded > 0 || t.send_failures > 0 || t.frames_run_late > 0 {
+        let _ = writeln!(
+            out,
+            "  stale inputs {} | states unrecorded {} | send failures {} | frames run late within their deadline {}",
+            t.stale_inputs, t.states_unrecorded, t.send_failures, t.frames_run_late
+        );
+    }
+}
+
+/// The machine and what each process was granted.
+fn system_lines(out: &mut String, s: &System) {
+    let _ = writeln!(out, "  kernel {} ({}) | {} CPUs", s.kernel, if s.preempt_rt { "PREEMPT_RT" } else { "not PREEMPT_RT" }, s.cpus);
+    for p in &s.processes {
+        let cpu = p.cpu.map_or_else(|| "any CPU".to_owned(), |c| format!("CPU {c}"));
+        let _ = writeln!(out, "  {:<12} pid {:<8} {} {} on {} | mlockall {}", p.process, p.pid, p.policy, p.priority, cpu, if p.mlockall { "yes" } else { "no" });
+    }
+    for g in s.settings.iter().filter(|g| !g.granted) {
+        let _ = writeln!(out, "  warning: {} {} {} refused: {}", g.process, g.setting, g.requested, g.detail);
+    }
 }
 
 /// The telemetry's lines of the summary: what was published, dropped and recorded, and every

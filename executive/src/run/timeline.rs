@@ -38,93 +38,111 @@ pub struct TimelineCounts {
 const DISPATCHER_TID: u32 = 1;
 const PLANT_TID: u32 = 1;
 
+/// The trace being written: the file, whether an event went out yet, the time origin, the pids.
+struct TraceWriter {
+    w: std::io::BufWriter<std::fs::File>,
+    first: bool,
+    first_ns: u64,
+    executive_pid: u32,
+    plant_pid: u32,
+}
+
+impl TraceWriter {
+    fn us(&self, ns: u64) -> f64 {
+        ns.saturating_sub(self.first_ns) as f64 / 1000.0
+    }
+
+    fn event(&mut self, e: serde_json::Value) -> std::io::Result<()> {
+        if !std::mem::take(&mut self.first) {
+            writeln!(self.w, ",")?;
+        }
+        serde_json::to_writer(&mut self.w, &e).map_err(std::io::Error::other)
+    }
+
+    fn names(&mut self) -> std::io::Result<()> {
+        for (pid, tid, process, thread) in [(self.executive_pid, DISPATCHER_TID, "executive", "dispatcher"), (self.plant_pid, PLANT_TID, "plant", "tick")] {
+            self.event(serde_json::json!({"ph": "M", "name": "process_name", "pid": pid, "tid": tid, "args": {"name": process}}))?;
+            self.event(serde_json::json!({"ph": "M", "name": "thread_name", "pid": pid, "tid": tid, "args": {"name": thread}}))?;
+        }
+        Ok(())
+    }
+
+    /// Every release (an instant, and a slice from start to end, or a skipped instant); returns
+    /// each frame's attitude release, where a state's hop ends and its command's begins.
+    fn releases<'r>(&mut self, releases: &'r [ReleaseRecord], tasks: &[scheduling::TaskSpec], counts: &mut TimelineCounts) -> std::io::Result<HashMap<u64, &'r ReleaseRecord>> {
+        let (pid, tid) = (self.executive_pid, DISPATCHER_TID);
+        let mut attitude_of_frame = HashMap::new();
+        for r in releases {
+            let task = tasks[r.task].name;
+            let at = self.us(r.release_ns);
+            if r.flags & flags::SKIPPED != 0 {
+                counts.skipped += 1;
+                self.event(serde_json::json!({"ph": "i", "s": "t", "name": format!("{task} skipped"), "cat": "release", "ts": at, "pid": pid, "tid": tid, "args": {"frame": r.frame}}))?;
+                continue;
+            }
+            counts.releases += 1;
+            self.event(serde_json::json!({"ph": "i", "s": "t", "name": format!("{task} released"), "cat": "release", "ts": at, "pid": pid, "tid": tid, "args": {"frame": r.frame}}))?;
+            let latency_us = r.start_ns.saturating_sub(r.release_ns) as f64 / 1000.0;
+            self.event(serde_json::json!({
+                "ph": "X", "name": task, "cat": "task", "ts": self.us(r.start_ns), "dur": r.end_ns.saturating_sub(r.start_ns) as f64 / 1000.0, "pid": pid, "tid": tid,
+                "args": {"frame": r.frame, "release_latency_us": latency_us, "deadline_miss": r.flags & flags::DEADLINE_MISS != 0, "overrun": r.flags & flags::OVERRUN != 0},
+            }))?;
+            if r.task == ATTITUDE_TASK {
+                attitude_of_frame.insert(r.frame, r);
+            }
+        }
+        Ok(attitude_of_frame)
+    }
+
+    /// Every state, and the hops between it and the attitude releases: state k to frame k's, the
+    /// command applied over the step that led to it from its frame's.
+    fn states(&mut self, states: &[StateSeen], attitude_of_frame: &HashMap<u64, &ReleaseRecord>, counts: &mut TimelineCounts) -> std::io::Result<()> {
+        let (executive, plant) = (self.executive_pid, self.plant_pid);
+        for s in states {
+            counts.states += 1;
+            let at = self.us(s.published_ns);
+            self.event(serde_json::json!({"ph": "X", "name": "state", "cat": "plant", "ts": at, "dur": 1.0, "pid": plant, "tid": PLANT_TID, "args": {"cycle": s.cycle}}))?;
+            if let Some(r) = attitude_of_frame.get(&s.cycle) {
+                counts.state_hops += 1;
+                self.event(serde_json::json!({"ph": "s", "id": 2 * s.cycle, "name": "state hop", "cat": "hop", "ts": at, "pid": plant, "tid": PLANT_TID}))?;
+                self.event(serde_json::json!({"ph": "f", "bp": "e", "id": 2 * s.cycle, "name": "state hop", "cat": "hop", "ts": self.us(r.start_ns), "pid": executive, "tid": DISPATCHER_TID}))?;
+            }
+            if s.applied_command_cycle != NO_CYCLE
+                && let Some(r) = attitude_of_frame.get(&s.applied_command_cycle)
+            {
+                counts.command_hops += 1;
+                let id = 2 * s.applied_command_cycle + 1;
+                // The flow starts inside the attitude slice, at its end, where the command was sent.
+                let sent = (self.us(r.end_ns) - 0.001).max(self.us(r.start_ns));
+                self.event(serde_json::json!({"ph": "s", "id": id, "name": "command hop", "cat": "hop", "ts": sent, "pid": executive, "tid": DISPATCHER_TID}))?;
+                self.event(serde_json::json!({"ph": "f", "bp": "e", "id": id, "name": "command hop", "cat": "hop", "ts": at, "pid": plant, "tid": PLANT_TID}))?;
+            }
+        }
+        Ok(())
+    }
+}
+
 pub fn write_trace_json(path: &Path, d: &DispatchOutcome) -> std::io::Result<TimelineCounts> {
-    let tasks = d.table.tasks();
     let releases: &[ReleaseRecord] = d.releases_log.entries();
     let states: &[StateSeen] = d.states_log.entries();
-    let executive_pid = std::process::id();
-    let plant_pid = d.joined.iter().find(|j| j.role == Role::Plant as u32).map_or(0, |j| j.pid);
     let first_ns = releases.iter().map(|r| r.release_ns).chain(states.iter().map(|s| s.published_ns)).filter(|&t| t > 0).min().unwrap_or(0);
-    let us = |ns: u64| ns.saturating_sub(first_ns) as f64 / 1000.0;
+    let plant_pid = d.joined.iter().find(|j| j.role == Role::Plant as u32).map_or(0, |j| j.pid);
+    let mut t = TraceWriter { w: std::io::BufWriter::new(std::fs::File::create(path)?), first: true, first_ns, executive_pid: std::process::id(), plant_pid };
     let mut counts = TimelineCounts { releases_not_kept: d.releases_log.dropped, states_not_kept: d.states_log.dropped, ..Default::default() };
-
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    write!(w, "{{\"displayTimeUnit\":\"ns\",\"traceEvents\":[")?;
-    let mut first = true;
-    let mut event = |w: &mut std::io::BufWriter<std::fs::File>, e: serde_json::Value| -> std::io::Result<()> {
-        if !std::mem::take(&mut first) {
-            writeln!(w, ",")?;
-        }
-        serde_json::to_writer(&mut *w, &e).map_err(std::io::Error::other)
-    };
-    let name = |pid: u32, tid: u32, process: &str, thread: &str| {
-        [
-            serde_json::json!({"ph": "M", "name": "process_name", "pid": pid, "tid": tid, "args": {"name": process}}),
-            serde_json::json!({"ph": "M", "name": "thread_name", "pid": pid, "tid": tid, "args": {"name": thread}}),
-        ]
-    };
-    for e in name(executive_pid, DISPATCHER_TID, "executive", "dispatcher").into_iter().chain(name(plant_pid, PLANT_TID, "plant", "tick")) {
-        event(&mut w, e)?;
-    }
-
-    // The attitude release of each frame: where a state's hop ends and its command's begins.
-    let mut attitude_of_frame: HashMap<u64, &ReleaseRecord> = HashMap::new();
-    for r in releases {
-        let task = tasks[r.task].name;
-        let latency_us = r.start_ns.saturating_sub(r.release_ns) as f64 / 1000.0;
-        if r.flags & flags::SKIPPED != 0 {
-            counts.skipped += 1;
-            event(&mut w, serde_json::json!({"ph": "i", "s": "t", "name": format!("{task} skipped"), "cat": "release", "ts": us(r.release_ns), "pid": executive_pid, "tid": DISPATCHER_TID, "args": {"frame": r.frame}}))?;
-            continue;
-        }
-        counts.releases += 1;
-        event(&mut w, serde_json::json!({"ph": "i", "s": "t", "name": format!("{task} released"), "cat": "release", "ts": us(r.release_ns), "pid": executive_pid, "tid": DISPATCHER_TID, "args": {"frame": r.frame}}))?;
-        event(
-            &mut w,
-            serde_json::json!({
-                "ph": "X", "name": task, "cat": "task", "ts": us(r.start_ns), "dur": r.end_ns.saturating_sub(r.start_ns) as f64 / 1000.0,
-                "pid": executive_pid, "tid": DISPATCHER_TID,
-                "args": {"frame": r.frame, "release_latency_us": latency_us, "deadline_miss": r.flags & flags::DEADLINE_MISS != 0, "overrun": r.flags & flags::OVERRUN != 0},
-            }),
-        )?;
-        if r.task == ATTITUDE_TASK {
-            attitude_of_frame.insert(r.frame, r);
-        }
-    }
-    for s in states {
-        counts.states += 1;
-        let at = us(s.published_ns);
-        event(&mut w, serde_json::json!({"ph": "X", "name": "state", "cat": "plant", "ts": at, "dur": 1.0, "pid": plant_pid, "tid": PLANT_TID, "args": {"cycle": s.cycle}}))?;
-        if let Some(r) = attitude_of_frame.get(&s.cycle) {
-            counts.state_hops += 1;
-            event(&mut w, serde_json::json!({"ph": "s", "id": 2 * s.cycle, "name": "state hop", "cat": "hop", "ts": at, "pid": plant_pid, "tid": PLANT_TID}))?;
-            event(&mut w, serde_json::json!({"ph": "f", "bp": "e", "id": 2 * s.cycle, "name": "state hop", "cat": "hop", "ts": us(r.start_ns), "pid": executive_pid, "tid": DISPATCHER_TID}))?;
-        }
-        if s.applied_command_cycle != NO_CYCLE
-            && let Some(r) = attitude_of_frame.get(&s.applied_command_cycle)
-        {
-            counts.command_hops += 1;
-            let id = 2 * s.applied_command_cycle + 1;
-            // The flow starts inside the attitude slice, at its end, where the command was sent.
-            let sent = (us(r.end_ns) - 0.001).max(us(r.start_ns));
-            event(&mut w, serde_json::json!({"ph": "s", "id": id, "name": "command hop", "cat": "hop", "ts": sent, "pid": executive_pid, "tid": DISPATCHER_TID}))?;
-            event(&mut w, serde_json::json!({"ph": "f", "bp": "e", "id": id, "name": "command hop", "cat": "hop", "ts": at, "pid": plant_pid, "tid": PLANT_TID}))?;
-        }
-    }
+    write!(t.w, "{{\"displayTimeUnit\":\"ns\",\"traceEvents\":[")?;
+    t.names()?;
+    let attitude_of_frame = t.releases(releases, d.table.tasks(), &mut counts)?;
+    t.states(states, &attitude_of_frame, &mut counts)?;
     for late in d.causes.iter().flat_map(|c| &c.each) {
         counts.causes += 1;
-        event(
-            &mut w,
-            serde_json::json!({
-                "ph": "i", "s": "t", "name": format!("late: {}", late.cause), "cat": "cause", "ts": us(late.release_ns),
-                "pid": executive_pid, "tid": DISPATCHER_TID,
-                "args": {"task": late.task, "frame": late.frame, "late_us": late.late_us, "cause": late.cause, "evidence": late.evidence},
-            }),
-        )?;
+        t.event(serde_json::json!({
+            "ph": "i", "s": "t", "name": format!("late: {}", late.cause), "cat": "cause", "ts": t.us(late.release_ns), "pid": t.executive_pid, "tid": DISPATCHER_TID,
+            "args": {"task": late.task, "frame": late.frame, "late_us": late.late_us, "cause": late.cause, "evidence": late.evidence},
+        }))?;
     }
-    write!(w, "],\"otherData\":")?;
-    serde_json::to_writer(&mut w, &counts).map_err(std::io::Error::other)?;
-    writeln!(w, "}}")?;
-    w.flush()?;
+    write!(t.w, "],\"otherData\":")?;
+    serde_json::to_writer(&mut t.w, &counts).map_err(std::io::Error::other)?;
+    writeln!(t.w, "}}")?;
+    t.w.flush()?;
     Ok(counts)
 }

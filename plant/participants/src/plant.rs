@@ -171,13 +171,14 @@ pub enum Order {
 }
 
 /// What an order from the executive means, with `published` the newest state published (`None`
-/// before state 0) and `command` the newest rotor command queued: `None` for an order to ignore
-/// (a tick for a cycle already stepped to) or a heartbeat.
-pub fn order_of(c: &ControlMsg, published: Option<u64>, command: Option<RotorCommandMsg>) -> Result<Option<Order>, ParticipantError> {
+/// before state 0): stop, step to the next cycle (taking rotor command `published` from
+/// `command`, asked only then: a command read for an order that is ignored would be lost, and
+/// with it the order to step that it is), or nothing (a tick for a cycle already stepped to).
+pub fn order_of(c: &ControlMsg, published: Option<u64>, command: impl FnOnce() -> Option<RotorCommandMsg>) -> Result<Option<Order>, ParticipantError> {
     let next = published.map_or(0, |p| p + 1);
     match c.kind {
         ControlMsg::STOP => Ok(Some(Order::Stop)),
-        ControlMsg::TICK if c.cycle == next => Ok(Some(Order::Step(next, command.filter(|m| Some(m.cycle) == published)))),
+        ControlMsg::TICK if c.cycle == next => Ok(Some(Order::Step(next, command().filter(|m| Some(m.cycle) == published)))),
         ControlMsg::TICK if c.cycle < next => Ok(None),
         other => Err(ParticipantError::Protocol(format!("unexpected control message {other} in lockstep"))),
     }
@@ -193,7 +194,7 @@ fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::watch::ExecutiveWa
     let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
     loop {
         if let Some(c) = pending.take().map_or_else(|| joined.next_order(watch), |c| Ok(Some(c)))?
-            && let Some(order) = order_of(&c, published, latest(&ports.command))?
+            && let Some(order) = order_of(&c, published, || latest(&ports.command))?
         {
             return Ok(order);
         }
@@ -347,11 +348,17 @@ mod tests {
     fn a_tick_orders_the_next_cycle_with_the_command_for_the_state_published() {
         let tick = |cycle| ControlMsg::tick(cycle);
         let cmd = Some(RotorCommandMsg { cycle: 4, ..RotorCommandMsg::default() });
-        assert_eq!(order_of(&tick(5), Some(4), cmd).unwrap(), Some(Order::Step(5, cmd)));
-        assert_eq!(order_of(&tick(5), Some(4), Some(RotorCommandMsg { cycle: 3, ..RotorCommandMsg::default() })).unwrap(), Some(Order::Step(5, None)), "a stale command is not applied");
-        assert_eq!(order_of(&tick(0), None, None).unwrap(), Some(Order::Step(0, None)));
-        assert_eq!(order_of(&tick(4), Some(4), cmd).unwrap(), None, "a tick for a cycle already stepped to is ignored");
-        assert_eq!(order_of(&ControlMsg::stop(), Some(4), cmd).unwrap(), Some(Order::Stop));
-        assert!(order_of(&tick(7), Some(4), cmd).is_err(), "a tick two cycles ahead is a protocol error");
+        assert_eq!(order_of(&tick(5), Some(4), || cmd).unwrap(), Some(Order::Step(5, cmd)));
+        assert_eq!(order_of(&tick(5), Some(4), || Some(RotorCommandMsg { cycle: 3, ..RotorCommandMsg::default() })).unwrap(), Some(Order::Step(5, None)), "a stale command is not applied");
+        assert_eq!(order_of(&tick(0), None, || None).unwrap(), Some(Order::Step(0, None)));
+        let taken = std::cell::Cell::new(false);
+        let take = || {
+            taken.set(true);
+            cmd
+        };
+        assert_eq!(order_of(&tick(4), Some(4), take).unwrap(), None, "a tick for a cycle already stepped to is ignored");
+        assert!(!taken.get(), "and the command queued, the order for the next step, is left for it");
+        assert_eq!(order_of(&ControlMsg::stop(), Some(4), || cmd).unwrap(), Some(Order::Stop));
+        assert!(order_of(&tick(7), Some(4), || cmd).is_err(), "a tick two cycles ahead is a protocol error");
     }
 }

@@ -54,15 +54,82 @@ fn parse(cdr: &[u8]) -> Option<(String, Row)> {
     Some((task, Row { releases, rate_hz, last_us, p50_us, p99_us, max_us, max_exec_us, misses, skipped, total_releases, total_misses }))
 }
 
+/// What the view shows: by (vehicle, task) the latest summary; per vehicle its failsafe state and
+/// last event; the last event of all; and whom it has heard.
+struct View {
+    rows: BTreeMap<(String, String), Row>,
+    vehicles: BTreeMap<String, (String, String)>,
+    status: String,
+    heard: Vehicles,
+}
+
+impl View {
+    fn summary(&mut self, vehicle: &str, task: String, row: Row) {
+        self.vehicles.entry(vehicle.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
+        self.heard.heard(vehicle, Instant::now());
+        self.rows.insert((vehicle.to_owned(), task), row);
+    }
+
+    fn event(&mut self, vehicle: &str, line: &str) {
+        self.status = line.chars().take(100).collect();
+        let v = self.vehicles.entry(vehicle.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
+        if line.contains(" kind=failsafe") {
+            v.0 = "TRIPPED".into();
+        }
+        v.1 = self.status.clone();
+        if line.contains(" kind=stopped") {
+            self.heard.stopped(vehicle, Instant::now());
+        } else {
+            self.heard.heard(vehicle, Instant::now());
+        }
+    }
+
+    /// One screen, as top draws it: the screen cleared and the cursor homed first.
+    fn draw(&self, selector: &str, fleet: bool) {
+        print!("\x1b[2J\x1b[H");
+        println!("quadexec top - {selector}");
+        if fleet {
+            println!("{} vehicles", self.vehicles.len());
+            for (ns, (failsafe, last)) in &self.vehicles {
+                let run = match self.heard.ended(ns) {
+                    None => "running".to_owned(),
+                    Some(Ended::Stopped) => "stopped".to_owned(),
+                    Some(Ended::Silent) => format!("SILENT {:?}, no stop event", self.heard.silence()),
+                };
+                println!("  {ns:<10} failsafe {failsafe:<8} {run:<10} last event: {last}");
+            }
+            println!();
+        } else {
+            let gone = if self.heard.gone().is_empty() { String::new() } else { format!(" (SILENT {:?}, no stop event)", self.heard.silence()) };
+            println!("last event: {}{gone}\n", self.status);
+        }
+        let vehicle_column = |ns: &str| if fleet { format!("{ns:<10} ") } else { String::new() };
+        println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P50 µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
+        for ((ns, task), r) in &self.rows {
+            println!(
+                "{}{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
+                vehicle_column(ns),
+                r.rate_hz,
+                r.releases,
+                r.last_us,
+                r.p50_us,
+                r.p99_us,
+                r.max_us,
+                r.max_exec_us,
+                r.misses + r.skipped,
+                r.total_misses,
+                r.total_releases
+            );
+        }
+    }
+}
+
 fn run(args: &Args) -> Result<(), String> {
-    let mut heard = Vehicles::new(vehicles::silence_bound(args.silence)?);
+    let heard = Vehicles::new(vehicles::silence_bound(args.silence)?);
     let selector = args.scope.selector("timing/summary/**");
     let (session, subscriber) = args.zenoh.subscribe(&selector)?;
     let events = session.declare_subscriber(args.scope.selector("events/**")).wait().map_err(|e| e.to_string())?;
-    // By (vehicle, task); per vehicle its last event and failsafe state.
-    let mut rows: BTreeMap<(String, String), Row> = BTreeMap::new();
-    let mut vehicles: BTreeMap<String, (String, String)> = BTreeMap::new();
-    let mut status = String::from("waiting for a run");
+    let mut view = View { rows: BTreeMap::new(), vehicles: BTreeMap::new(), status: String::from("waiting for a run"), heard };
     let mut refreshes = 0;
     let mut next = Instant::now();
     loop {
@@ -70,67 +137,19 @@ fn run(args: &Args) -> Result<(), String> {
             if let Some(k) = args.scope.parse_key(s.key_expr().as_str())
                 && let Some((task, row)) = parse(&s.payload().to_bytes())
             {
-                vehicles.entry(k.namespace.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
-                heard.heard(k.namespace, Instant::now());
-                rows.insert((k.namespace.to_owned(), task), row);
+                view.summary(k.namespace, task, row);
             }
         }
         while let Ok(Some(e)) = events.try_recv() {
             if let Some(k) = args.scope.parse_key(e.key_expr().as_str())
                 && let Ok(line) = telemetry::encode::describe(&k.ros_type, &e.payload().to_bytes())
             {
-                status = line.chars().take(100).collect();
-                let vehicle = vehicles.entry(k.namespace.to_owned()).or_insert_with(|| ("ok".into(), String::new()));
-                if line.contains(" kind=failsafe") {
-                    vehicle.0 = "TRIPPED".into();
-                }
-                if line.contains(" kind=stopped") {
-                    heard.stopped(k.namespace, Instant::now());
-                } else {
-                    heard.heard(k.namespace, Instant::now());
-                }
-                vehicle.1 = status.clone();
+                view.event(k.namespace, &line);
             }
         }
-        heard.fell_silent(Instant::now());
+        view.heard.fell_silent(Instant::now());
         if Instant::now() >= next {
-            // Clear the screen and home the cursor, as top does.
-            print!("\x1b[2J\x1b[H");
-            println!("quadexec top - {selector}");
-            let fleet = args.scope.is_fleet();
-            if fleet {
-                println!("{} vehicles", vehicles.len());
-                for (ns, (failsafe, last)) in &vehicles {
-                    let run = match heard.ended(ns) {
-                        None => "running".to_owned(),
-                        Some(Ended::Stopped) => "stopped".to_owned(),
-                        Some(Ended::Silent) => format!("SILENT {:?}, no stop event", heard.silence()),
-                    };
-                    println!("  {ns:<10} failsafe {failsafe:<8} {run:<10} last event: {last}");
-                }
-                println!();
-            } else {
-                let gone = if heard.gone().is_empty() { String::new() } else { format!(" (SILENT {:?}, no stop event)", heard.silence()) };
-                println!("last event: {status}{gone}\n");
-            }
-            let vehicle_column = |ns: &str| if fleet { format!("{ns:<10} ") } else { String::new() };
-            println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P50 µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
-            for ((ns, task), r) in &rows {
-                println!(
-                    "{}{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
-                    vehicle_column(ns),
-                    r.rate_hz,
-                    r.releases,
-                    r.last_us,
-                    r.p50_us,
-                    r.p99_us,
-                    r.max_us,
-                    r.max_exec_us,
-                    r.misses + r.skipped,
-                    r.total_misses,
-                    r.total_releases
-                );
-            }
+            view.draw(&selector, args.scope.is_fleet());
             refreshes += 1;
             if args.iterations.is_some_and(|n| refreshes >= n) {
                 break;
