@@ -1,6 +1,8 @@
 //! The pipeline of one analysis: validate the request, choose the threshold, run the order-based
 //! checks, decide whether to decluster, fit, compute every figure with its interval, and attach
-//! to each figure the caveats of the checks that weaken it.
+//! to each figure the caveats of the checks that weaken it. [`analyse`] runs the stages in order;
+//! each stage after the fit is a method of `Fitted` (the fitted tail and what it was fitted from)
+//! that returns its part of the report and adds its caveats to `Caveats`.
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -14,9 +16,9 @@ use crate::input::{Data, Input};
 use crate::predict::{self, Basis, Tail};
 use crate::report::{
     Check, Checks, Clusters, Estimate, Exceedance, FitBasis, InputKind, Method, Methods, Quantile, SizeCount,
-    TailPoint, TailReport, Verdict,
+    StabilityRow, TailPoint, TailReport, Validation, Verdict,
 };
-use crate::threshold::{self, MIN_EXCEEDANCES, ThresholdRule};
+use crate::threshold::{self, MIN_EXCEEDANCES, Threshold, ThresholdRule};
 
 /// How to analyse. `Default` is the documented rule set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -129,6 +131,21 @@ fn cluster_report(c: &[Cluster], order: &Order, n: f64, per_hour: f64, used: boo
     }
 }
 
+/// The order-based checks and the clusters for the report; not available for a histogram.
+fn order_report(order: Option<Order>, n: f64, per_hour: f64, declustered: bool) -> (Check, Check, Option<Clusters>) {
+    match order {
+        Some(o) => {
+            let c = cluster_report(&o.clusters, &o, n, per_hour, declustered);
+            (o.independence, o.extremal_index, Some(c))
+        }
+        None => (
+            checks::not_available("Ljung–Box on the exceedance indicators", NOT_KEPT),
+            checks::not_available("Ferro–Segers intervals estimator", NOT_KEPT),
+            None,
+        ),
+    }
+}
+
 /// Caveats by what they weaken.
 #[derive(Default)]
 struct Caveats {
@@ -145,6 +162,20 @@ impl Caveats {
         let scoped = if method == Method::Tail { &self.tail } else { &self.empirical };
         self.all.iter().chain(scoped).cloned().chain(own).collect()
     }
+
+    /// Every caveat once, in order: the general ones, the tail's, the counted figures', then each
+    /// figure's own.
+    fn listed(&self, exceedance: &[Exceedance], quantiles: &[Quantile]) -> Vec<String> {
+        let mut caveats: Vec<String> = Vec::new();
+        for c in self.all.iter().chain(&self.tail).chain(&self.empirical).chain(
+            exceedance.iter().flat_map(|e| e.caveats.iter()).chain(quantiles.iter().flat_map(|q| q.caveats.iter())),
+        ) {
+            if !caveats.contains(c) {
+                caveats.push(c.clone());
+            }
+        }
+        caveats
+    }
 }
 
 fn sig(x: f64) -> String {
@@ -154,6 +185,265 @@ fn sig(x: f64) -> String {
         format!("{:.3}", x).trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         format!("{x:.2e}")
+    }
+}
+
+/// The threshold, the order-based findings and the tail fitted above the threshold: what every
+/// stage after the fit reads.
+struct Fitted<'a> {
+    data: Data<'a>,
+    options: &'a Options,
+    threshold: Threshold,
+    order: Option<Order>,
+    /// Fitted to cluster maxima: the exceedances cluster and form enough clusters to fit.
+    declustered: bool,
+    tail: Tail,
+}
+
+impl<'a> Fitted<'a> {
+    /// Decides whether to decluster and fits the tail to the cluster maxima or to all exceedances.
+    fn new(
+        data: Data<'a>,
+        threshold: Threshold,
+        order: Option<Order>,
+        options: &'a Options,
+    ) -> Result<Self, TailError> {
+        let declustered = matches!(&order, Some(o) if o.clustered && o.clusters.len() as u64 >= MIN_EXCEEDANCES);
+        let basis = match &order {
+            Some(o) if declustered => Basis::Clusters(&o.clusters),
+            _ => Basis::All,
+        };
+        let tail = Tail::build(&data, threshold.value, basis, options.confidence)?;
+        Ok(Self { data, options, threshold, order, declustered, tail })
+    }
+
+    fn alpha(&self) -> f64 {
+        1.0 - self.options.confidence
+    }
+
+    /// The clustering caveats: unchecked (histogram), declustered, or clustered but too few clusters.
+    fn clustering_caveats(&self, cav: &mut Caveats) {
+        match &self.order {
+            None => cav.all.push(
+                "independence and stationarity were not checked (only the histogram was kept): if releases cluster, the intervals are too narrow"
+                    .into(),
+            ),
+            Some(o) if o.clustered => {
+                let theta = o.extremal_index.statistic.map_or("?".into(), sig);
+                let lb = o.independence.p_value.map_or("?".into(), sig);
+                if self.declustered {
+                    let size = self.tail.clusters.map_or(1.0, |(_, s)| s);
+                    cav.tail.push(format!(
+                        "exceedances cluster (θ = {theta}, Ljung–Box p = {lb}): fitted to {} cluster maxima (runs, r = {}), each burst counted as its mean size of {:.1} releases, an upper estimate where only a burst's peak passes the bound",
+                        o.clusters.len(),
+                        o.run_length,
+                        size
+                    ));
+                } else {
+                    cav.tail.push(format!(
+                        "exceedances cluster (θ = {theta}, Ljung–Box p = {lb}) but form only {} clusters, too few to fit their maxima: fitted to all exceedances, so the intervals are too narrow",
+                        o.clusters.len()
+                    ));
+                }
+                cav.empirical.push(format!(
+                    "exceedances cluster (θ = {theta}): the counted rate's binomial interval is too narrow"
+                ));
+            }
+            Some(_) => {}
+        }
+    }
+
+    /// Anderson–Darling with its bootstrap p-value, and its caveat where it fails.
+    fn fit_check(&self, rng: &mut StdRng, cav: &mut Caveats) -> Check {
+        let tail = &self.tail;
+        let check = checks::goodness_of_fit(&tail.excesses, &tail.fit, self.options.fit_replicates, rng, self.alpha());
+        if check.verdict == Verdict::Fail {
+            cav.tail.push(format!(
+                "the GPD fits the {} values poorly (Anderson–Darling p = {}): extrapolated figures are doubtful",
+                tail.excesses.total,
+                check.p_value.map_or("?".into(), sig)
+            ));
+        }
+        check
+    }
+
+    /// First half against second half, of the cluster starts where declustered, else of the
+    /// exceedances; and its caveat where it fails.
+    fn stationarity(&self, cav: &mut Caveats) -> Check {
+        let check = match (&self.order, self.data.series) {
+            (Some(o), Some(s)) => {
+                let starts: Vec<usize> = o.clusters.iter().map(|c| c.first).collect();
+                let (events, unit) =
+                    if self.declustered { (&starts, "cluster starts") } else { (&o.times, "exceedances") };
+                checks::stationarity(s, events, self.alpha(), unit)
+            }
+            _ => checks::not_available("first half against second half", NOT_KEPT),
+        };
+        if check.verdict == Verdict::Fail {
+            cav.all.push(format!(
+                "the two halves of the run differ (p = {}): the tail may drift, and the figures describe this run only",
+                check.p_value.map_or("?".into(), sig)
+            ));
+        }
+        check
+    }
+
+    /// The stability table and its check, and the check's caveat where it fails.
+    fn threshold_stability(&self, cav: &mut Caveats) -> (Vec<StabilityRow>, Check) {
+        let z = Normal::standard().inverse_cdf(1.0 - self.alpha() / 2.0);
+        let (rows, check) = threshold::stability(&self.data, &self.threshold, z);
+        if check.verdict == Verdict::Fail {
+            cav.tail.push(format!("the fitted shape is not stable above the threshold: {}", check.note));
+        }
+        (rows, check)
+    }
+
+    /// The caveats of the fit itself: a non-regular shape, a flat likelihood, few values.
+    fn fit_caveats(&self, cav: &mut Caveats) {
+        let tail = &self.tail;
+        if !tail.fit.regular {
+            cav.tail.push(format!(
+                "shape {:.2} ≤ −0.5: the likelihood is not regular there (Smith 1985), the intervals are rough",
+                tail.fit.gpd.shape
+            ));
+        }
+        if tail.region.open {
+            cav.tail.push("the likelihood is flat in some direction: some intervals are cut short".into());
+        }
+        if tail.excesses.total < 100.0 {
+            cav.tail.push(format!("only {} values fitted: the intervals are wide", tail.excesses.total));
+        }
+    }
+
+    /// Out of sample: fit the first half, predict the second half's counts at `levels`; a caveat
+    /// for each level whose count falls outside its predicted interval.
+    fn validation(&self, levels: &[(f64, String)], cav: &mut Caveats) -> Vec<Validation> {
+        let validation = match self.data.series {
+            Some(s) => {
+                let r = self.declustered.then(|| self.order.as_ref().map_or(0, |o| o.run_length));
+                predict::validate(s, &self.options.threshold, r, levels, self.options.confidence).unwrap_or_else(|e| {
+                    cav.tail.push(format!("no validation: the first half alone cannot be fitted ({e})"));
+                    Vec::new()
+                })
+            }
+            None => Vec::new(),
+        };
+        for v in validation.iter().filter(|v| !v.inside) {
+            let side = if (v.observed as f64) < v.interval[0] { "pessimistic" } else { "optimistic" };
+            cav.tail.push(format!(
+                "validation: fitted on the first half, {} µs ({}) was exceeded {} times in the second half against [{}, {}] predicted: the fit is {side} there",
+                sig(v.bound_us),
+                v.level,
+                v.observed,
+                sig(v.interval[0]),
+                sig(v.interval[1])
+            ));
+        }
+        validation
+    }
+
+    /// P(> b) per release and per hour at each level, with its own caveats and those that weaken it.
+    fn exceedances(&self, levels: &[(f64, String)], per_hour: f64, cav: &Caveats) -> Vec<Exceedance> {
+        let (data, tail, u) = (&self.data, &self.tail, self.threshold.value);
+        let n = data.n as f64;
+        let observable = 1.0 / n;
+        levels
+            .iter()
+            .map(|&(b, _)| {
+                let pr = tail.probability(data, b);
+                let mut own = Vec::new();
+                if pr.method == Method::Empirical {
+                    own.push(format!(
+                        "{} µs is below the {} µs threshold: the counted rate, not the fitted tail",
+                        sig(b),
+                        sig(u)
+                    ));
+                }
+                if pr.beyond_endpoint {
+                    own.push(format!(
+                        "{} µs lies beyond the fitted tail's endpoint ({} µs): p = 0 within the fit; only the upper limit is informative",
+                        sig(b),
+                        sig(u + tail.fit.gpd.endpoint().unwrap_or(f64::INFINITY))
+                    ));
+                } else if pr.method == Method::Tail && pr.p < observable {
+                    own.push(extrapolated(pr.p, n));
+                }
+                Exceedance {
+                    bound_us: b,
+                    p_per_release: pr.p,
+                    interval: pr.interval,
+                    per_hour: pr.p * per_hour,
+                    per_hour_interval: pr.interval.map(|p| p * per_hour),
+                    bursts_per_hour: match (pr.method, tail.clusters) {
+                        (Method::Tail, Some((_, size))) => Some(pr.p / size * per_hour),
+                        _ => None,
+                    },
+                    method: pr.method,
+                    caveats: cav.for_figure(pr.method, own),
+                }
+            })
+            .collect()
+    }
+
+    /// The pWCETs at the options' per-release probabilities.
+    fn quantiles(&self, cav: &Caveats) -> Vec<Quantile> {
+        let n = self.data.n as f64;
+        let observable = 1.0 / n;
+        self.options
+            .quantile_levels
+            .iter()
+            .map(|&p| {
+                let (latency_us, interval, method) = self.tail.latency(&self.data, p);
+                let own = if method == Method::Tail && p < observable { vec![extrapolated(p, n)] } else { Vec::new() };
+                Quantile { p_per_release: p, latency_us, interval, method, caveats: cav.for_figure(method, own) }
+            })
+            .collect()
+    }
+
+    /// P(X > x) with its band at 61 points from the threshold. The curve spans the data, the
+    /// deadline and the bounds, and the smallest-p pWCET unless that lies far beyond them (a very
+    /// heavy fitted tail would squash everything else).
+    fn tail_curve(&self, deadline_us: f64, bounds: &[f64]) -> Vec<TailPoint> {
+        let (data, tail, u) = (&self.data, &self.tail, self.threshold.value);
+        let smallest = self.options.quantile_levels.iter().copied().fold(1.0, f64::min);
+        let span = [data.max(), deadline_us].into_iter().chain(bounds.iter().copied()).fold(u, f64::max);
+        let far = tail.latency(data, smallest.min(tail.zeta * 0.5)).0;
+        let x_max = if far <= 3.0 * span { span.max(far) } else { span } * 1.02;
+        (0..=60)
+            .map(|i| {
+                let x = u + (x_max - u) * f64::from(i) / 60.0;
+                let pr = tail.probability(data, x.max(u * (1.0 + 1e-12) + 1e-9));
+                TailPoint { latency_us: x, p_per_release: pr.p, interval: pr.interval }
+            })
+            .collect()
+    }
+
+    /// How each part was done, in words.
+    fn methods(&self) -> Methods {
+        let (declustered, confidence) = (self.declustered, self.options.confidence);
+        Methods {
+            fit: format!(
+                "GPD fitted by maximum likelihood (Grimshaw's profile, argmin's Brent) to the {} {} above {} µs",
+                self.tail.excesses.total,
+                if declustered { "cluster maxima" } else { "exceedances" },
+                sig(self.threshold.value)
+            ),
+            intervals: format!(
+                "profile likelihood: each figure's range over the region ℓ ≥ ℓ̂ − ½χ²₁({confidence}), traced along 32 rays; ζ_u by Clopper–Pearson{}; combined in quadrature (log scale for probabilities, µs for pWCETs)",
+                if declustered { " on the cluster count" } else { "" }
+            ),
+            probability: if declustered {
+                "p = (clusters per release) × P(cluster peak > b) × (mean cluster size) = ζ_u·(1 − F_c(b − u)); below the threshold, the counted rate".into()
+            } else {
+                "p = ζ_u·(1 − F(b − u)); below the threshold, the counted rate".into()
+            },
+            clustering: "extremal index by the Ferro–Segers (2003) intervals estimator; runs declustering, fitted to cluster maxima when Ljung–Box or θ shows clustering".into(),
+            validation: if self.data.series.is_some() {
+                "the first half fitted by the same rule; each level's second-half count predicted as n₂·p, its interval from the Poisson quantiles at the ends of p's interval".into()
+            } else {
+                format!("validation {NOT_KEPT}")
+            },
+        }
     }
 }
 
@@ -173,234 +463,43 @@ pub fn analyse(
     if data.n <= MIN_EXCEEDANCES {
         return Err(TailError::TooFewSamples { count: data.n, needed: MIN_EXCEEDANCES + 1 });
     }
-    let confidence = options.confidence;
-    let alpha = 1.0 - confidence;
-    let z = Normal::standard().inverse_cdf(1.0 - alpha / 2.0);
     let threshold = threshold::choose(&data, &options.threshold)?;
-    let u = threshold.value;
-    let n = data.n as f64;
     let mut rng = StdRng::seed_from_u64(options.seed);
+    let order = data.series.map(|s| order_checks(s, threshold.value, options, &mut rng));
+    let f = Fitted::new(data, threshold, order, options)?;
+
     let mut cav = Caveats::default();
-
-    let order = data.series.map(|s| order_checks(s, u, options, &mut rng));
-    let declustered = matches!(&order, Some(o) if o.clustered && o.clusters.len() as u64 >= MIN_EXCEEDANCES);
-    let basis = match &order {
-        Some(o) if declustered => Basis::Clusters(&o.clusters),
-        _ => Basis::All,
-    };
-    let tail = Tail::build(&data, u, basis, confidence)?;
-
-    match &order {
-        None => cav.all.push(
-            "independence and stationarity were not checked (only the histogram was kept): if releases cluster, the intervals are too narrow"
-                .into(),
-        ),
-        Some(o) if o.clustered => {
-            let theta = o.extremal_index.statistic.map_or("?".into(), sig);
-            let lb = o.independence.p_value.map_or("?".into(), sig);
-            if declustered {
-                let size = tail.clusters.map_or(1.0, |(_, s)| s);
-                cav.tail.push(format!(
-                    "exceedances cluster (θ = {theta}, Ljung–Box p = {lb}): fitted to {} cluster maxima (runs, r = {}), each burst counted as its mean size of {:.1} releases, an upper estimate where only a burst's peak passes the bound",
-                    o.clusters.len(),
-                    o.run_length,
-                    size
-                ));
-            } else {
-                cav.tail.push(format!(
-                    "exceedances cluster (θ = {theta}, Ljung–Box p = {lb}) but form only {} clusters, too few to fit their maxima: fitted to all exceedances, so the intervals are too narrow",
-                    o.clusters.len()
-                ));
-            }
-            cav.empirical.push(format!(
-                "exceedances cluster (θ = {theta}): the counted rate's binomial interval is too narrow"
-            ));
-        }
-        Some(_) => {}
-    }
-
-    let fit_check = checks::goodness_of_fit(&tail.excesses, &tail.fit, options.fit_replicates, &mut rng, alpha);
-    if fit_check.verdict == Verdict::Fail {
-        cav.tail.push(format!(
-            "the GPD fits the {} values poorly (Anderson–Darling p = {}): extrapolated figures are doubtful",
-            tail.excesses.total,
-            fit_check.p_value.map_or("?".into(), sig)
-        ));
-    }
-    let stationarity = match (&order, data.series) {
-        (Some(o), Some(s)) => {
-            let starts: Vec<usize> = o.clusters.iter().map(|c| c.first).collect();
-            let (events, unit) = if declustered { (&starts, "cluster starts") } else { (&o.times, "exceedances") };
-            checks::stationarity(s, events, alpha, unit)
-        }
-        _ => checks::not_available("first half against second half", NOT_KEPT),
-    };
-    if stationarity.verdict == Verdict::Fail {
-        cav.all.push(format!(
-            "the two halves of the run differ (p = {}): the tail may drift, and the figures describe this run only",
-            stationarity.p_value.map_or("?".into(), sig)
-        ));
-    }
-    let (threshold_stability, threshold_check) = threshold::stability(&data, &threshold, z);
-    if threshold_check.verdict == Verdict::Fail {
-        cav.tail.push(format!("the fitted shape is not stable above the threshold: {}", threshold_check.note));
-    }
-    if !tail.fit.regular {
-        cav.tail.push(format!(
-            "shape {:.2} ≤ −0.5: the likelihood is not regular there (Smith 1985), the intervals are rough",
-            tail.fit.gpd.shape
-        ));
-    }
-    if tail.region.open {
-        cav.tail.push("the likelihood is flat in some direction: some intervals are cut short".into());
-    }
-    if tail.excesses.total < 100.0 {
-        cav.tail.push(format!("only {} values fitted: the intervals are wide", tail.excesses.total));
-    }
+    f.clustering_caveats(&mut cav);
+    let fit_check = f.fit_check(&mut rng, &mut cav);
+    let stationarity = f.stationarity(&mut cav);
+    let (threshold_stability, threshold_check) = f.threshold_stability(&mut cav);
+    f.fit_caveats(&mut cav);
 
     let mut levels = vec![(deadline_us, "deadline".to_string())];
     levels.extend(bounds.iter().map(|&b| (b, "bound".to_string())));
-    let validation = match data.series {
-        Some(s) => {
-            let r = declustered.then(|| order.as_ref().map_or(0, |o| o.run_length));
-            predict::validate(s, &options.threshold, r, &levels, confidence).unwrap_or_else(|e| {
-                cav.tail.push(format!("no validation: the first half alone cannot be fitted ({e})"));
-                Vec::new()
-            })
-        }
-        None => Vec::new(),
-    };
-    for v in validation.iter().filter(|v| !v.inside) {
-        let side = if (v.observed as f64) < v.interval[0] { "pessimistic" } else { "optimistic" };
-        cav.tail.push(format!(
-            "validation: fitted on the first half, {} µs ({}) was exceeded {} times in the second half against [{}, {}] predicted: the fit is {side} there",
-            sig(v.bound_us),
-            v.level,
-            v.observed,
-            sig(v.interval[0]),
-            sig(v.interval[1])
-        ));
-    }
+    let validation = f.validation(&levels, &mut cav);
+    let exceedance = f.exceedances(&levels, releases_per_hour, &cav);
+    let quantiles = f.quantiles(&cav);
+    let tail_curve = f.tail_curve(deadline_us, bounds);
+    let caveats = cav.listed(&exceedance, &quantiles);
+    let methods = f.methods();
 
-    let per_hour = releases_per_hour;
-    let observable = 1.0 / n;
-    let exceedance: Vec<Exceedance> = levels
-        .iter()
-        .map(|&(b, _)| {
-            let pr = tail.probability(&data, b);
-            let mut own = Vec::new();
-            if pr.method == Method::Empirical {
-                own.push(format!("{} µs is below the {} µs threshold: the counted rate, not the fitted tail", sig(b), sig(u)));
-            }
-            if pr.beyond_endpoint {
-                own.push(format!(
-                    "{} µs lies beyond the fitted tail's endpoint ({} µs): p = 0 within the fit; only the upper limit is informative",
-                    sig(b),
-                    sig(u + tail.fit.gpd.endpoint().unwrap_or(f64::INFINITY))
-                ));
-            } else if pr.method == Method::Tail && pr.p < observable {
-                own.push(extrapolated(pr.p, n));
-            }
-            Exceedance {
-                bound_us: b,
-                p_per_release: pr.p,
-                interval: pr.interval,
-                per_hour: pr.p * per_hour,
-                per_hour_interval: pr.interval.map(|p| p * per_hour),
-                bursts_per_hour: match (pr.method, tail.clusters) {
-                    (Method::Tail, Some((_, size))) => Some(pr.p / size * per_hour),
-                    _ => None,
-                },
-                method: pr.method,
-                caveats: cav.for_figure(pr.method, own),
-            }
-        })
-        .collect();
-    let quantiles: Vec<Quantile> = options
-        .quantile_levels
-        .iter()
-        .map(|&p| {
-            let (latency_us, interval, method) = tail.latency(&data, p);
-            let own = if method == Method::Tail && p < observable { vec![extrapolated(p, n)] } else { Vec::new() };
-            Quantile { p_per_release: p, latency_us, interval, method, caveats: cav.for_figure(method, own) }
-        })
-        .collect();
-
-    let smallest = options.quantile_levels.iter().copied().fold(1.0, f64::min);
-    // The curve spans the data, the deadline and the bounds, and the smallest-p pWCET unless that
-    // lies far beyond them (a very heavy fitted tail would squash everything else).
-    let span = [data.max(), deadline_us].into_iter().chain(bounds.iter().copied()).fold(u, f64::max);
-    let far = tail.latency(&data, smallest.min(tail.zeta * 0.5)).0;
-    let x_max = if far <= 3.0 * span { span.max(far) } else { span } * 1.02;
-    let tail_curve: Vec<TailPoint> = (0..=60)
-        .map(|i| {
-            let x = u + (x_max - u) * f64::from(i) / 60.0;
-            let pr = tail.probability(&data, x.max(u * (1.0 + 1e-12) + 1e-9));
-            TailPoint { latency_us: x, p_per_release: pr.p, interval: pr.interval }
-        })
-        .collect();
-
-    let mut caveats: Vec<String> = Vec::new();
-    for c in
-        cav.all.iter().chain(&cav.tail).chain(&cav.empirical).chain(
-            exceedance.iter().flat_map(|e| e.caveats.iter()).chain(quantiles.iter().flat_map(|q| q.caveats.iter())),
-        )
-    {
-        if !caveats.contains(c) {
-            caveats.push(c.clone());
-        }
-    }
-
-    let shape_ci = tail.region.range(|g| g.shape);
-    let scale_ci = tail.region.range(|g| g.scale);
-    let (independence, extremal_index, clusters) = match order {
-        Some(o) => {
-            let c = cluster_report(&o.clusters, &o, n, per_hour, declustered);
-            (o.independence, o.extremal_index, Some(c))
-        }
-        None => (
-            checks::not_available("Ljung–Box on the exceedance indicators", NOT_KEPT),
-            checks::not_available("Ferro–Segers intervals estimator", NOT_KEPT),
-            None,
-        ),
-    };
-    let methods = Methods {
-        fit: format!(
-            "GPD fitted by maximum likelihood (Grimshaw's profile, argmin's Brent) to the {} {} above {} µs",
-            tail.excesses.total,
-            if declustered { "cluster maxima" } else { "exceedances" },
-            sig(u)
-        ),
-        intervals: format!(
-            "profile likelihood: each figure's range over the region ℓ ≥ ℓ̂ − ½χ²₁({confidence}), traced along 32 rays; ζ_u by Clopper–Pearson{}; combined in quadrature (log scale for probabilities, µs for pWCETs)",
-            if declustered { " on the cluster count" } else { "" }
-        ),
-        probability: if declustered {
-            "p = (clusters per release) × P(cluster peak > b) × (mean cluster size) = ζ_u·(1 − F_c(b − u)); below the threshold, the counted rate".into()
-        } else {
-            "p = ζ_u·(1 − F(b − u)); below the threshold, the counted rate".into()
-        },
-        clustering: "extremal index by the Ferro–Segers (2003) intervals estimator; runs declustering, fitted to cluster maxima when Ljung–Box or θ shows clustering".into(),
-        validation: if data.series.is_some() {
-            "the first half fitted by the same rule; each level's second-half count predicted as n₂·p, its interval from the Poisson quantiles at the ends of p's interval".into()
-        } else {
-            format!("validation {NOT_KEPT}")
-        },
-    };
+    let (n, u, declustered, tail) = (f.data.n, f.threshold.value, f.declustered, &f.tail);
+    let (independence, extremal_index, clusters) = order_report(f.order, n as f64, releases_per_hour, declustered);
     Ok(TailReport {
-        input: if data.series.is_some() { InputKind::Series } else { InputKind::Histogram },
-        samples: data.n,
+        input: if f.data.series.is_some() { InputKind::Series } else { InputKind::Histogram },
+        samples: n,
         releases_per_hour,
         deadline_us,
-        confidence,
+        confidence: options.confidence,
         threshold_us: u,
-        threshold_rule: threshold.rule,
+        threshold_rule: f.threshold.rule,
         threshold_rate: Estimate { value: tail.zeta, interval: tail.zeta_interval },
-        exceedances: threshold.exceedances,
+        exceedances: f.threshold.exceedances,
         fitted: tail.excesses.total as u64,
         fit_basis: if declustered { FitBasis::ClusterMaxima } else { FitBasis::AllExceedances },
-        shape: Estimate { value: tail.fit.gpd.shape, interval: shape_ci },
-        scale: Estimate { value: tail.fit.gpd.scale, interval: scale_ci },
+        shape: Estimate { value: tail.fit.gpd.shape, interval: tail.region.range(|g| g.shape) },
+        scale: Estimate { value: tail.fit.gpd.scale, interval: tail.region.range(|g| g.scale) },
         exceedance,
         quantiles,
         checks: Checks { independence, extremal_index, stationarity, fit: fit_check, threshold: threshold_check },
