@@ -113,9 +113,21 @@ const CHECK_EXCEEDANCES: u64 = 100;
 /// Quantile levels of the stability table.
 const LEVELS: [f64; 8] = [0.90, 0.92, 0.94, 0.95, 0.96, 0.97, 0.98, 0.99];
 
+/// A refit at one threshold: its table row, its excesses and its fit.
+type Refit = (StabilityRow, gpd::Excesses, gpd::Fit);
+
 /// Refits over the stability levels (and at the chosen threshold), with Wald intervals of the
 /// shape, and checks that the chosen shape lies inside the interval of every higher threshold.
 pub(crate) fn stability(data: &Data, chosen: &Threshold, z: f64) -> (Vec<StabilityRow>, Check) {
+    let fits: Vec<Refit> =
+        stability_thresholds(data, chosen).into_iter().filter_map(|(q, u)| refit(data, q, u, chosen, z)).collect();
+    let check = shape_check(&fits, chosen, z);
+    (fits.into_iter().map(|r| r.0).collect(), check)
+}
+
+/// `(quantile, threshold)` of the stability table: the levels' thresholds and the chosen one,
+/// ascending, each threshold once.
+fn stability_thresholds(data: &Data, chosen: &Threshold) -> Vec<(f64, f64)> {
     let n = data.n;
     let mut thresholds: Vec<(f64, f64)> = LEVELS
         .iter()
@@ -125,32 +137,36 @@ pub(crate) fn stability(data: &Data, chosen: &Threshold, z: f64) -> (Vec<Stabili
     thresholds.push((1.0 - chosen.exceedances as f64 / n as f64, chosen.value));
     thresholds.sort_by(|a, b| a.1.total_cmp(&b.1));
     thresholds.dedup_by(|a, b| a.1 == b.1);
-    let fits: Vec<(StabilityRow, gpd::Excesses, gpd::Fit)> = thresholds
-        .into_iter()
-        .filter_map(|(quantile, u)| {
-            let ex = data.excesses(u);
-            if (ex.total as u64) < MIN_EXCEEDANCES {
-                return None;
-            }
-            let f = gpd::fit(&ex)?;
-            let row = StabilityRow {
-                quantile,
-                threshold_us: u,
-                exceedances: ex.total as u64,
-                shape: Estimate { value: f.gpd.shape, interval: f.wald_shape(z) },
-                modified_scale_us: f.gpd.scale - f.gpd.shape * u,
-                chosen: u == chosen.value,
-            };
-            Some((row, ex, f))
-        })
-        .collect();
+    thresholds
+}
+
+/// The fit above `u`; `None` with too few exceedances or where the fit fails.
+fn refit(data: &Data, quantile: f64, u: f64, chosen: &Threshold, z: f64) -> Option<Refit> {
+    let ex = data.excesses(u);
+    if (ex.total as u64) < MIN_EXCEEDANCES {
+        return None;
+    }
+    let f = gpd::fit(&ex)?;
+    let row = StabilityRow {
+        quantile,
+        threshold_us: u,
+        exceedances: ex.total as u64,
+        shape: Estimate { value: f.gpd.shape, interval: f.wald_shape(z) },
+        modified_scale_us: f.gpd.scale - f.gpd.shape * u,
+        chosen: u == chosen.value,
+    };
+    Some((row, ex, f))
+}
+
+/// Is the chosen shape plausible at every higher threshold with enough (and not nearly the same)
+/// exceedances? The worst likelihood ratio, Bonferroni over those thresholds.
+fn shape_check(fits: &[Refit], chosen: &Threshold, z: f64) -> Check {
     let test =
         "likelihood ratio of each higher threshold's shape against the chosen one, Bonferroni over the thresholds";
-    let Some(base) = fits.iter().find(|r| r.0.chosen).map(|r| r.0.clone()) else {
-        let rows = fits.into_iter().map(|r| r.0).collect();
-        return (rows, crate::checks::not_available(test, "the chosen threshold could not be refitted"));
+    let Some(base) = fits.iter().find(|r| r.0.chosen).map(|r| &r.0) else {
+        return crate::checks::not_available(test, "the chosen threshold could not be refitted");
     };
-    let above: Vec<&(StabilityRow, gpd::Excesses, gpd::Fit)> = fits
+    let above: Vec<&Refit> = fits
         .iter()
         .filter(|r| {
             r.0.threshold_us > chosen.value
@@ -159,18 +175,16 @@ pub(crate) fn stability(data: &Data, chosen: &Threshold, z: f64) -> (Vec<Stabili
         })
         .collect();
     if above.len() < 2 {
-        let rows = fits.into_iter().map(|r| r.0).collect();
-        let check = crate::checks::not_available(
+        return crate::checks::not_available(
             test,
             "fewer than two higher thresholds with 100 exceedances and at most 70 % of the chosen one's",
         );
-        return (rows, check);
     }
     // At a higher threshold, is the chosen shape plausible? The profile likelihood ratio at ξ̂_0,
     // shrunk by 1 − n_k/n_0 because the higher threshold's exceedances are a subset of the chosen
     // one's (the difference of the two estimates has variance Var_k − Var_0 = Var_k·(1 − n_k/n_0)).
     // Likelihood ratios rather than Wald: at a few dozen exceedances ξ̂ is far from normal.
-    let lr = |r: &(StabilityRow, gpd::Excesses, gpd::Fit)| {
+    let lr = |r: &Refit| {
         let d = 2.0 * (r.2.log_lik - gpd::profile_at_shape(&r.1, &r.2, base.shape.value)).max(0.0);
         d / (1.0 - r.0.exceedances as f64 / base.exceedances as f64).max(1e-3)
     };
@@ -179,17 +193,15 @@ pub(crate) fn stability(data: &Data, chosen: &Threshold, z: f64) -> (Vec<Stabili
     let chi = ChiSquared::new(1.0).expect("one degree of freedom");
     let p = (above.len() as f64 * chi.sf(stat)).min(1.0);
     let alpha = 2.0 * Normal::standard().sf(z);
-    let worst = worst.0.clone();
-    let n_above = above.len();
-    let rows: Vec<StabilityRow> = fits.into_iter().map(|r| r.0).collect();
-    let check = Check {
+    let worst = &worst.0;
+    Check {
         test: test.into(),
         statistic: Some(stat),
         p_value: Some(p),
         interval: None,
         verdict: crate::checks::verdict(p, alpha),
         note: if p >= alpha {
-            format!("the shape holds over {n_above} higher thresholds")
+            format!("the shape holds over {} higher thresholds", above.len())
         } else {
             format!(
                 "at {:.0} µs (the {} quantile) the shape is {:.3} [{:.3}, {:.3}], not {:.3}: the tail may not be GPD yet at the threshold",
@@ -201,8 +213,7 @@ pub(crate) fn stability(data: &Data, chosen: &Threshold, z: f64) -> (Vec<Stabili
                 base.shape.value
             )
         },
-    };
-    (rows, check)
+    }
 }
 
 #[cfg(test)]
