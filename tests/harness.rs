@@ -6,7 +6,6 @@ pub mod provision;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 /// The directory of the workspace's binaries (`target/<profile>`), next to this test's `deps/`.
@@ -22,12 +21,48 @@ pub fn bin(name: &str) -> PathBuf {
     path
 }
 
-static MACHINE: Mutex<()> = Mutex::new(());
+/// The machine, held by one test at a time: see [`exclusive`].
+#[derive(Debug)]
+pub struct Machine {
+    _lock: std::fs::File,
+}
+
+/// The file whose lock [`exclusive`] takes: `<target>/system-tests-machine.lock`, one per target
+/// directory, so that debug and release test binaries keep apart too.
+pub fn machine_lock_path() -> PathBuf {
+    bin_dir().parent().expect("target/<profile> has a parent").join("system-tests-machine.lock")
+}
 
 /// These tests start several processes, some SCHED_FIFO, and measure timing: they run one at a
-/// time, never beside each other.
-pub fn exclusive() -> MutexGuard<'static, ()> {
-    MACHINE.lock().unwrap_or_else(|e| e.into_inner())
+/// time, never beside each other, whichever runner starts them. The guard holds an exclusive
+/// `flock(2)` on [`machine_lock_path`] until it drops. Each call opens the file afresh: a flock
+/// belongs to an open file description, so two of them conflict whether they are in two
+/// processes (cargo-nextest's process per test, test binaries started side by side) or in two
+/// threads of one (libtest's threads); see the `machine_lock` tests below. The kernel lets go of
+/// it when its process dies, however it dies.
+pub fn exclusive() -> Machine {
+    use std::os::fd::AsRawFd;
+    let path = machine_lock_path();
+    // Read-only where it exists and this user may not write it (a lock taken by root first):
+    // flock needs no write access.
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .or_else(|_| std::fs::File::open(&path))
+        .unwrap_or_else(|e| panic!("cannot open the machine lock {}: {e}", path.display()));
+    loop {
+        // SAFETY: flock on a descriptor `file` owns, open for the call's duration.
+        #[allow(unsafe_code)]
+        let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) };
+        if rc == 0 {
+            return Machine { _lock: file };
+        }
+        let e = std::io::Error::last_os_error();
+        assert_eq!(e.kind(), std::io::ErrorKind::Interrupted, "cannot lock {}: {e}", path.display());
+    }
 }
 
 /// A run name no other test (or test process) uses.
@@ -183,4 +218,57 @@ pub fn is_root() -> bool {
     #[allow(unsafe_code)]
     let uid = unsafe { libc::geteuid() };
     uid == 0
+}
+
+#[cfg(test)]
+mod machine_lock {
+    use super::*;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    #[test]
+    fn two_guards_never_overlap_between_threads() {
+        let inside = Arc::new(AtomicUsize::new(0));
+        let entered = Arc::new(AtomicUsize::new(0));
+        let threads: Vec<_> = (0..4)
+            .map(|_| {
+                let (inside, entered) = (inside.clone(), entered.clone());
+                std::thread::spawn(move || {
+                    for _ in 0..10 {
+                        let _machine = exclusive();
+                        assert_eq!(inside.fetch_add(1, Ordering::SeqCst), 0, "another guard was held");
+                        entered.fetch_add(1, Ordering::SeqCst);
+                        // Hold it a while, so that the others try meanwhile.
+                        std::thread::sleep(Duration::from_millis(5));
+                        assert_eq!(inside.fetch_sub(1, Ordering::SeqCst), 1, "another guard was taken meanwhile");
+                    }
+                })
+            })
+            .collect();
+        for t in threads {
+            t.join().expect("no overlap");
+        }
+        assert_eq!(entered.load(Ordering::SeqCst), 40);
+    }
+
+    /// `flock -n FILE true` from util-linux: whether another process could take the lock now.
+    fn another_process_may_lock() -> bool {
+        let status = Command::new("flock").args(["--nonblock", "--conflict-exit-code", "75"]).arg(machine_lock_path()).arg("true").status().expect("flock (util-linux) runs");
+        assert!(matches!(status.code(), Some(0 | 75)), "flock: {status}");
+        status.code() == Some(0)
+    }
+
+    #[test]
+    fn a_guard_keeps_other_processes_out_until_it_drops() {
+        // The lock is the machine's: wait for any test binary that holds it now.
+        let machine = exclusive();
+        assert!(!another_process_may_lock(), "another process took the machine while a guard was held");
+        drop(machine);
+        // Another test thread of this binary may take it the moment it is free: wait for that one.
+        let started = Instant::now();
+        while !another_process_may_lock() {
+            assert!(started.elapsed() < Duration::from_secs(60), "the machine lock is not free 60 s after the guard dropped");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
 }
