@@ -367,6 +367,9 @@ impl Drop for WorldReadable {
 
 #[test]
 fn a_normal_user_runs_real_time_and_lockstep() {
+    if !require_root("setpriv --reuid, to run the executive as nobody") {
+        return;
+    }
     let _machine = exclusive();
     // The build folder may be out of a normal user's reach (a clone under a 0700 `mktemp -d`, as
     // CI's may be): the run's three binaries go to a world-readable folder of their own.

@@ -4,7 +4,8 @@
 //! --telemetry` as a client of it under its own vehicle namespace, and a station namespace where
 //! `echo` and `record` take every vehicle. The namespaces hang off a bridge in a namespace of their
 //! own, on private addresses; nothing reaches the machine's own interfaces, and everything is
-//! removed when the test ends, failed or not. Root only (they say they skipped otherwise).
+//! removed when the test ends, failed or not. Root only: they say they skipped otherwise, or fail
+//! with `QUADEXEC_REQUIRE_ROOT=1` (see [`system_tests::require_root`]).
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -102,12 +103,11 @@ impl Drop for Lab {
     }
 }
 
-fn lab_or_skip() -> Option<Lab> {
-    if !is_root() || Command::new("ip").arg("-V").output().is_err() {
-        eprintln!("skipped: needs root and iproute2 (network namespaces)");
-        return None;
-    }
-    Some(Lab::new())
+/// Whether this machine can make a lab: root, and iproute2's `ip`. A test that cannot says it
+/// skipped, or fails under `QUADEXEC_REQUIRE_ROOT=1`.
+fn can_make_a_lab() -> bool {
+    require_root("network namespaces (ip netns) for the lab's machines")
+        && require(Command::new("ip").arg("-V").output().is_ok(), "no iproute2", "needs iproute2's `ip` for the lab's network namespaces")
 }
 
 /// A real-time run on `host` as a client of the lab's router, vehicle `namespace`.
@@ -148,8 +148,11 @@ fn sequences(echo: &str, vehicle_topic: &str) -> Vec<u64> {
 
 #[test]
 fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
+    if !can_make_a_lab() {
+        return;
+    }
     let _machine = exclusive();
-    let Some(lab) = lab_or_skip() else { return };
+    let lab = Lab::new();
     let dir = temp_dir("fleet");
     let _router = lab.start_router();
     let station = ["-m", "client", "-e", &lab.router_endpoint(), "--namespace", "*"];
@@ -253,8 +256,11 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
 
 #[test]
 fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_counting_the_loss() {
+    if !can_make_a_lab() {
+        return;
+    }
     let _machine = exclusive();
-    let Some(lab) = lab_or_skip() else { return };
+    let lab = Lab::new();
     let before = bare_loop_baseline().0;
     let router = lab.start_router();
     let station = ["-m", "client", "-e", &lab.router_endpoint(), "--namespace", "quad0", "plant/pose"];

@@ -4,6 +4,7 @@
 pub mod provision;
 
 use serde_json::Value;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -218,6 +219,49 @@ pub fn is_root() -> bool {
     #[allow(unsafe_code)]
     let uid = unsafe { libc::geteuid() };
     uid == 0
+}
+
+/// Set to `1` (`.ci/run` does), every root-only test must run: one that would skip fails instead.
+pub const REQUIRE_ROOT_VAR: &str = "QUADEXEC_REQUIRE_ROOT";
+
+/// For a test that needs root: true as root. Otherwise, with `QUADEXEC_REQUIRE_ROOT=1` it panics
+/// naming `need`; without, it says the test skipped where a plain `cargo test` shows it (see
+/// [`skipped`]) and returns false, and the test returns.
+pub fn require_root(need: &str) -> bool {
+    require(is_root(), "not root", &format!("needs root: {need}"))
+}
+
+/// The same for what else a root-only test needs (`have`: whether this machine has it; `lacking`:
+/// what it lacks, for the line): a skip that `QUADEXEC_REQUIRE_ROOT=1` makes a failure.
+pub fn require(have: bool, lacking: &str, need: &str) -> bool {
+    if have {
+        return true;
+    }
+    let test = current_test();
+    if std::env::var(REQUIRE_ROOT_VAR).is_ok_and(|v| v == "1") {
+        panic!("{test} {need}, and {REQUIRE_ROOT_VAR}=1 is set: it must run, not skip ({lacking})");
+    }
+    skipped(&format!("SKIPPED ({lacking}): {test}: {need} (set {REQUIRE_ROOT_VAR}=1 to make this a failure)"));
+    false
+}
+
+/// `<test binary>::<test>` of the running test: libtest names each test's thread after it.
+pub fn current_test() -> String {
+    let exe = std::env::current_exe().ok();
+    let binary = exe.as_ref().and_then(|e| e.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    // cargo names a test executable `<test>-<hash>`.
+    let binary = binary.rsplit_once('-').map_or(binary.as_str(), |(name, _)| name).to_owned();
+    let thread = std::thread::current();
+    format!("{binary}::{}", thread.name().unwrap_or("?"))
+}
+
+/// Writes `line` to the process's stderr itself: libtest captures `print!` and `eprint!` output
+/// (shown only for a failing test or with `--nocapture`), not writes to the stderr handle, so a
+/// plain `cargo test` run shows this line among its results.
+pub fn skipped(line: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(format!("{line}\n").as_bytes());
+    let _ = err.flush();
 }
 
 #[cfg(test)]

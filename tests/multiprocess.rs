@@ -310,11 +310,10 @@ fn the_trace_holds_every_release_every_state_and_the_hops_between_them() {
 
 #[test]
 fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
-    let _machine = exclusive();
-    if !is_root() || bus::rt::online_cpus() < 2 {
-        eprintln!("skipped: needs root (SCHED_FIFO) and two CPUs");
+    if !require_root("SCHED_FIFO 90 for the hog thread, pinned to the dispatcher's CPU") || !require(bus::rt::online_cpus() >= 2, "one CPU", "needs two CPUs: the hog takes the dispatcher's, CPU 1") {
         return;
     }
+    let _machine = exclusive();
     // A busy SCHED_FIFO 90 thread, named, on the dispatcher's CPU (1, the default) for 50 ms in
     // the middle of a 3 s run: the dispatcher (FIFO 80) waits it out, and about 50 releases are
     // late or skipped. The sampler must name the thread for them.

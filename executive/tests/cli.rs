@@ -226,6 +226,17 @@ fn compare_puts_two_runs_side_by_side_and_refuses_what_is_not_a_report() {
     assert!(stderr(&garbage).contains("A:") && stderr(&garbage).contains("not a report"), "{}", stderr(&garbage));
 }
 
+/// A part of a test that needs root, run without: with `QUADEXEC_REQUIRE_ROOT=1` (`.ci/run`) a
+/// failure; otherwise a line a plain `cargo test` shows (written to the stderr handle, which
+/// libtest does not capture), as `system_tests::require_root` does for the system tests.
+fn skipped_unless_required(what: &str, need: &str) {
+    use std::io::Write;
+    if std::env::var("QUADEXEC_REQUIRE_ROOT").is_ok_and(|v| v == "1") {
+        panic!("{what} {need}, and QUADEXEC_REQUIRE_ROOT=1 is set: it must run, not skip (not root)");
+    }
+    let _ = writeln!(std::io::stderr().lock(), "SKIPPED (not root): {what}: {need} (set QUADEXEC_REQUIRE_ROOT=1 to make this a failure)");
+}
+
 #[test]
 fn doctor_names_each_check_with_its_evidence_and_fails_only_on_a_must_have() {
     let out = executive(&["doctor", "--json"]);
@@ -255,6 +266,8 @@ fn doctor_names_each_check_with_its_evidence_and_fails_only_on_a_must_have() {
         let line = text.lines().find(|l| l.contains("privileges")).unwrap();
         assert!(line.trim_start().starts_with("fail") && line.contains("uid 65534"), "{text}");
         assert!(text.contains("fix: run as root; or in /etc/security/limits.conf"), "{text}");
+    } else {
+        skipped_unless_required("cli::doctor_names_each_check_with_its_evidence_and_fails_only_on_a_must_have (its check as nobody)", "needs root: setpriv --reuid");
     }
     let bad = executive(&["doctor", "--config", "/nonexistent.toml"]);
     assert_eq!(bad.status.code(), Some(2));
