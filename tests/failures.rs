@@ -167,11 +167,13 @@ fn process_faults_in_real_time_are_caught_and_named() {
     panic!("kill-bridge: three runs in a row tripped by the VM's stalls");
 }
 
-/// A real-time run with a recorder, and its processes.
+/// A real-time run with a recorder, its processes, and the test's watch on its flight (taken
+/// once the signal has been sent and the flight seen to go on: it is a node of the run).
 struct Bench {
     name: String,
     mcap: std::path::PathBuf,
     executive: Child,
+    watch: Option<RunWatch>,
 }
 
 impl Bench {
@@ -181,9 +183,16 @@ impl Bench {
         let executive = spawn_executive(&[
             "run", "--duration", "30", "--json", "--run", &name, "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", endpoint,
         ]);
+        // The executive starts the recorder and the bridge and waits until they are ready, then
+        // the participants: with these, the whole run exists.
         await_process("plant", &name, Duration::from_secs(20));
         await_process("disturbance", &name, Duration::from_secs(20));
-        Self { name, mcap, executive }
+        let watch = Some(RunWatch::open(&name));
+        Self { name, mcap, executive, watch }
+    }
+
+    fn watch(&mut self) -> &mut RunWatch {
+        self.watch.as_mut().expect("the watch is open")
     }
 
     fn pid(&self, who: &str) -> u32 {
@@ -235,9 +244,15 @@ fn mcap_opens(file: &std::path::Path) -> Result<Value, String> {
 fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
     let endpoint = format!("tcp/127.0.0.1:{}", 24_000 + (std::process::id() % 1_000) as u16 * 12 + cell);
     let mut bench = Bench::start(&format!("km-{who}-{signal_name}"), &endpoint);
+    // The signal goes at a point of the flight in 1.0–2.0 s, per cell and test process: once the
+    // plant has published that cycle's state (1 kHz).
     let at_ms = 1000 + u64::from(std::process::id() * 7919 + u32::from(cell) * 104_729) % 1000;
-    std::thread::sleep(Duration::from_millis(at_ms));
+    let at_cycle = bench.watch().await_cycle(at_ms, Duration::from_secs(20));
     let target = bench.pid(who);
+    if who == "plant" || who == "executive" {
+        // What follows needs no sight of the flight: no node of the test's beside the dead one.
+        drop(bench.watch.take());
+    }
     let (sent, sent_ns) = (Instant::now(), bus::time::now_ns());
     signal(target, signal_name);
     let cell_name = format!("{signal_name} {who} at {at_ms} ms");
@@ -253,11 +268,17 @@ fn kill_cell(who: &str, signal_name: &str, cell: u16) -> Duration {
         took
     } else {
         if who != "plant" {
-            // Without the disturbance generator or the telemetry the flight goes on. End it
-            // once the loss must have been seen, as a user would.
-            std::thread::sleep(Duration::from_millis(if who == "disturbance" { 1500 } else { 500 }));
+            // Without the disturbance generator or the telemetry the flight goes on: the plant's
+            // states show it, for 1.5 s of flight past the signal for the disturbance generator
+            // (its loss is declared within 5 hold periods, 0.5 s, and the report must name it),
+            // 0.5 s for the telemetry (whose loss the run sees as it ends). Then end it, as a user
+            // would. (The run does not say a loss while it flies: it publishes its `lost` and
+            // `failsafe` events as it ends.)
+            let flown_on = if who == "disturbance" { 1500 } else { 500 };
+            bench.watch().await_cycle(at_cycle + flown_on, Duration::from_secs(20));
             signal(bench.executive.id(), "INT");
         }
+        drop(bench.watch.take());
         let (out, _) = wait_for(std::mem::replace(&mut bench.executive, Command::new("true").spawn().unwrap()), Duration::from_secs(20));
         let ended = sent.elapsed();
         let r = json(&out);
@@ -411,7 +432,10 @@ fn two_runs_at_once_never_cross() {
     let run_b = spawn_executive(&[&["run", "--mode", "lockstep", "--json", "--run", &b][..], &long].concat());
     let plant_a = await_process("plant", &a, Duration::from_secs(20));
     await_process("plant", &b, Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(500));
+    // Both in flight, half a second in.
+    for run in [&a, &b] {
+        RunWatch::open(run).await_cycle(500, Duration::from_secs(20));
+    }
     signal(plant_a, "KILL");
     let (out_a, _) = wait_for(run_a, Duration::from_secs(10));
     assert_eq!(out_a.status.code(), Some(3), "{}", stderr(&out_a));
@@ -461,7 +485,8 @@ fn a_participant_started_by_hand_leaves_when_its_executive_dies() {
     let mut executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
     let start = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
     let (plant, disturbance) = (start("plant"), start("disturbance"));
-    std::thread::sleep(Duration::from_millis(2000));
+    // Both joined and the run flying (it starts once both have joined): half a second in.
+    RunWatch::open(&name).await_cycle(500, Duration::from_secs(20));
     signal(executive.id(), "KILL");
     let _ = executive.wait();
     for (who, child) in [("plant", plant), ("disturbance", disturbance)] {
@@ -499,8 +524,12 @@ fn a_participant_waiting_to_join_leaves_on_sigterm_at_once() {
     // The parent-death signal is SIGTERM: a participant still waiting for its run must heed it,
     // not wait out its --wait.
     for who in ["plant", "disturbance"] {
-        let child = Command::new(bin(who)).args(["--run", &run_name("waiting"), "--wait", "30"]).stderr(Stdio::piped()).spawn().unwrap();
-        std::thread::sleep(Duration::from_millis(300));
+        let run = run_name("waiting");
+        let child = Command::new(bin(who)).args(["--run", &run, "--wait", "30"]).stderr(Stdio::piped()).spawn().unwrap();
+        // A participant installs its signal handlers before it creates its iceoryx2 node
+        // (`bus::participant::join`): its node alive proves the handlers are in place, and that
+        // it is waiting for its run.
+        await_node(&run, who, Some(child.id()), Duration::from_secs(10));
         signal(child.id(), "TERM");
         let (out, took) = wait_for(child, Duration::from_secs(3));
         assert_eq!(out.status.code(), Some(130), "{who}: {}", stderr(&out));

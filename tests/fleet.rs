@@ -269,9 +269,19 @@ fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_coun
     let _echo = Reaped(lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap());
     let config = config_file("fleet-restart-config", FAILSAFE_OFF);
     let run = bench(&lab, "bench0", "quad0", "8", &config);
-    std::thread::sleep(Duration::from_secs(4));
+    // The bench's iceoryx2 is in /tmp and /dev/shm, shared by every network namespace: the
+    // test watches its flight from here.
+    let run_id = run_name("fleet-quad0");
+    await_process("plant", &run_id, Duration::from_secs(30));
+    let mut watch = RunWatch::open(&run_id);
+    // The router goes once two seconds of flight have reached the station through it, and comes
+    // back after two seconds more of flight without it.
+    let reached = |text: &str| text.lines().filter_map(|l| l.split_whitespace().nth(1)?.strip_prefix("seq=")?.parse::<u64>().ok()).any(|s| s >= 2000);
+    await_true("the station seeing pose 2000 of quad0", Duration::from_secs(30), || reached(&std::fs::read_to_string(&echo_file).unwrap_or_default()));
     drop(router);
-    std::thread::sleep(Duration::from_secs(2));
+    let gone_at = watch.cycle().expect("the plant publishes");
+    watch.await_cycle(gone_at + 2000, Duration::from_secs(20));
+    drop(watch);
     let _router = lab.start_router();
     let out = finish(run, Duration::from_secs(60));
     assert!(out.status.success(), "{}", failure(&out));

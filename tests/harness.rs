@@ -1,5 +1,7 @@
 //! Helpers for the end-to-end tests: the workspace's binaries, one test at a time on the machine,
-//! a fresh run name and folder per test, and the Python and Node.js clients ([`provision`]).
+//! a fresh run name and folder per test, the Python and Node.js clients ([`provision`]), waits for
+//! what a test needs (a process, an iceoryx2 node, a run's flight reaching a cycle) rather than
+//! sleeps, and root-only tests that say when they skipped.
 
 pub mod provision;
 
@@ -262,6 +264,73 @@ pub fn skipped(line: &str) {
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(format!("{line}\n").as_bytes());
     let _ = err.flush();
+}
+
+/// Waits until `done` holds, polling every 10 ms; panics with `what` if it does not within
+/// `timeout`.
+pub fn await_true(what: &str, timeout: Duration, mut done: impl FnMut() -> bool) {
+    let started = Instant::now();
+    while !done() {
+        assert!(started.elapsed() < timeout, "{what}: not within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Waits until run `run` has a live iceoryx2 node of `role` (of process `pid`, if given), as the
+/// executive's own checks see nodes ([`bus::Bus::live_nodes_of_run`]); returns its pid.
+pub fn await_node(run: &str, role: &str, pid: Option<u32>, timeout: Duration) -> u32 {
+    let id = bus::RunId::new(run).expect("a valid run name");
+    let mut found = 0;
+    await_true(&format!("a live `{role}` node of run {run} (pid {pid:?})"), timeout, || {
+        let node = bus::Bus::live_nodes_of_run(&id).into_iter().find(|(r, p)| r == role && pid.is_none_or(|want| *p == want));
+        found = node.as_ref().map_or(0, |(_, p)| *p);
+        node.is_some()
+    });
+    found
+}
+
+/// A test's view of a run in flight: the plant's states as iceoryx2 delivers them, read by a node
+/// `<run>/test-watch` of the test process. The run has no dealings with it (nothing of the run
+/// looks up a node of that role, its queue drops what it does not read), but it is a live node of
+/// the run name: drop it before a run of the same name starts, or before checking that no node
+/// of the run is left. Open it once the run's plant exists, so the plant's publisher connects to
+/// it before the flight (as [`bus::port::connect`] does), not in its cycle.
+#[derive(Debug)]
+pub struct RunWatch {
+    // Declared before the node: dropped first.
+    states: bus::port::Sub<bus::msg::PlantStateMsg>,
+    _node: bus::Bus,
+    run: String,
+    cycle: Option<u64>,
+}
+
+impl RunWatch {
+    pub fn open(run: &str) -> Self {
+        let node = bus::Bus::new(&bus::RunId::new(run).expect("a valid run name"), "test-watch").expect("the test's watch node");
+        let states = node.subscriber(bus::Topic::PlantState).expect("the test's watch subscribes to the plant's states");
+        Self { states, _node: node, run: run.to_owned(), cycle: None }
+    }
+
+    /// The cycle of the newest state the plant has published so far, if any.
+    pub fn cycle(&mut self) -> Option<u64> {
+        if let Some(s) = bus::port::latest(&self.states) {
+            self.cycle = Some(s.cycle);
+        }
+        self.cycle
+    }
+
+    /// Waits until the plant has published the state of `cycle` or a later one (at the 1 kHz
+    /// tick, `cycle` ms of flight); returns the newest cycle.
+    pub fn await_cycle(&mut self, cycle: u64, timeout: Duration) -> u64 {
+        let started = Instant::now();
+        loop {
+            match self.cycle() {
+                Some(c) if c >= cycle => return c,
+                newest => assert!(started.elapsed() < timeout, "run {}: no state of cycle {cycle} or later within {timeout:?} (newest: {newest:?})", self.run),
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
 }
 
 #[cfg(test)]

@@ -111,7 +111,8 @@ fn killing_the_plant_stops_the_run_names_it_and_the_next_run_starts_cleanly() {
         let run = run_name(&format!("kill-{mode}"));
         let child = spawn_executive(&["run", "--mode", mode, "--duration", "600", "--json", "--run", &run]);
         let plant = await_process("plant", &run, Duration::from_secs(10));
-        std::thread::sleep(Duration::from_millis(1500));
+        // 1.5 s into the flight, as the plant's states show.
+        RunWatch::open(&run).await_cycle(1500, Duration::from_secs(20));
         signal(plant, "KILL");
         let (out, took) = wait_for(child, Duration::from_secs(10));
         assert_eq!(out.status.code(), Some(3), "{mode}: {}", stderr(&out));
@@ -135,8 +136,11 @@ fn sigint_stops_everything_and_still_writes_the_report() {
     let dir = temp_dir("sigint");
     let child = spawn_executive(&["run", "--mode", "realtime", "--duration", "600", "--run", &run, "--out", dir.to_str().unwrap()]);
     let executive_pid = child.id();
+    // The executive installs its signal handlers before it starts the participants (`run()` in
+    // executive/src/run/mod.rs): its plant running proves that SIGINT is handled, not fatal.
     await_process("plant", &run, Duration::from_secs(10));
-    std::thread::sleep(Duration::from_millis(1500));
+    // 1.5 s into the flight, as the plant's states show.
+    RunWatch::open(&run).await_cycle(1500, Duration::from_secs(20));
     signal(executive_pid, "INT");
     let (out, took) = wait_for(child, Duration::from_secs(10));
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
@@ -195,7 +199,8 @@ fn participants_started_by_hand_join_an_attached_run() {
     let _machine = exclusive();
     let run = run_name("attach");
     let child = spawn_executive(&["run", "--mode", "lockstep", "--attach", "--duration", "3", "--json", "--run", &run]);
-    std::thread::sleep(Duration::from_millis(300));
+    // The run waits for its participants once its executive's node lives: only then start them.
+    await_node(&run, "executive", Some(child.id()), Duration::from_secs(10));
     let start = |name| std::process::Command::new(bin(name)).args(["--run", &run, "--wait", "10"]).spawn().expect("participant starts");
     let (mut plant, mut disturbance) = (start("plant"), start("disturbance"));
     let (out, _) = wait_for(child, Duration::from_secs(30));
@@ -251,13 +256,17 @@ fn a_second_executive_cannot_take_over_a_run_in_progress() {
     let _machine = exclusive();
     let run = run_name("busy");
     let first = spawn_executive(&["run", "--mode", "lockstep", "--attach", "--run", &run]);
-    std::thread::sleep(Duration::from_millis(500));
+    // The first executive's node alive: what the second one's check looks for. The executive
+    // creates it (on its dispatcher thread) after it installed its signal handlers, so the SIGINT
+    // below is handled, while it waits for its participants.
+    await_node(&run, "executive", Some(first.id()), Duration::from_secs(10));
     let second = executive(&["run", "--mode", "lockstep", "--attach", "--run", &run]);
     assert_eq!(second.status.code(), Some(1));
     assert!(stderr(&second).contains("already in progress"), "{}", stderr(&second));
     signal(first.id(), "INT");
     let (out, _) = wait_for(first, Duration::from_secs(10));
-    assert_ne!(out.status.code(), Some(0), "interrupted while waiting for participants");
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("interrupted while waiting for the participants"), "{}", stderr(&out));
 }
 
 /// `trace.json` of a run folder: the count of each (phase, name) of its events, and its counts.
@@ -321,7 +330,8 @@ fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
     let config = config_file("blame", FAILSAFE_OFF);
     let child = spawn_executive(&["run", "--duration", "3", "--json", "--run", &run, "--config", &config]);
     await_process("plant", &run, Duration::from_secs(15));
-    std::thread::sleep(Duration::from_millis(1200));
+    // 1.2 s into the flight, as the plant's states show (the watch is gone before the hog runs).
+    RunWatch::open(&run).await_cycle(1200, Duration::from_secs(20));
     let hog = std::thread::Builder::new()
         .name("hog-test".into())
         .spawn(|| {

@@ -61,13 +61,25 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
         "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "2",
     ]);
     assert!(out.status.success(), "{}", failure(&out));
-    std::thread::sleep(Duration::from_millis(500));
-    signal(echo.id(), "INT");
-    wait_for(echo, Duration::from_secs(10));
-    let echoed = std::fs::read_to_string(&echo_file).unwrap();
     let r = json(&out);
     let t = &r["telemetry"];
     let releases = r["timing"]["attitude"]["releases"].as_u64().unwrap() + r["timing"]["position"]["releases"].as_u64().unwrap();
+    // echo writes out whatever it holds whenever no sample is waiting: wait until its file shows
+    // the run's end, every pose the bridge published and a timing sample per release (or give
+    // up after 10 s, and let the assertions below say what is missing).
+    let published_poses = t["bridge"]["published"]["plant/pose"].as_u64().expect("the bridge's count of poses");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        let text = std::fs::read_to_string(&echo_file).unwrap_or_default();
+        let stopped = text.lines().any(|l| l.contains("events seq=") && l.contains("kind=stopped"));
+        if stopped && sequences(&text, "plant/pose").len() as u64 >= published_poses && sequences(&text, "timing/task").len() as u64 >= releases {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    signal(echo.id(), "INT");
+    wait_for(echo, Duration::from_secs(10));
+    let echoed = std::fs::read_to_string(&echo_file).unwrap();
     assert!(releases >= 12_000, "{releases} releases in 10 s");
 
     let poses = sequences(&echoed, "plant/pose");
@@ -136,13 +148,16 @@ fn stalled_bridge_trial(attempt: u32) -> (f64, f64) {
     let config = config_file(&format!("stall-config{attempt}"), FAILSAFE_OFF);
     let child = spawn_executive(&["run", "--mode", "realtime", "--duration", "6", "--json", "--run", &run, "--config", &config, "--telemetry", "--telemetry-endpoint", &ep]);
     await_process("plant", &run, Duration::from_secs(15));
-    std::thread::sleep(Duration::from_millis(1500));
-    // Freeze the bridge, the run's iceoryx2 reader: its bounded queues overflow (512 states, about
+    let mut watch = RunWatch::open(&run);
+    let frozen_at = watch.await_cycle(1500, Duration::from_secs(20));
+    // Freeze the bridge, the run's iceoryx2 reader (started before the participants), for 1.5 s
+    // of flight as the plant's states count it: its bounded queues overflow (512 states, about
     // 1300 timing records) and drop their oldest samples; the run must not notice.
-    let bridge = pids_of("bridge", &run)[0];
+    let bridge = *pids_of("bridge", &run).first().expect("the bridge runs");
     signal(bridge, "STOP");
-    std::thread::sleep(Duration::from_millis(1500));
+    watch.await_cycle(frozen_at + 1500, Duration::from_secs(20));
     signal(bridge, "CONT");
+    drop(watch);
     let (out, took) = wait_for(child, Duration::from_secs(30));
     assert!(out.status.success(), "{}", failure(&out));
     assert!(took < Duration::from_secs(20), "{took:?}");
