@@ -2,7 +2,7 @@
 //! read by the `echo` tool, the recorder, the official Python clients, and a Foxglove WebSocket
 //! viewer built from the Foxglove app's own libraries. One at a time.
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
@@ -113,7 +113,7 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
 fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
     let _machine = exclusive();
     let ep = endpoint(1);
-    let mut sub = python("subscribe_pose.py", &[&ep]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("the test environment's python runs");
+    let mut sub = python("subscribe_pose.py", &[&ep, "quad0", "--expect-stdin"]).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("the test environment's python runs");
     let config = config_file("python-config", FAILSAFE_OFF);
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("python"), "--config", &config,
@@ -121,6 +121,9 @@ fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
     ]);
     assert!(out.status.success(), "{}", failure(&out));
     let published = json(&out)["telemetry"]["bridge"]["published"]["plant/pose"].as_u64().unwrap();
+    // After the `stopped` event the subscriber takes poses until it has as many as the bridge
+    // published (or 10 s): no fixed wait for those still on their way.
+    writeln!(sub.stdin.take().expect("stdin is piped"), "{published}").expect("the subscriber reads its count");
     let started = std::time::Instant::now();
     while sub.try_wait().unwrap().is_none() {
         assert!(started.elapsed() < Duration::from_secs(30), "the Python subscriber did not finish");
@@ -201,10 +204,10 @@ fn ws_port(test: u16) -> u16 {
     40_000 + (std::process::id() % 2_000) as u16 * 4 + test
 }
 
-/// `node tests/node/<script> <args>`, stdout piped, with the project's Node packages.
+/// `node tests/node/<script> <args>`, stdin and stdout piped, with the project's Node packages.
 fn node(script: &str, args: &[&str]) -> Child {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("node").join(script);
-    Command::new(provision::node()).arg(path).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
+    Command::new(provision::node()).arg(path).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
 }
 
 /// The lines a child prints on stdout, as they come.
@@ -244,7 +247,7 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     let view_lines = lines_of(&mut view);
     expect_line(&view_lines, "foxglove: ready", Duration::from_secs(10), "the foxglove tool did not start");
     // The viewer uses the Foxglove app's own protocol client and CDR reader.
-    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary"]);
+    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary", "--expect-stdin"]);
     let viewer_lines = lines_of(&mut viewer);
     expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "the viewer did not subscribe");
     let config = config_file("foxglove-config", FAILSAFE_OFF);
@@ -254,6 +257,10 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     ]);
     assert!(out.status.success(), "{}", failure(&out));
     let published = &json(&out)["telemetry"]["bridge"]["published"];
+    // After the `stopped` event the viewer takes messages until it has as many as the bridge
+    // published (or 10 s): no fixed wait for those still on their way.
+    let want = serde_json::json!({"/quad0/plant/pose": published["plant/pose"], "/quad0/timing/summary": published["timing/summary"]});
+    writeln!(viewer.stdin.take().expect("stdin is piped"), "{want}").expect("the viewer reads its counts");
     let summary: serde_json::Value = serde_json::from_str(&viewer_lines.recv_timeout(Duration::from_secs(30)).expect("the viewer reports")).unwrap();
     let (viewer_out, _) = wait_for(viewer, Duration::from_secs(10));
     assert!(viewer_out.status.success(), "{}", String::from_utf8_lossy(&viewer_out.stderr));

@@ -2,23 +2,27 @@
 // client (@foxglove/ws-protocol) and its ROS 2 schema parser and CDR reader (@foxglove/rosmsg,
 // @foxglove/rosmsg2-serialization).
 //
-//   node foxglove_subscribe.mjs ws://127.0.0.1:8765 /quad0/plant/pose,/quad0/events
+//   node foxglove_subscribe.mjs ws://127.0.0.1:8765 /quad0/plant/pose,/quad0/events [--expect-stdin]
 //
 // Subscribes to the named channels as soon as they are advertised, prints `subscribed`, decodes
 // every message, and after the run's `stopped` event (or 60 s) prints one JSON line: the
 // advertised channels, per-topic counts, decode errors, whether pose stamps only increased,
-// and the last pose.
+// and the last pose. It waits 500 ms after `stopped` for messages still on their way; with
+// --expect-stdin it waits instead until the counts of a JSON line on stdin ({topic: count}, from
+// the run's report, which a test gives once the run has ended) have come, or 10 s after that line.
 // The three are CommonJS packages: import each whole.
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
 import rosmsg2 from "@foxglove/rosmsg2-serialization";
 import WebSocket from "ws";
+import readline from "node:readline";
 
 const { FoxgloveClient } = wsProtocol;
 const { parse } = rosmsg;
 const { MessageReader } = rosmsg2;
 
-const [url, topicList] = process.argv.slice(2);
+const expectStdin = process.argv.includes("--expect-stdin");
+const [url, topicList] = process.argv.slice(2).filter((a) => a !== "--expect-stdin");
 const wanted = new Set((topicList ?? "").split(",").filter((t) => t.length > 0));
 const client = new FoxgloveClient({ ws: new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]) });
 
@@ -30,8 +34,14 @@ let lastPose = null;
 let lastStamp = -Infinity;
 let stampsIncrease = true;
 let stopped = false;
+let expected = null;
 
 const stampOf = (header) => header.stamp.sec + header.stamp.nanosec * 1e-9;
+
+// With --expect-stdin: done once `stopped` and every expected count have come.
+function finishIfAllCame() {
+  if (stopped && expected && Object.entries(expected).every(([topic, n]) => (counts[topic] ?? 0) >= n)) finish();
+}
 
 function finish() {
   console.log(JSON.stringify({ channels, counts, decode_errors: decodeErrors, stamps_increase: stampsIncrease, stopped, last_pose: lastPose }));
@@ -61,6 +71,7 @@ client.on("message", ({ subscriptionId, data }) => {
     return;
   }
   counts[sub.topic] += 1;
+  if (expectStdin) finishIfAllCame();
   if (sub.topic.endsWith("/plant/pose")) {
     const t = stampOf(msg.header);
     stampsIncrease &&= t > lastStamp;
@@ -69,7 +80,8 @@ client.on("message", ({ subscriptionId, data }) => {
   }
   if (sub.topic.endsWith("/events") && msg.kind === "stopped") {
     stopped = true;
-    setTimeout(finish, 500);
+    if (expectStdin) finishIfAllCame();
+    else setTimeout(finish, 500);
   }
 });
 
@@ -77,4 +89,11 @@ client.on("error", (e) => {
   console.error(`foxglove_subscribe: ${e.message ?? e}`);
   process.exit(1);
 });
+if (expectStdin) {
+  readline.createInterface({ input: process.stdin }).once("line", (line) => {
+    expected = JSON.parse(line);
+    setTimeout(finish, 10_000);
+    finishIfAllCame();
+  });
+}
 setTimeout(finish, 60_000);

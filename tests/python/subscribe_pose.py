@@ -1,18 +1,23 @@
 """Subscribe to a run's plant poses over Zenoh and decode them from CDR by hand.
 
-Usage: subscribe_pose.py ENDPOINT [NAMESPACE]. Prints one JSON line once the run's `stopped`
-event arrives (or after 60 s): how many poses, whether their sequence numbers were contiguous,
-and the last decoded pose.
+Usage: subscribe_pose.py ENDPOINT [NAMESPACE] [--expect-stdin]. Prints one JSON line once the
+run's `stopped` event arrives (or after 60 s): how many poses, whether their sequence numbers were
+contiguous, and the last decoded pose. With --expect-stdin it then reads a line with the count of
+poses the bridge published (a test gives it from the run's report) and takes poses until that many
+came (or 10 s), rather than 0.3 s more of any that may still be arriving.
 """
 import json
+import select
 import struct
 import sys
 import time
 
 import zenoh
 
-endpoint = sys.argv[1]
-namespace = sys.argv[2] if len(sys.argv) > 2 else "quad0"
+expect_stdin = "--expect-stdin" in sys.argv[1:]
+args = [a for a in sys.argv[1:] if a != "--expect-stdin"]
+endpoint = args[0]
+namespace = args[1] if len(args) > 1 else "quad0"
 
 conf = zenoh.Config()
 conf.insert_json5("mode", '"peer"')
@@ -67,9 +72,26 @@ while time.time() < deadline and not stopped:
         event = events.try_recv()
     if not stopped:
         time.sleep(0.002)
-# Samples published just before the stop event may still be arriving.
-time.sleep(0.3)
-drain()
+if expect_stdin:
+    # Samples published just before the stop event may still be arriving: take them until the
+    # count the test gives (once the run has ended) has come, or 10 s after it gave it.
+    expected, deadline = None, time.time() + 60
+    while time.time() < deadline:
+        drain()
+        if expected is None:
+            if select.select([sys.stdin], [], [], 0.002)[0]:
+                line = sys.stdin.readline()
+                if not line:
+                    break
+                expected, deadline = int(line), time.time() + 10
+        elif count >= expected:
+            break
+        else:
+            time.sleep(0.002)
+else:
+    # Samples published just before the stop event may still be arriving.
+    time.sleep(0.3)
+    drain()
 contiguous = seqs == list(range(seqs[0], seqs[0] + len(seqs))) if seqs else False
 print(json.dumps({"poses": count, "contiguous": contiguous, "first_seq": seqs[0] if seqs else None, "stopped": stopped, "last": last}))
 session.close()
