@@ -167,8 +167,8 @@ fn process_faults_in_real_time_are_caught_and_named() {
     panic!("kill-bridge: three runs in a row tripped by the VM's stalls");
 }
 
-/// A real-time run with a recorder, its processes, and the test's watch on its flight (taken
-/// once the signal has been sent and the flight seen to go on: it is a node of the run).
+/// A real-time run with a recorder, its processes, and the test's watch on its flight (a node of
+/// the run: dropped before the checks that no node of the run is left).
 struct Bench {
     name: String,
     mcap: std::path::PathBuf,
