@@ -1,12 +1,14 @@
 //! Helpers for the end-to-end tests: the workspace's binaries, one test at a time on the machine,
-//! a fresh run name and folder per test, and the Python and Node.js clients ([`provision`]).
+//! a fresh run name and folder per test, the Python and Node.js clients ([`provision`]), waits for
+//! what a test needs (a process, an iceoryx2 node, a run's flight reaching a cycle) rather than
+//! sleeps, and root-only tests that say when they skipped.
 
 pub mod provision;
 
 use serde_json::Value;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 /// The directory of the workspace's binaries (`target/<profile>`), next to this test's `deps/`.
@@ -22,12 +24,48 @@ pub fn bin(name: &str) -> PathBuf {
     path
 }
 
-static MACHINE: Mutex<()> = Mutex::new(());
+/// The machine, held by one test at a time: see [`exclusive`].
+#[derive(Debug)]
+pub struct Machine {
+    _lock: std::fs::File,
+}
+
+/// The file whose lock [`exclusive`] takes: `<target>/system-tests-machine.lock`, one per target
+/// directory, so that debug and release test binaries keep apart too.
+pub fn machine_lock_path() -> PathBuf {
+    bin_dir().parent().expect("target/<profile> has a parent").join("system-tests-machine.lock")
+}
 
 /// These tests start several processes, some SCHED_FIFO, and measure timing: they run one at a
-/// time, never beside each other.
-pub fn exclusive() -> MutexGuard<'static, ()> {
-    MACHINE.lock().unwrap_or_else(|e| e.into_inner())
+/// time, never beside each other, whichever runner starts them. The guard holds an exclusive
+/// `flock(2)` on [`machine_lock_path`] until it drops. Each call opens the file afresh: a flock
+/// belongs to an open file description, so two of them conflict whether they are in two
+/// processes (cargo-nextest's process per test, test binaries started side by side) or in two
+/// threads of one (libtest's threads); see the `machine_lock` tests below. The kernel lets go of
+/// it when its process dies, however it dies.
+pub fn exclusive() -> Machine {
+    use std::os::fd::AsRawFd;
+    let path = machine_lock_path();
+    // Read-only where it exists and this user may not write it (a lock taken by root first):
+    // flock needs no write access.
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .or_else(|_| std::fs::File::open(&path))
+        .unwrap_or_else(|e| panic!("cannot open the machine lock {}: {e}", path.display()));
+    loop {
+        // SAFETY: flock on a descriptor `file` owns, open for the call's duration.
+        #[allow(unsafe_code)]
+        let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) };
+        if rc == 0 {
+            return Machine { _lock: file };
+        }
+        let e = std::io::Error::last_os_error();
+        assert_eq!(e.kind(), std::io::ErrorKind::Interrupted, "cannot lock {}: {e}", path.display());
+    }
 }
 
 /// A run name no other test (or test process) uses.
@@ -183,4 +221,167 @@ pub fn is_root() -> bool {
     #[allow(unsafe_code)]
     let uid = unsafe { libc::geteuid() };
     uid == 0
+}
+
+/// Set to `1` (`.ci/run` does), every root-only test must run: one that would skip fails instead.
+pub const REQUIRE_ROOT_VAR: &str = "QUADEXEC_REQUIRE_ROOT";
+
+/// For a test that needs root: true as root. Otherwise, with `QUADEXEC_REQUIRE_ROOT=1` it panics
+/// naming `need`; without, it says the test skipped where a plain `cargo test` shows it (see
+/// [`skipped`]) and returns false, and the test returns.
+pub fn require_root(need: &str) -> bool {
+    require(is_root(), "not root", &format!("needs root: {need}"))
+}
+
+/// The same for what else a root-only test needs (`have`: whether this machine has it; `lacking`:
+/// what it lacks, for the line): a skip that `QUADEXEC_REQUIRE_ROOT=1` makes a failure.
+pub fn require(have: bool, lacking: &str, need: &str) -> bool {
+    if have {
+        return true;
+    }
+    let test = current_test();
+    if std::env::var(REQUIRE_ROOT_VAR).is_ok_and(|v| v == "1") {
+        panic!("{test} {need}, and {REQUIRE_ROOT_VAR}=1 is set: it must run, not skip ({lacking})");
+    }
+    skipped(&format!("SKIPPED ({lacking}): {test}: {need} (set {REQUIRE_ROOT_VAR}=1 to make this a failure)"));
+    false
+}
+
+/// `<test binary>::<test>` of the running test: libtest names each test's thread after it.
+pub fn current_test() -> String {
+    let exe = std::env::current_exe().ok();
+    let binary = exe.as_ref().and_then(|e| e.file_stem()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    // cargo names a test executable `<test>-<hash>`.
+    let binary = binary.rsplit_once('-').map_or(binary.as_str(), |(name, _)| name).to_owned();
+    let thread = std::thread::current();
+    format!("{binary}::{}", thread.name().unwrap_or("?"))
+}
+
+/// Writes `line` to the process's stderr itself: libtest captures `print!` and `eprint!` output
+/// (shown only for a failing test or with `--nocapture`), not writes to the stderr handle, so a
+/// plain `cargo test` run shows this line among its results.
+pub fn skipped(line: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(format!("{line}\n").as_bytes());
+    let _ = err.flush();
+}
+
+/// Waits until `done` holds, polling every 10 ms; panics with `what` if it does not within
+/// `timeout`.
+pub fn await_true(what: &str, timeout: Duration, mut done: impl FnMut() -> bool) {
+    let started = Instant::now();
+    while !done() {
+        assert!(started.elapsed() < timeout, "{what}: not within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Waits until run `run` has a live iceoryx2 node of `role` (of process `pid`, if given), as the
+/// executive's own checks see nodes ([`bus::Bus::live_nodes_of_run`]); returns its pid.
+pub fn await_node(run: &str, role: &str, pid: Option<u32>, timeout: Duration) -> u32 {
+    let id = bus::RunId::new(run).expect("a valid run name");
+    let mut found = 0;
+    await_true(&format!("a live `{role}` node of run {run} (pid {pid:?})"), timeout, || {
+        let node = bus::Bus::live_nodes_of_run(&id).into_iter().find(|(r, p)| r == role && pid.is_none_or(|want| *p == want));
+        found = node.as_ref().map_or(0, |(_, p)| *p);
+        node.is_some()
+    });
+    found
+}
+
+/// A test's view of a run in flight: the plant's states as iceoryx2 delivers them, read by a node
+/// `<run>/test-watch` of the test process. The run has no dealings with it (nothing of the run
+/// looks up a node of that role, its queue drops what it does not read), but it is a live node of
+/// the run name: drop it before a run of the same name starts, or before checking that no node
+/// of the run is left. Open it once the run's plant exists, so the plant's publisher connects to
+/// it before the flight (as [`bus::port::connect`] does), not in its cycle.
+#[derive(Debug)]
+pub struct RunWatch {
+    // Declared before the node: dropped first.
+    states: bus::port::Sub<bus::msg::PlantStateMsg>,
+    _node: bus::Bus,
+    run: String,
+    cycle: Option<u64>,
+}
+
+impl RunWatch {
+    pub fn open(run: &str) -> Self {
+        let node = bus::Bus::new(&bus::RunId::new(run).expect("a valid run name"), "test-watch").expect("the test's watch node");
+        let states = node.subscriber(bus::Topic::PlantState).expect("the test's watch subscribes to the plant's states");
+        Self { states, _node: node, run: run.to_owned(), cycle: None }
+    }
+
+    /// The cycle of the newest state the plant has published so far, if any.
+    pub fn cycle(&mut self) -> Option<u64> {
+        if let Some(s) = bus::port::latest(&self.states) {
+            self.cycle = Some(s.cycle);
+        }
+        self.cycle
+    }
+
+    /// Waits until the plant has published the state of `cycle` or a later one (at the 1 kHz
+    /// tick, `cycle` ms of flight); returns the newest cycle.
+    pub fn await_cycle(&mut self, cycle: u64, timeout: Duration) -> u64 {
+        let started = Instant::now();
+        loop {
+            match self.cycle() {
+                Some(c) if c >= cycle => return c,
+                newest => assert!(started.elapsed() < timeout, "run {}: no state of cycle {cycle} or later within {timeout:?} (newest: {newest:?})", self.run),
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+#[cfg(test)]
+mod machine_lock {
+    use super::*;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    #[test]
+    fn two_guards_never_overlap_between_threads() {
+        let inside = Arc::new(AtomicUsize::new(0));
+        let entered = Arc::new(AtomicUsize::new(0));
+        let threads: Vec<_> = (0..4)
+            .map(|_| {
+                let (inside, entered) = (inside.clone(), entered.clone());
+                std::thread::spawn(move || {
+                    for _ in 0..10 {
+                        let _machine = exclusive();
+                        assert_eq!(inside.fetch_add(1, Ordering::SeqCst), 0, "another guard was held");
+                        entered.fetch_add(1, Ordering::SeqCst);
+                        // Hold it a while, so that the others try meanwhile.
+                        std::thread::sleep(Duration::from_millis(5));
+                        assert_eq!(inside.fetch_sub(1, Ordering::SeqCst), 1, "another guard was taken meanwhile");
+                    }
+                })
+            })
+            .collect();
+        for t in threads {
+            t.join().expect("no overlap");
+        }
+        assert_eq!(entered.load(Ordering::SeqCst), 40);
+    }
+
+    /// `flock -n FILE true` from util-linux: whether another process could take the lock now.
+    fn another_process_may_lock() -> bool {
+        let status = Command::new("flock").args(["--nonblock", "--conflict-exit-code", "75"]).arg(machine_lock_path()).arg("true").status().expect("flock (util-linux) runs");
+        assert!(matches!(status.code(), Some(0 | 75)), "flock: {status}");
+        status.code() == Some(0)
+    }
+
+    #[test]
+    fn a_guard_keeps_other_processes_out_until_it_drops() {
+        // The lock is the machine's: wait for any test binary that holds it now.
+        let machine = exclusive();
+        assert!(!another_process_may_lock(), "another process took the machine while a guard was held");
+        drop(machine);
+        // Another test thread of this binary may take it the moment it is free: wait for that one.
+        let started = Instant::now();
+        while !another_process_may_lock() {
+            assert!(started.elapsed() < Duration::from_secs(60), "the machine lock is not free 60 s after the guard dropped");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
 }

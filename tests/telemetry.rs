@@ -2,7 +2,7 @@
 //! read by the `echo` tool, the recorder, the official Python clients, and a Foxglove WebSocket
 //! viewer built from the Foxglove app's own libraries. One at a time.
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
@@ -61,13 +61,25 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
         "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "2",
     ]);
     assert!(out.status.success(), "{}", failure(&out));
-    std::thread::sleep(Duration::from_millis(500));
-    signal(echo.id(), "INT");
-    wait_for(echo, Duration::from_secs(10));
-    let echoed = std::fs::read_to_string(&echo_file).unwrap();
     let r = json(&out);
     let t = &r["telemetry"];
     let releases = r["timing"]["attitude"]["releases"].as_u64().unwrap() + r["timing"]["position"]["releases"].as_u64().unwrap();
+    // echo writes out whatever it holds whenever no sample is waiting: wait until its file shows
+    // the run's end, every pose the bridge published and a timing sample per release (or give
+    // up after 10 s, and let the assertions below say what is missing).
+    let published_poses = t["bridge"]["published"]["plant/pose"].as_u64().expect("the bridge's count of poses");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        let text = std::fs::read_to_string(&echo_file).unwrap_or_default();
+        let stopped = text.lines().any(|l| l.contains("events seq=") && l.contains("kind=stopped"));
+        if stopped && sequences(&text, "plant/pose").len() as u64 >= published_poses && sequences(&text, "timing/task").len() as u64 >= releases {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    signal(echo.id(), "INT");
+    wait_for(echo, Duration::from_secs(10));
+    let echoed = std::fs::read_to_string(&echo_file).unwrap();
     assert!(releases >= 12_000, "{releases} releases in 10 s");
 
     let poses = sequences(&echoed, "plant/pose");
@@ -101,7 +113,7 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
 fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
     let _machine = exclusive();
     let ep = endpoint(1);
-    let mut sub = python("subscribe_pose.py", &[&ep]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("the test environment's python runs");
+    let mut sub = python("subscribe_pose.py", &[&ep, "quad0", "--expect-stdin"]).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("the test environment's python runs");
     let config = config_file("python-config", FAILSAFE_OFF);
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("python"), "--config", &config,
@@ -109,6 +121,9 @@ fn a_python_zenoh_subscriber_receives_and_decodes_state_samples() {
     ]);
     assert!(out.status.success(), "{}", failure(&out));
     let published = json(&out)["telemetry"]["bridge"]["published"]["plant/pose"].as_u64().unwrap();
+    // After the `stopped` event the subscriber takes poses until it has as many as the bridge
+    // published (or 10 s): no fixed wait for those still on their way.
+    writeln!(sub.stdin.take().expect("stdin is piped"), "{published}").expect("the subscriber reads its count");
     let started = std::time::Instant::now();
     while sub.try_wait().unwrap().is_none() {
         assert!(started.elapsed() < Duration::from_secs(30), "the Python subscriber did not finish");
@@ -136,13 +151,16 @@ fn stalled_bridge_trial(attempt: u32) -> (f64, f64) {
     let config = config_file(&format!("stall-config{attempt}"), FAILSAFE_OFF);
     let child = spawn_executive(&["run", "--mode", "realtime", "--duration", "6", "--json", "--run", &run, "--config", &config, "--telemetry", "--telemetry-endpoint", &ep]);
     await_process("plant", &run, Duration::from_secs(15));
-    std::thread::sleep(Duration::from_millis(1500));
-    // Freeze the bridge, the run's iceoryx2 reader: its bounded queues overflow (512 states, about
+    let mut watch = RunWatch::open(&run);
+    let frozen_at = watch.await_cycle(1500, Duration::from_secs(20));
+    // Freeze the bridge, the run's iceoryx2 reader (started before the participants), for 1.5 s
+    // of flight as the plant's states count it: its bounded queues overflow (512 states, about
     // 1300 timing records) and drop their oldest samples; the run must not notice.
-    let bridge = pids_of("bridge", &run)[0];
+    let bridge = *pids_of("bridge", &run).first().expect("the bridge runs");
     signal(bridge, "STOP");
-    std::thread::sleep(Duration::from_millis(1500));
+    watch.await_cycle(frozen_at + 1500, Duration::from_secs(20));
     signal(bridge, "CONT");
+    drop(watch);
     let (out, took) = wait_for(child, Duration::from_secs(30));
     assert!(out.status.success(), "{}", failure(&out));
     assert!(took < Duration::from_secs(20), "{took:?}");
@@ -186,10 +204,10 @@ fn ws_port(test: u16) -> u16 {
     40_000 + (std::process::id() % 2_000) as u16 * 4 + test
 }
 
-/// `node tests/node/<script> <args>`, stdout piped, with the project's Node packages.
+/// `node tests/node/<script> <args>`, stdin and stdout piped, with the project's Node packages.
 fn node(script: &str, args: &[&str]) -> Child {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("node").join(script);
-    Command::new(provision::node()).arg(path).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
+    Command::new(provision::node()).arg(path).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
 }
 
 /// The lines a child prints on stdout, as they come.
@@ -229,7 +247,7 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     let view_lines = lines_of(&mut view);
     expect_line(&view_lines, "foxglove: ready", Duration::from_secs(10), "the foxglove tool did not start");
     // The viewer uses the Foxglove app's own protocol client and CDR reader.
-    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary"]);
+    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary", "--expect-stdin"]);
     let viewer_lines = lines_of(&mut viewer);
     expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "the viewer did not subscribe");
     let config = config_file("foxglove-config", FAILSAFE_OFF);
@@ -239,6 +257,10 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     ]);
     assert!(out.status.success(), "{}", failure(&out));
     let published = &json(&out)["telemetry"]["bridge"]["published"];
+    // After the `stopped` event the viewer takes messages until it has as many as the bridge
+    // published (or 10 s): no fixed wait for those still on their way.
+    let want = serde_json::json!({"/quad0/plant/pose": published["plant/pose"], "/quad0/timing/summary": published["timing/summary"]});
+    writeln!(viewer.stdin.take().expect("stdin is piped"), "{want}").expect("the viewer reads its counts");
     let summary: serde_json::Value = serde_json::from_str(&viewer_lines.recv_timeout(Duration::from_secs(30)).expect("the viewer reports")).unwrap();
     let (viewer_out, _) = wait_for(viewer, Duration::from_secs(10));
     assert!(viewer_out.status.success(), "{}", String::from_utf8_lossy(&viewer_out.stderr));
