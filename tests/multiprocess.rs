@@ -318,6 +318,57 @@ fn the_trace_holds_every_release_every_state_and_the_hops_between_them() {
 }
 
 #[test]
+fn a_real_time_run_fits_its_tails_keeps_its_releases_and_tail_refits_them() {
+    let _machine = exclusive();
+    let dir = temp_dir("tail");
+    let config = config_file("tail-config", FAILSAFE_OFF);
+    let out = executive(&["run", "--duration", "5", "--json", "--run", &run_name("tail"), "--config", &config, "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", failure(&out));
+    let r = json(&out);
+    let a = &r["timing"]["attitude"];
+    let ran = a["releases"].as_u64().unwrap() - a["skipped"].as_u64().unwrap();
+    for figure in ["response_us", "release_latency_us"] {
+        let fit = &a["tail"][figure];
+        // Fitted, or not fitted with the reason: never silently absent.
+        assert!(fit["threshold_us"].is_number() || fit["error"].is_string(), "{figure}: {fit}");
+        if fit["threshold_us"].is_number() {
+            assert_eq!(fit["samples"].as_u64(), Some(ran), "{figure}: every release that ran, in order");
+            let deadline = fit["exceedance"].as_array().unwrap().iter().find(|e| e["bound_us"] == 500.0).expect("the deadline is among the bounds");
+            assert!(deadline["interval"][0].as_f64() <= deadline["p_per_release"].as_f64() && deadline["p_per_release"].as_f64() <= deadline["interval"][1].as_f64(), "{deadline}");
+            for check in ["independence", "extremal_index", "stationarity", "fit"] {
+                assert!(fit["checks"][check]["verdict"].is_string(), "{figure} {check}: {}", fit["checks"]);
+            }
+        }
+    }
+    assert!(r["lockstep"].is_null() && json(&executive(&["run", "--mode", "lockstep", "--duration", "1", "--json", "--run", &run_name("tail-ls")]))["timing"]["attitude"]["tail"].is_null(), "no tail in lockstep, where nothing is late");
+    for file in ["releases.csv", "histograms.csv", "tail.svg", "tail-attitude-response.svg"] {
+        assert!(dir.join(file).is_file(), "{file} in --out");
+    }
+    let releases = std::fs::read_to_string(dir.join("releases.csv")).unwrap();
+    assert_eq!(releases.lines().filter(|l| l.starts_with("attitude,")).count() as u64, ran);
+
+    // Refitting the folder gives the run's own fit; a fixed threshold moves it there.
+    let refit = executive(&["tail", dir.to_str().unwrap(), "--json"]);
+    assert!(refit.status.success(), "{}", stderr(&refit));
+    let refit = json(&refit);
+    assert_eq!(refit["attitude"]["response_us"]["threshold_us"], a["tail"]["response_us"]["threshold_us"]);
+    assert_eq!(refit["attitude"]["response_us"]["exceedance"], a["tail"]["response_us"]["exceedance"], "the same numbers, from the folder");
+    let fixed = json(&executive(&["tail", dir.to_str().unwrap(), "--json", "--threshold-us", "60", "--bound-us", "1000"]));
+    let fit = &fixed["attitude"]["response_us"];
+    assert!(fit["threshold_us"] == 60.0 || fit["error"].as_str().is_some_and(|e| e.contains("60")), "{fit}");
+    if fit["threshold_us"] == 60.0 {
+        assert!(fit["exceedance"].as_array().unwrap().iter().any(|e| e["bound_us"] == 1000.0), "{fit}");
+    }
+    // Bad input is refused by name.
+    let bad = executive(&["tail", dir.to_str().unwrap(), "--bound-us=-3"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("--bound-us -3"), "{}", stderr(&bad));
+    let missing = executive(&["tail", "/nonexistent/run"]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(stderr(&missing).contains("/nonexistent/run/report.json"), "{}", stderr(&missing));
+}
+
+#[test]
 fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
     if !require_root("SCHED_FIFO 90 for the hog thread, pinned to the dispatcher's CPU") || !require(realtime::setup::online_cpus() >= 2, "one CPU", "needs two CPUs: the hog takes the dispatcher's, CPU 1") {
         return;

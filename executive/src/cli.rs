@@ -46,6 +46,9 @@ pub enum Command {
     /// Two runs side by side: per task and figure A, B and B/A (the reports' `report.json`, or
     /// the run folders holding them).
     Compare(CompareArgs),
+    /// How often will it miss? Refit the tails of a finished real-time run's release latency and
+    /// response time (its folder, `executive run --out`), with another threshold or other bounds.
+    Tail(TailArgs),
     /// Is this machine ready for real-time runs? Each item pass / warn / fail, with its evidence
     /// and the fix; exit code 1 when a must-have fails.
     Doctor(DoctorArgs),
@@ -188,6 +191,26 @@ pub struct CompareArgs {
     /// (needs each run's histogram.txt beside its report).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct TailArgs {
+    /// The run's folder (`executive run --out`): its report.json, releases.csv and histograms.csv.
+    pub run_dir: PathBuf,
+    /// Fix the threshold (µs) instead of the rule's (the 95th percentile, or lower for 100
+    /// exceedances).
+    #[arg(long)]
+    pub threshold_us: Option<f64>,
+    /// A bound (µs) to give the chance of exceeding, beside each task's deadline (repeatable;
+    /// default 2000).
+    #[arg(long = "bound-us")]
+    pub bounds_us: Vec<f64>,
+    /// Write tail.svg and one tail-<task>-<figure>.svg per fit to this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print one JSON object (task → its two fits) instead of the summary.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -374,13 +397,20 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
             .map_err(|e| failed(&dir.join("histogram.txt"), e))?;
         jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &outcome.dispatch.table)
             .map_err(|e| CliError::Failed(format!("cannot draw jitter.svg: {e}")))?;
+        if let Some(tails) = report.timing.tasks.0.iter().map(|(name, t)| Some(((*name).to_owned(), t.tail.clone()?))).collect::<Option<Vec<_>>>() {
+            let d = &outcome.dispatch;
+            crate::run::tail::write_releases(&dir.join("releases.csv"), &d.table, &d.series).map_err(|e| failed(&dir.join("releases.csv"), e))?;
+            crate::run::tail::write_histograms(&dir.join("histograms.csv"), &d.table, &d.timing).map_err(|e| failed(&dir.join("histograms.csv"), e))?;
+            let samples = crate::run::tail::samples_of(&d.table, &d.series, &d.timing);
+            crate::run::tail::write_plots(dir, &samples, &tails).map_err(|e| failed(dir, e))?;
+        }
         let timeline = dir.join("trace.json");
         let kept = crate::run::timeline::write_trace_json(&timeline, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
         if kept.releases_not_kept > 0 {
             realtime::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
         }
         if !args.json {
-            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt, jitter.svg and trace.json to {}", dir.display());
+            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt, jitter.svg, trace.json and (real time) releases.csv, histograms.csv and tail.svg to {}", dir.display());
         }
     }
     Ok(report.exit_code())
@@ -444,6 +474,42 @@ fn run_baseline(args: BaselineArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
+fn run_tail(args: TailArgs) -> Result<i32, CliError> {
+    use crate::run::tail;
+    let report_path = args.run_dir.join("report.json");
+    let text = std::fs::read_to_string(&report_path).map_err(|e| CliError::Input(format!("cannot read {}: {e} (a run folder of `executive run --out`?)", report_path.display())))?;
+    let report: serde_json::Value = serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{} is not JSON: {e}", report_path.display())))?;
+    for (what, v) in args.threshold_us.iter().map(|t| ("--threshold-us", t)).chain(args.bounds_us.iter().map(|b| ("--bound-us", b))) {
+        if !(v.is_finite() && *v > 0.0) {
+            return Err(CliError::Input(format!("{what} {v}: must be a positive number of microseconds")));
+        }
+    }
+    let samples = tail::samples_from_folder(&args.run_dir, &report).map_err(CliError::Input)?;
+    let settings = tail::FitSettings { threshold_us: args.threshold_us, bounds_us: if args.bounds_us.is_empty() { tail::FitSettings::default().bounds_us } else { args.bounds_us.clone() } };
+    let tails: Vec<(String, tail::TaskTail)> = samples.iter().map(|s| (s.name.clone(), tail::tail_of(s, &settings))).collect();
+    if args.json {
+        let object: serde_json::Map<String, serde_json::Value> = tails.iter().map(|(n, t)| (n.clone(), serde_json::to_value(t).expect("a tail serialises"))).collect();
+        println!("{}", serde_json::Value::Object(object));
+    } else {
+        let mut out = String::new();
+        for (name, t) in &tails {
+            for (figure, fit) in [("release latency", &t.release_latency_us), ("response", &t.response_us)] {
+                match fit {
+                    tail::Fit::Fitted(r) => out.extend(timing_tail::summary(name, figure, r).lines().map(|l| format!("{l}\n"))),
+                    tail::Fit::NotFitted { error } => out.push_str(&format!("{name} {figure} tail: not fitted: {error}\n")),
+                }
+            }
+        }
+        print!("{out}");
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| failed(dir, e))?;
+        tail::write_plots(dir, &samples, &tails).map_err(|e| failed(dir, e))?;
+        realtime::diag!("tail: wrote tail.svg and one tail-<task>-<figure>.svg per fit to {}", dir.display());
+    }
+    Ok(0)
+}
+
 fn run_compare(args: CompareArgs) -> Result<i32, CliError> {
     let a = compare::Side::load("A", &args.a).map_err(CliError::Input)?;
     let b = compare::Side::load("B", &args.b).map_err(CliError::Input)?;
@@ -498,6 +564,7 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
         Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
         Command::Compare(a) => run_compare(a),
+        Command::Tail(a) => run_tail(a),
         Command::Doctor(a) => run_doctor(a),
         Command::Config(_) => {
             print!("{DEFAULT_TOML}");
@@ -513,6 +580,7 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
 /// installs [`scheduling::cycle_alloc::CycleAllocator`] as its global allocator marks it
 /// installed first, so its runs count the cycle's allocations.
 pub fn main_with(custom: Arc<dyn Customisation>) -> ! {
+    realtime::signals::quiet_on_closed_pipe();
     let cli = Cli::parse();
     match run(cli, custom) {
         Ok(code) => std::process::exit(code),

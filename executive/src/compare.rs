@@ -63,6 +63,8 @@ pub struct Comparison {
     pub figures: Vec<Row>,
     /// The late releases of each likeliest cause (real-time reports with the cause sampler).
     pub causes: Vec<Row>,
+    /// The fitted tails' chance per release of exceeding each bound (real-time reports).
+    pub tails: Vec<Row>,
 }
 
 /// The figures compared: a label and where the value sits in a report.
@@ -138,6 +140,30 @@ fn causes(a: &Value, b: &Value) -> Vec<Row> {
     std::iter::once(row("late releases".into(), total(0), total(1))).chain(names.into_iter().map(|n| row(n.clone(), count(0, &n), count(1, &n)))).collect()
 }
 
+/// Per task and figure, the tail fits' probability of exceeding each bound, per release: the
+/// deadline and the other bounds either report fitted.
+fn tails(a: &Value, b: &Value) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let tasks = |r: &Value| r["timing"].as_object().map(|t| t.iter().filter(|(_, v)| v.get("tail").is_some()).map(|(k, _)| k.clone()).collect::<Vec<_>>()).unwrap_or_default();
+    let mut names = tasks(a);
+    names.extend(tasks(b).into_iter().filter(|n| !names.contains(n)).collect::<Vec<_>>());
+    for task in names {
+        for figure in ["response_us", "release_latency_us"] {
+            let exceedances = |r: &Value| r["timing"][task.as_str()]["tail"][figure]["exceedance"].as_array().cloned().unwrap_or_default();
+            let (ea, eb) = (exceedances(a), exceedances(b));
+            let mut bounds: Vec<f64> = ea.iter().chain(&eb).filter_map(|e| e["bound_us"].as_f64()).collect();
+            bounds.sort_by(f64::total_cmp);
+            bounds.dedup();
+            for bound in bounds {
+                let p = |e: &[Value]| e.iter().find(|x| x["bound_us"].as_f64() == Some(bound)).and_then(|x| x["p_per_release"].as_f64());
+                let (pa, pb) = (p(&ea), p(&eb));
+                rows.push(Row { figure: format!("{task} {figure} P(> {bound} µs)"), a: pa, b: pb, ratio: pa.zip(pb).filter(|(a, _)| *a != 0.0).map(|(a, b)| b / a) });
+            }
+        }
+    }
+    rows
+}
+
 fn at<'a>(v: &'a Value, path: &[&str]) -> &'a Value {
     path.iter().fold(v, |v, key| &v[*key])
 }
@@ -159,6 +185,7 @@ pub fn compare(a: &Side, b: &Side) -> Comparison {
         same_trajectory: a.report["trajectory_digest"] == b.report["trajectory_digest"],
         figures,
         causes: causes(&a.report, &b.report),
+        tails: tails(&a.report, &b.report),
     }
 }
 
@@ -177,6 +204,13 @@ pub fn table(c: &Comparison) -> String {
     if !c.causes.is_empty() {
         out += "late releases by likeliest cause:\n";
         rows(&mut out, &c.causes);
+    }
+    if !c.tails.is_empty() {
+        out += "how often it will miss (fitted tail, per release; the fits' caveats are in each report):\n";
+        for r in &c.tails {
+            let p = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.2e}"));
+            out += &format!("{:<44} {:>12} {:>12} {:>8}\n", r.figure, p(r.a), p(r.b), r.ratio.map_or("-".to_owned(), |x| format!("{x:.2}")));
+        }
     }
     out
 }
@@ -243,5 +277,17 @@ mod tests {
         // A report without the sampler has no counts to set beside the other's.
         let sim = side(json!({"trajectory_digest": "x", "metrics": {}}));
         assert_eq!(compare(&a, &sim).causes[1], Row { figure: "steal".into(), a: Some(8.0), b: None, ratio: None });
+    }
+
+    #[test]
+    fn the_tails_chances_of_a_miss_are_set_side_by_side_per_task_figure_and_bound() {
+        let report = |p: f64| json!({"trajectory_digest": "x", "metrics": {}, "timing": {"attitude": {"tail": {"response_us": {"exceedance": [{"bound_us": 500.0, "p_per_release": p}, {"bound_us": 2000.0, "p_per_release": p / 10.0}]}}}}});
+        let side = |r: Value| Side { report_path: PathBuf::from("r.json"), report: r };
+        let c = compare(&side(report(1e-3)), &side(report(5e-4)));
+        let rows: Vec<(&str, Option<f64>)> = c.tails.iter().map(|r| (r.figure.as_str(), r.ratio)).collect();
+        assert_eq!(rows, [("attitude response_us P(> 500 µs)", Some(0.5)), ("attitude response_us P(> 2000 µs)", Some(0.5))]);
+        assert!(table(&c).contains("how often it will miss"));
+        let sim = side(json!({"trajectory_digest": "x", "metrics": {}}));
+        assert_eq!(compare(&side(report(1e-3)), &sim).tails[0].b, None, "a report without a fit shows -");
     }
 }

@@ -20,6 +20,16 @@ pub fn stop_on_signals() -> Result<Arc<AtomicBool>, String> {
     Ok(stop)
 }
 
+/// Lets a closed standard output end the process quietly, as it ends `cat` (`tool | head`), rather
+/// than make every print a panic: Rust starts with SIGPIPE ignored.
+pub fn quiet_on_closed_pipe() {
+    // SAFETY: restoring a signal's default disposition has no preconditions.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Makes the child that `cmd` starts receive SIGTERM when this process dies. Call it from the
 /// thread that lives as long as the process (the kernel ties the signal to the forking thread).
 pub fn die_with_parent(cmd: &mut Command) -> &mut Command {

@@ -51,6 +51,11 @@ impl LatencyHistogram {
         })
     }
 
+    /// The values recorded (ns, the top of each bucket) and how many fell there, ascending.
+    pub fn recorded(&self) -> impl Iterator<Item = (u64, u64)> + '_ {
+        self.0.iter_recorded().map(|v| (v.value_iterated_to(), v.count_since_last_iteration()))
+    }
+
     /// Counts per whole microsecond, `0..buckets` (the last bucket holds everything above), as
     /// cyclictest's histogram does.
     pub fn per_microsecond(&self, buckets: usize) -> Vec<u64> {

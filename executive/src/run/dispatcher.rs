@@ -10,6 +10,7 @@ use super::flags::RunFlags;
 use super::io::{Ports, RunIo, Watch};
 use super::sampler;
 use super::sinks::TimingSinks;
+use super::tail::SeriesLog;
 use super::spec::{await_participants, run_spec, stop_participants};
 use super::stop::{LostReason, Stop};
 use super::{Mode, TIMELINE_RELEASES};
@@ -81,6 +82,8 @@ pub struct DispatchOutcome {
     pub states_log: BoundedLog<StateSeen>,
     /// Real time, pinned: the late releases' likeliest causes.
     pub causes: Option<causes::Causes>,
+    /// Real time: each task's releases in order, for the tail fit.
+    pub series: SeriesLog,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -213,6 +216,7 @@ impl Flying {
             publisher,
             releases: BoundedLog::with_capacity(kept),
             late: causes::LateLog { log: BoundedLog::with_capacity(if job.mode == Mode::Realtime { 20_000 } else { 0 }), threshold_ns: plan.realtime.late_threshold_ns },
+            series: SeriesLog::new(&table, ticks, job.mode == Mode::Realtime),
         };
         Ok(Self { tasks, table, io, sinks, control, admitted, rt, policy, lockstep })
     }
@@ -338,6 +342,7 @@ impl Flying {
             disturbance_lost,
             states_unrecorded,
             releases_log: self.sinks.releases,
+            series: self.sinks.series,
             states_log,
             causes: flown.causes,
         }

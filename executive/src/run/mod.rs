@@ -18,6 +18,7 @@ pub mod sampler;
 pub mod sinks;
 pub mod spec;
 pub mod stop;
+pub mod tail;
 pub mod telemetry_children;
 pub mod timeline;
 

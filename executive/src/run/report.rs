@@ -43,6 +43,9 @@ pub struct CycleAllocations {
 /// Timing of one task.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TaskTiming {
+    /// Its period and relative deadline (µs).
+    pub period_us: u32,
+    pub deadline_us: u32,
     pub release_latency_us: Option<Distribution>,
     pub exec_us: Option<Distribution>,
     pub response_us: Option<Distribution>,
@@ -51,11 +54,17 @@ pub struct TaskTiming {
     pub overruns: u64,
     /// Releases the overrun policy skipped.
     pub skipped: u64,
+    /// Real time: how often it will miss, from the tails of its release latency and response
+    /// time (see `run::tail`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tail: Option<super::tail::TaskTail>,
 }
 
 impl TaskTiming {
-    fn of(s: &TaskStats) -> Self {
+    fn of(spec: &scheduling::TaskSpec, s: &TaskStats, tail: Option<super::tail::TaskTail>) -> Self {
         Self {
+            period_us: spec.period_us,
+            deadline_us: spec.deadline_us,
             release_latency_us: Distribution::of(&s.release_latency),
             exec_us: Distribution::of(&s.exec),
             response_us: Distribution::of(&s.response),
@@ -63,6 +72,7 @@ impl TaskTiming {
             deadline_misses: s.deadline_misses,
             overruns: s.overruns,
             skipped: s.skipped,
+            tail,
         }
     }
 }
@@ -312,6 +322,10 @@ impl RunReport {
             },
         });
         let t = &d.timing.tasks;
+        let tails: Vec<Option<super::tail::TaskTail>> = match o.mode {
+            Mode::Realtime => super::tail::samples_of(&d.table, &d.series, &d.timing).iter().map(|s| Some(super::tail::tail_of(s, &super::tail::FitSettings::default()))).collect(),
+            Mode::Lockstep => vec![None; t.len()],
+        };
         let (kernel, preempt_rt) = realtime::setup::kernel();
         let mut processes = vec![ProcessFacts {
             process: "executive",
@@ -345,7 +359,7 @@ impl RunReport {
                 diverged_at_s: d.stats.diverged_at_cycle.map(|c| c as f64 * plan.tick_s()),
             },
             timing: Timing {
-                tasks: TaskTimings(d.table.tasks().iter().zip(t).map(|(spec, s)| (spec.name, TaskTiming::of(s))).collect()),
+                tasks: TaskTimings(d.table.tasks().iter().zip(t).zip(tails).map(|((spec, s), tail)| (spec.name, TaskTiming::of(spec, s, tail))).collect()),
                 sensor_to_actuator_us: Distribution::of(&d.stats.sensor_to_actuator),
                 state_to_command_us: Distribution::of(&d.stats.state_to_command),
                 stale_inputs: d.stats.stale_inputs,
@@ -471,6 +485,8 @@ fn timing_lines(out: &mut String, r: &RunReport) {
         dist_row(out, "execution", &t.exec_us);
         dist_row(out, "response", &t.response_us);
     }
+    let tails: Vec<(&str, &super::tail::TaskTail)> = r.timing.tasks.0.iter().filter_map(|(name, t)| Some((*name, t.tail.as_ref()?))).collect();
+    super::tail::summary_lines(out, &tails);
     let _ = writeln!(out, "  latency across processes (from the plant publishing state k):");
     dist_row(out, "→ command k sent", &r.timing.state_to_command_us);
     dist_row(out, "→ plant takes it", &r.timing.sensor_to_actuator_us);

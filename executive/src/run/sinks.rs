@@ -1,8 +1,9 @@
 //! Where a multi-process run's release records go, all of them allocated before the cycle: the
-//! statistics, the telemetry publisher, the trace's log of every release, and the log of late
-//! releases the cause attribution explains.
+//! statistics, the telemetry publisher, the trace's log of every release, the log of late
+//! releases the cause attribution explains, and each task's series for the tail fit.
 
 use super::causes::LateLog;
+use super::tail::SeriesLog;
 use crate::telemetry_out::TimingPublisher;
 use scheduling::bounded_log::BoundedLog;
 use scheduling::timing::TimingStats;
@@ -16,6 +17,8 @@ pub struct TimingSinks {
     pub releases: BoundedLog<ReleaseRecord>,
     /// Real time: the releases later than the threshold.
     pub late: LateLog,
+    /// Real time: each task's latency and response time, release by release.
+    pub series: SeriesLog,
 }
 
 impl TimingSink for TimingSinks {
@@ -25,5 +28,6 @@ impl TimingSink for TimingSinks {
         self.publisher.record(r);
         self.releases.record(r);
         self.late.record(r);
+        self.series.record(r);
     }
 }
