@@ -226,7 +226,7 @@ fn wait_until(timeout: Duration, mut done: impl FnMut() -> bool) -> Option<Durat
 }
 
 fn mcap_opens(file: &std::path::Path) -> Result<Value, String> {
-    let out = Command::new(provision::python())
+    let out = started(provision::python())
         .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("read_mcap.py"))
         .arg(file)
         .output()
@@ -450,7 +450,7 @@ fn a_run_name_with_a_live_node_is_refused_unless_it_waits_for_an_attach_run() {
     let _machine = exclusive();
     let name = run_name("taken");
     let run_id = bus::port::RunId::new(&name).unwrap();
-    let by_hand = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "20"]).stderr(Stdio::piped()).spawn().unwrap();
+    let by_hand = |who| started(bin(who)).args(["--run", &name, "--wait", "20"]).stderr(Stdio::piped()).spawn().unwrap();
     // A plant started by hand, waiting for its executive, holds a node of the run (alive as the
     // executive's check sees it: iceoryx2 writes a node's details before its liveness token).
     let plant = by_hand("plant");
@@ -483,7 +483,7 @@ fn a_participant_started_by_hand_leaves_when_its_executive_dies() {
     let _machine = exclusive();
     let name = run_name("orphan");
     let mut executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
-    let start = |who| Command::new(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
+    let start = |who| started(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
     let (plant, disturbance) = (start("plant"), start("disturbance"));
     // Both joined and the run flying (it starts once both have joined): half a second in.
     RunWatch::open(&name).await_cycle(500, Duration::from_secs(20));
@@ -507,7 +507,7 @@ fn bad_durations_and_fault_specs_are_refused_with_the_value() {
         ("disturbance", vec!["--run", "x", "--wait", "1e20"], "--wait is too long"),
         ("record", vec!["--out", "/nonexistent/x.mcap", "--duration", "inf"], "--duration must be a finite number"),
     ] {
-        let out = Command::new(bin(bin_name)).args(&args).output().unwrap();
+        let out = started(bin(bin_name)).args(&args).output().unwrap();
         assert!(out.status.code().is_some_and(|c| c != 0 && c < 100), "{bin_name}: no panic, an error exit");
         assert!(stderr(&out).contains(says), "{bin_name}: {}", stderr(&out));
     }
@@ -525,7 +525,7 @@ fn a_participant_waiting_to_join_leaves_on_sigterm_at_once() {
     // not wait out its --wait.
     for who in ["plant", "disturbance"] {
         let run = run_name("waiting");
-        let child = Command::new(bin(who)).args(["--run", &run, "--wait", "30"]).stderr(Stdio::piped()).spawn().unwrap();
+        let child = started(bin(who)).args(["--run", &run, "--wait", "30"]).stderr(Stdio::piped()).spawn().unwrap();
         // A participant installs its signal handlers before it creates its iceoryx2 node
         // (`bus::participant::join`): its node alive proves the handlers are in place, and that
         // it is waiting for its run.

@@ -73,7 +73,7 @@ impl Lab {
 
     /// `program args` inside `host`'s namespace.
     fn command(&self, host: &str, program: &Path, args: &[&str]) -> Command {
-        let mut c = Command::new("ip");
+        let mut c = started("ip");
         c.args(["netns", "exec", &self.ns(host)]).arg(program).args(args);
         c
     }
@@ -247,7 +247,7 @@ fn a_station_sees_and_records_every_sample_of_two_benches_through_a_router() {
     }
     // The Python readers decode one file holding both vehicles, on one time axis: system time,
     // the two runs' poses overlapping.
-    let read = Command::new(provision::python()).arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("read_mcap.py")).arg(&mcap).output().unwrap();
+    let read = started(provision::python()).arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join("read_mcap.py")).arg(&mcap).output().unwrap();
     assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
     let m: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
     let now_ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as f64;

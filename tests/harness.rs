@@ -101,14 +101,23 @@ pub fn failure(out: &Output) -> String {
     format!("exit {:?}: {} aborted={} failsafe={}", out.status.code(), stderr(out), report["aborted"], report["failsafe"])
 }
 
+/// A command for a process the test starts: it gets SIGTERM from the kernel when the test's
+/// thread ends, however it ends (a failed assertion, the test binary killed), so nothing a test
+/// starts outlives it. Each test runs on a thread of its own.
+pub fn started(program: impl AsRef<std::ffi::OsStr>) -> Command {
+    let mut cmd = Command::new(program);
+    realtime::signals::die_with_parent(&mut cmd);
+    cmd
+}
+
 /// Runs `executive` with `args` to completion.
 pub fn executive(args: &[&str]) -> Output {
-    Command::new(bin("executive")).args(args).output().expect("executive starts")
+    started(bin("executive")).args(args).output().expect("executive starts")
 }
 
 /// Starts `executive` with `args` in the background, stdout captured.
 pub fn spawn_executive(args: &[&str]) -> Child {
-    Command::new(bin("executive"))
+    started(bin("executive"))
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

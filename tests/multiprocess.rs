@@ -201,7 +201,7 @@ fn participants_started_by_hand_join_an_attached_run() {
     let child = spawn_executive(&["run", "--mode", "lockstep", "--attach", "--duration", "3", "--json", "--run", &run]);
     // The run waits for its participants once its executive's node lives: only then start them.
     await_node(&run, "executive", Some(child.id()), Duration::from_secs(10));
-    let start = |name| std::process::Command::new(bin(name)).args(["--run", &run, "--wait", "10"]).spawn().expect("participant starts");
+    let start = |name| started(bin(name)).args(["--run", &run, "--wait", "10"]).spawn().expect("participant starts");
     let (mut plant, mut disturbance) = (start("plant"), start("disturbance"));
     let (out, _) = wait_for(child, Duration::from_secs(30));
     assert!(out.status.success(), "{}", failure(&out));

@@ -29,7 +29,7 @@ fn contiguous(seqs: &[u64]) -> bool {
 
 fn python(script: &str, args: &[&str]) -> Command {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("python").join(script);
-    let mut c = Command::new(provision::python());
+    let mut c = started(provision::python());
     c.arg(path).args(args);
     c
 }
@@ -42,14 +42,14 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     let mcap = dir.join("run.mcap");
     // echo's output goes to a file: a pipe nobody reads would fill and stall it.
     let echo_file = dir.join("echo.txt");
-    let echo = Command::new(bin("echo"))
+    let echo = started(bin("echo"))
         .args(["-e", &ep])
         .stdout(std::fs::File::create(&echo_file).unwrap())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let top_file = dir.join("top.txt");
-    let top = Command::new(bin("top"))
+    let top = started(bin("top"))
         .args(["-e", &ep, "--iterations", "8"])
         .stdout(std::fs::File::create(&top_file).unwrap())
         .stderr(Stdio::null())
@@ -207,7 +207,7 @@ fn ws_port(test: u16) -> u16 {
 /// `node tests/node/<script> <args>`, stdin and stdout piped, with the project's Node packages.
 fn node(script: &str, args: &[&str]) -> Child {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("node").join(script);
-    Command::new(provision::node()).arg(path).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
+    started(provision::node()).arg(path).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("node runs")
 }
 
 /// The lines a child prints on stdout, as they come.
@@ -238,7 +238,7 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     let _machine = exclusive();
     let ep = endpoint(3);
     let port = ws_port(0).to_string();
-    let mut view = Command::new(bin("foxglove"))
+    let mut view = started(bin("foxglove"))
         .args(["-e", &ep, "--port", &port, "--exit-after-run"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -317,9 +317,9 @@ fn a_recorder_whose_vehicle_falls_silent_ends_and_says_so_and_the_bench_reports_
     assert_eq!(ready.trim(), "router: ready");
     let station = ["-m", "client", "-e", &ep, "--namespace", "*"];
     let echo_file = dir.join("echo.txt");
-    let echo = Command::new(bin("echo")).args(station).arg("plant/pose").stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
+    let echo = started(bin("echo")).args(station).arg("plant/pose").stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap();
     let mcap = dir.join("silent.mcap");
-    let mut record = Command::new(bin("record"))
+    let mut record = started(bin("record"))
         .args(station)
         .args(["--silence", "2", "--out", mcap.to_str().unwrap()])
         .stdout(Stdio::piped())
