@@ -7,7 +7,6 @@
 //! The samples here are the flight's own plain types: each side converts its messages into them
 //! once, at its boundary.
 
-use controllers::AttitudeSetpoint;
 use plant::PlantState;
 
 /// "No cycle" in the fields of a sample that may have none.
@@ -102,10 +101,9 @@ pub trait FlightIo: StateSource {
     fn take_unrecorded_state(&mut self) -> Option<StateSample>;
     /// The next disturbance draw not seen yet, taken.
     fn take_disturbance(&mut self) -> Option<DisturbanceSample>;
-    /// Publishes the position task's output; false if it could not be sent.
+    /// Publishes the position task's output (for telemetry: the attitude task gets it from the
+    /// task set); false if it could not be sent.
     fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool;
-    /// The newest setpoint published since the attitude task last looked.
-    fn take_setpoint(&mut self) -> Option<AttitudeSetpoint>;
     /// Sends a rotor command to the plant; false if it could not be sent.
     fn send_command(&mut self, command: &CommandSample) -> bool;
     /// Now (ns): CLOCK_MONOTONIC in a run, virtual time in-process.

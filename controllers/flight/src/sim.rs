@@ -17,7 +17,6 @@
 
 use crate::io::{CommandSample, DisturbanceSample, FlightIo, NO_CYCLE, Seen, SetpointSample, StateSample, StateSource};
 use crate::plan::FlightPlan;
-use controllers::AttitudeSetpoint;
 use plant::{DisturbanceHold, DisturbanceModel, PlantEngine, Vec3};
 use scheduling::{Clock, VirtualTime};
 use std::convert::Infallible;
@@ -37,7 +36,6 @@ pub struct SimIo {
     state: Option<StateSample>,
     published: u64,
     unrecorded: bool,
-    setpoint: Option<AttitudeSetpoint>,
     command: Option<CommandSample>,
 }
 
@@ -56,7 +54,6 @@ impl SimIo {
             state: None,
             published: 0,
             unrecorded: false,
-            setpoint: None,
             command: None,
         }
     }
@@ -125,14 +122,8 @@ impl FlightIo for SimIo {
     }
 
     #[inline]
-    fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool {
-        self.setpoint = Some(setpoint.output.setpoint);
+    fn publish_setpoint(&mut self, _setpoint: &SetpointSample) -> bool {
         true
-    }
-
-    #[inline]
-    fn take_setpoint(&mut self) -> Option<AttitudeSetpoint> {
-        self.setpoint.take()
     }
 
     #[inline]

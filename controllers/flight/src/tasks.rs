@@ -207,6 +207,10 @@ pub struct FlightTasks<S> {
     misses: (u32, u32),
     position_input: Option<StateSample>,
     attitude_input: Option<StateSample>,
+    /// The position task's newest setpoint, not yet taken by the attitude task: handed over in
+    /// the task set, not through the world (which only publishes it), so no transport is on the
+    /// path between the two tasks.
+    new_setpoint: Option<AttitudeSetpoint>,
     position_seen: Seen,
     attitude_seen: Seen,
     last: LastOutputs,
@@ -242,6 +246,7 @@ impl<S: FlightSink> FlightTasks<S> {
             count_misses,
             misses: (0, 0),
             position_input: None,
+            new_setpoint: None,
             attitude_input: None,
             position_seen: Seen::default(),
             attitude_seen: Seen::default(),
@@ -306,6 +311,7 @@ impl<S: FlightSink> FlightTasks<S> {
         if !io.publish_setpoint(&sample) {
             self.stats.send_failures += 1;
         }
+        self.new_setpoint = Some(output.setpoint);
         self.last.position = Some((input.cycle, output));
     }
 
@@ -315,7 +321,7 @@ impl<S: FlightSink> FlightTasks<S> {
             Some(s) => self.attitude_input = Some(self.input(s, frame)),
             None => self.stats.stale_inputs += 1,
         }
-        if let Some(sp) = io.take_setpoint() {
+        if let Some(sp) = self.new_setpoint.take() {
             self.attitude.set_setpoint(sp);
         }
         let (missed, on_time) = std::mem::take(&mut self.misses);

@@ -310,7 +310,8 @@ impl Flying {
         let position_law = self.tasks.position_law();
         let task_figures = self.tasks.task_figures();
         let states_unrecorded = self.io.ports.states.overflowed();
-        let ((digest, (metrics, trace)), stats, failsafe, states_log) = self.tasks.into_parts();
+        let ((digest, (metrics, trace)), mut stats, failsafe, states_log) = self.tasks.into_parts();
+        stats.send_failures += self.io.setpoint_send_failures;
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());
         DispatchOutcome {
             digest,

@@ -15,9 +15,8 @@ use super::faults::Faults;
 use super::flags::RunFlags;
 use super::stop::{LostReason, Stop};
 use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, PlantStateMsg, ReferenceMsg, RotorCommandMsg};
-use bus::port::{Pub, Sub, latest, send};
+use bus::port::{Pub, Sub, send};
 use bus::topic::Topic;
-use controllers::AttitudeSetpoint;
 use flight::io::{CommandSample, DisturbanceSample, FlightIo, Seen, SetpointSample, StateSample, StateSource};
 use nalgebra::{Quaternion, UnitQuaternion};
 use plant::{PlantState, Vec3, Vec4};
@@ -59,6 +58,8 @@ pub struct StateInbox {
     head: usize,
     len: usize,
     newest: Option<PlantStateMsg>,
+    /// The last poll found the state that released the frame (see [`StateInbox::arrived`]).
+    released: bool,
     /// States received so far, and those the ring dropped unrecorded (it was full).
     received: u64,
     overflowed: u64,
@@ -67,7 +68,7 @@ pub struct StateInbox {
 impl StateInbox {
     pub fn new(sub: Sub<PlantStateMsg>) -> Self {
         let ring = vec![PlantStateMsg::default(); Topic::PlantState.queue_depth()].into_boxed_slice();
-        Self { sub, ring, head: 0, len: 0, newest: None, received: 0, overflowed: 0 }
+        Self { sub, ring, head: 0, len: 0, newest: None, released: false, received: 0, overflowed: 0 }
     }
 
     #[inline]
@@ -87,10 +88,15 @@ impl StateInbox {
         }
     }
 
-    /// The newest state, if one came since `seen` (which is moved up to now).
+    /// The newest state, if one came since `seen` (which is moved up to now). Right after the
+    /// state that released the frame was found, the tasks take it without polling again: the
+    /// plant publishes the next only a tick later (in lockstep, only once this frame's command
+    /// is sent), and a poll that finds nothing is a tenth of a lockstep tick.
     #[inline]
     pub fn newest_since(&mut self, seen: &mut Seen) -> Option<PlantStateMsg> {
-        self.poll();
+        if !self.released {
+            self.poll();
+        }
         if self.received == seen.0 {
             return None;
         }
@@ -104,12 +110,15 @@ impl StateInbox {
     pub fn arrived(&mut self, cycle: u64) -> Option<PlantStateMsg> {
         self.poll();
         let n = self.ring.len();
-        (0..self.len).map(|i| self.ring[(self.head + i) % n]).find(|s| s.cycle >= cycle).or(self.newest.filter(|s| s.cycle >= cycle))
+        let found = (0..self.len).map(|i| self.ring[(self.head + i) % n]).find(|s| s.cycle >= cycle).or(self.newest.filter(|s| s.cycle >= cycle));
+        self.released = found.is_some();
+        found
     }
 
     /// The oldest state the monitor has not taken yet, taken.
     #[inline]
     pub fn take_unread(&mut self) -> Option<PlantStateMsg> {
+        self.released = false;
         self.poll();
         if self.len == 0 {
             return None;
@@ -133,7 +142,6 @@ pub struct Ports {
     pub states: StateInbox,
     pub setpoint_out: Pub<AttitudeSetpointMsg>,
     pub reference_out: Pub<ReferenceMsg>,
-    pub setpoint_in: Sub<AttitudeSetpointMsg>,
     pub command_out: Pub<RotorCommandMsg>,
     pub disturbances: Sub<DisturbanceMsg>,
 }
@@ -144,7 +152,6 @@ impl Ports {
             states: StateInbox::new(bus.subscriber(Topic::PlantState)?),
             setpoint_out: bus.publisher(Topic::AttitudeSetpoint)?,
             reference_out: bus.publisher(Topic::Reference)?,
-            setpoint_in: bus.subscriber(Topic::AttitudeSetpoint)?,
             command_out: bus.publisher(Topic::RotorCommand)?,
             disturbances: bus.subscriber(Topic::Disturbance)?,
         })
@@ -156,7 +163,6 @@ impl Ports {
         connect(&self.states.sub);
         connect(&self.setpoint_out);
         connect(&self.reference_out);
-        connect(&self.setpoint_in);
         connect(&self.command_out);
         connect(&self.disturbances);
     }
@@ -188,6 +194,11 @@ pub struct RunIo {
     /// The newest rotor command sent: its cycle and when (ns). In lockstep, command k is also the
     /// plant's order to step to k + 1, so the clock sends no tick of its own after one.
     pub last_command: Option<(u64, u64)>,
+    /// The position task's output, published at the end of the frame, once the frame's command
+    /// has gone: the telemetry copy must not delay the plant's order. And the copies that could
+    /// not be sent.
+    setpoint_outbox: Option<(AttitudeSetpointMsg, ReferenceMsg)>,
+    pub setpoint_send_failures: u64,
     /// The cycle the disturbance generator was declared lost at, and how it was found: by the
     /// lockstep clock at the hand-off it missed, or in real time by [`FlightIo::end_frame`].
     disturbance_loss: Option<(u64, LostReason)>,
@@ -198,7 +209,18 @@ pub struct RunIo {
 impl RunIo {
     pub fn new(ports: Ports, flags: Arc<RunFlags>, watch: Watch, faults: Faults) -> Self {
         let now = now_ns();
-        Self { ports, flags, watch, faults, last_command: None, disturbance_loss: None, last_new_state_ns: now, last_disturbance_ns: now }
+        Self {
+            ports,
+            flags,
+            watch,
+            faults,
+            last_command: None,
+            setpoint_outbox: None,
+            setpoint_send_failures: 0,
+            disturbance_loss: None,
+            last_new_state_ns: now,
+            last_disturbance_ns: now,
+        }
     }
 
     pub fn flags(&self) -> &RunFlags {
@@ -280,12 +302,8 @@ impl FlightIo for RunIo {
             acceleration: r.acceleration.into(),
             yaw: r.yaw,
         };
-        send(&self.ports.setpoint_out, setpoint) & send(&self.ports.reference_out, flown)
-    }
-
-    #[inline]
-    fn take_setpoint(&mut self) -> Option<AttitudeSetpoint> {
-        latest(&self.ports.setpoint_in).map(|sp| AttitudeSetpoint { thrust: sp.thrust, roll: sp.roll, pitch: sp.pitch, yaw: sp.yaw })
+        self.setpoint_outbox = Some((setpoint, flown));
+        true
     }
 
     #[inline]
@@ -320,6 +338,11 @@ impl FlightIo for RunIo {
     /// disturbance generator the supervisor found dead, or silent past its bound, is declared
     /// lost at this frame; then the run's flags (a signal, a lost plant).
     fn end_frame(&mut self, frame: u64) -> Result<(), Stop> {
+        if let Some((setpoint, flown)) = self.setpoint_outbox.take()
+            && !(send(&self.ports.setpoint_out, setpoint) & send(&self.ports.reference_out, flown))
+        {
+            self.setpoint_send_failures += 1;
+        }
         self.flags.frame.store(frame, std::sync::atomic::Ordering::Relaxed);
         let now = now_ns();
         if self.watch.plant_silence_ns > 0 && now.saturating_sub(self.last_new_state_ns) > self.watch.plant_silence_ns {

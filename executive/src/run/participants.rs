@@ -105,6 +105,11 @@ fn kill_all(children: &mut [ChildParticipant]) {
     }
 }
 
+/// Supervisor passes (5 ms each) per scan of the node list for dead nodes: a scan reads every
+/// node's files, and costs a lockstep run, whose two spinning processes it preempts, more than
+/// anything else the supervisor does. Children are reaped every pass.
+const DEAD_NODE_SCAN_EVERY: u64 = 20;
+
 /// Watches `children` (and, for participants started by hand, the node list of `run`) until
 /// `flags.over`; returns the children and what it saw.
 pub fn supervise(run: RunId, mut children: Vec<ChildParticipant>, flags: Arc<RunFlags>) -> (Vec<ChildParticipant>, Losses) {
@@ -128,7 +133,7 @@ pub fn supervise(run: RunId, mut children: Vec<ChildParticipant>, flags: Arc<Run
                 losses.lost.push((c.role, LostReason::ProcessEnded, now_ns(), Some(describe(&status))));
             }
         }
-        if tick % 4 == 0
+        if tick % DEAD_NODE_SCAN_EVERY == 0
             && let Some(bus) = &bus
         {
             for name in bus.clean_up_dead_nodes() {

@@ -184,6 +184,9 @@ pub fn order_of(c: &ControlMsg, published: Option<u64>, command: impl FnOnce() -
     }
 }
 
+/// Polls of the rotor command per poll of the control queue, while the plant waits for its order.
+const CONTROL_EVERY: u32 = 8;
+
 /// Waits for the order to step past `published`. It comes as a `Tick(n)`, or, most cycles, as
 /// rotor command n − 1 itself: in lockstep the command for the state just published is the order
 /// for the next tick, so the plant steps while the executive is still recording the frame. The
@@ -192,12 +195,9 @@ pub fn order_of(c: &ControlMsg, published: Option<u64>, command: impl FnOnce() -
 /// Command n − 1 is always sent before `Tick(n)`, so either order finds it queued.
 fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::watch::ExecutiveWatch, published: Option<u64>, mut pending: Option<ControlMsg>) -> Result<Order, ParticipantError> {
     let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
-    loop {
-        if let Some(c) = pending.take().map_or_else(|| joined.next_order(watch), |c| Ok(Some(c)))?
-            && let Some(order) = order_of(&c, published, || latest(&ports.command))?
-        {
-            return Ok(order);
-        }
+    // The command is what comes most cycles: it is polled every time, the control queue (and the
+    // signal flag and the watch behind it) every few polls, which shortens each hand-off.
+    for poll in 0u32.. {
         if published.is_some()
             && let Some(command) = latest(&ports.command)
         {
@@ -206,12 +206,20 @@ fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::watch::ExecutiveWa
                 return Ok(Order::Step(published.map_or(0, |p| p + 1), Some(command)));
             }
         }
+        if poll % CONTROL_EVERY == 0
+            && let Some(c) = pending.take().map_or_else(|| joined.next_order(watch), |c| Ok(Some(c)))?
+            && let Some(order) = order_of(&c, published, || latest(&ports.command))?
+        {
+            return Ok(order);
+        }
         backoff.pause();
     }
+    unreachable!("the polls end in an order or an error")
 }
 
 fn lockstep(joined: &Joined, ports: &Ports, engine: &mut PlantEngine, first: ControlMsg) -> Result<(), ParticipantError> {
     let spec = &joined.spec;
+    let hold = DisturbanceHold::new(u64::from(spec.disturbance_hold_ticks));
     let mut held = HeldDisturbance::default();
     let mut watch = joined.executive_watch();
     let mut published = None;
@@ -221,7 +229,11 @@ fn lockstep(joined: &Joined, ports: &Ports, engine: &mut PlantEngine, first: Con
             Order::Stop => return Ok(()),
             Order::Step(0, _) => (0, None),
             Order::Step(n, command) => {
-                held.take_all(&ports.disturbance);
+                // A new draw can only be the one made at n − 1; the executive waited for it
+                // before it ordered this step.
+                if hold.draws_at(n - 1) {
+                    held.take_all(&ports.disturbance);
+                }
                 engine.step_to(n, command.as_ref().map(|c| &c.rotor_speeds), &held.at(n - 1));
                 let applied = command.map(|c| Applied {
                     cycle: c.cycle,
