@@ -51,8 +51,12 @@ pub struct Causes {
     /// Releases later than the threshold, or skipped.
     pub late_releases: u64,
     pub samples: u64,
-    /// The sampler's own CPU time per second of run (ms).
+    /// The sampler's own CPU time per second of run (ms), its budget, and what it left out to
+    /// keep to it: scans skipped, and samples taken after a stretched period.
     pub sampler_cpu_ms_per_s: f64,
+    pub sampler_budget_ms_per_s: f64,
+    pub scans_skipped: u64,
+    pub stretched_periods: u64,
     pub table: Vec<CauseRow>,
     /// The 20 latest, with their evidence.
     pub worst: Vec<LateRelease>,
@@ -281,6 +285,9 @@ pub fn attribute(late: &[ReleaseRecord], names: &[&'static str], sampled: &Sampl
         late_releases: late.len() as u64,
         samples: samples.len() as u64,
         sampler_cpu_ms_per_s,
+        sampler_budget_ms_per_s: super::sampler::BUDGET_MS_PER_S,
+        scans_skipped: sampled.scans_skipped,
+        stretched_periods: sampled.stretched_periods,
         table,
         worst,
         each,
@@ -314,7 +321,7 @@ mod tests {
                 s
             })
             .collect();
-        Sampled { watched, samples, cpu_ns: 0, span_ns: 600 * MS }
+        Sampled { watched, samples, cpu_ns: 0, span_ns: 600 * MS, ..Sampled::default() }
     }
 
     fn late(task: usize, frame: u64, release_ns: u64, start_ns: u64) -> ReleaseRecord {

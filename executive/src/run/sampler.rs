@@ -11,6 +11,14 @@
 //! thread can have taken). The sampler's own late wake-ups probe its CPU for stalls that no
 //! thread caused. Nothing of this runs in the cycle; [`super::causes`] reads the samples
 //! after the run.
+//!
+//! What it costs grows with the machine, not with the run: a scan reads two files per thread of
+//! the machine, and the threads near a watched one are read every sample. On a busy VM (many
+//! threads, long run-queue waits that trigger scans, slow `/proc`) that reached 182 ms of CPU a
+//! second. So the sampler keeps to a budget ([`BUDGET_MS_PER_S`] of its own CPU time a second,
+//! measured from its schedstat): over it, it skips scans (counted) and reads no near threads, and
+//! it lengthens its period until it is under again. Late releases in those stretches keep the
+//! evidence of the plain samples, or are unexplained.
 
 use realtime::time::now_ns;
 use std::collections::HashMap;
@@ -18,8 +26,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// Sampling period.
+/// Sampling period, and the longest it stretches to while over budget.
 pub const PERIOD: Duration = Duration::from_millis(4);
+const LONGEST_PERIOD: Duration = Duration::from_millis(32);
+/// The sampler's CPU budget (ms of its own CPU time per second of run).
+pub const BUDGET_MS_PER_S: f64 = 45.0;
 /// A run-queue wait this long between two samples triggers a scan for the thread that ran.
 const WAIT_TRIGGER_NS: u64 = 100_000;
 const BASELINE_SCAN_NS: u64 = 200_000_000;
@@ -78,13 +89,43 @@ pub struct Sample {
     pub probe_late_ns: u64,
 }
 
-/// What the sampler gathered, and what it cost: its own CPU time over its span (ns).
+/// What the sampler gathered, and what it cost: its own CPU time over its span (ns), and the
+/// scans it skipped and the samples it took late to keep to its budget.
 #[derive(Debug, Default)]
 pub struct Sampled {
     pub watched: Vec<Watched>,
     pub samples: Vec<Sample>,
     pub cpu_ns: u64,
     pub span_ns: u64,
+    pub scans_skipped: u64,
+    pub stretched_periods: u64,
+}
+
+/// Keeps the sampler to its CPU budget over a window of about a second.
+#[derive(Debug)]
+struct Budget {
+    window_start_ns: u64,
+    window_start_cpu_ns: u64,
+    period: Duration,
+}
+
+impl Budget {
+    fn new(now_ns: u64, cpu_ns: u64) -> Self {
+        Self { window_start_ns: now_ns, window_start_cpu_ns: cpu_ns, period: PERIOD }
+    }
+
+    /// Whether the sampler is within its budget at `now_ns`, having used `cpu_ns` in all; the
+    /// window restarts every second.
+    fn within(&mut self, now_ns: u64, cpu_ns: u64) -> bool {
+        let elapsed = now_ns.saturating_sub(self.window_start_ns);
+        let spent = cpu_ns.saturating_sub(self.window_start_cpu_ns);
+        let within = (spent as f64) <= BUDGET_MS_PER_S * 1e-3 * (elapsed.max(PERIOD.as_nanos() as u64) as f64);
+        if elapsed >= 1_000_000_000 {
+            *self = Self { period: self.period, ..Self::new(now_ns, cpu_ns) };
+        }
+        self.period = if within { PERIOD } else { (self.period * 2).min(LONGEST_PERIOD) };
+        within
+    }
 }
 
 impl Sampled {
@@ -257,18 +298,28 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
     let mut samples: Vec<Sample> = Vec::with_capacity(16_384);
     let mut last_scan = (started, scan_threads());
     let mut near: Vec<Near> = Vec::new();
+    // Its own CPU, run time and run-queue wait (ns).
     let own = || {
         let stat = read("/proc/thread-self/stat");
         let (_, fields) = stat_fields(&stat);
-        let wait = read("/proc/thread-self/schedstat").split_whitespace().nth(1).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
-        (last_cpu(&fields), wait)
+        let schedstat = read("/proc/thread-self/schedstat");
+        let field = |i: usize| schedstat.split_whitespace().nth(i).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+        (last_cpu(&fields), field(0), field(1))
     };
-    let (mut asleep_at, mut own_wait) = (now_ns(), own().1);
+    let (_, cpu_at_start, mut own_wait) = own();
+    let mut budget = Budget::new(started, cpu_at_start);
+    let (mut scans_skipped, mut stretched_periods) = (0, 0);
+    let mut asleep_at = now_ns();
+    let mut period = PERIOD;
     while !stop.load(Ordering::Relaxed) {
         let t_ns = now_ns();
-        let (probe_cpu, wait) = own();
-        let overslept = t_ns.saturating_sub(asleep_at + PERIOD.as_nanos() as u64);
+        let (probe_cpu, own_cpu_ns, wait) = own();
+        let overslept = t_ns.saturating_sub(asleep_at + period.as_nanos() as u64);
         let probe_late_ns = overslept.saturating_sub(wait.saturating_sub(own_wait));
+        let within_budget = budget.within(t_ns, own_cpu_ns);
+        if !within_budget {
+            near.clear();
+        }
         let mut wants_scan = t_ns.saturating_sub(last_scan.0) >= BASELINE_SCAN_NS;
         let mut threads = Vec::with_capacity(watched.len());
         let counters = CpuCounters::read();
@@ -287,7 +338,9 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
                 }
             }
         }
-        if wants_scan {
+        if wants_scan && !within_budget {
+            scans_skipped += 1;
+        } else if wants_scan {
             let now = scan_threads();
             for (w, s) in watched.iter().zip(&mut threads) {
                 s.scan = Some(scanned(&last_scan.1, &now, w.tid, s.cpu, last_scan.0));
@@ -297,9 +350,11 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
         }
         samples.push(Sample { t_ns, threads, probe_cpu, probe_late_ns });
         own_wait = wait;
+        period = budget.period;
+        stretched_periods += u64::from(period > PERIOD);
         asleep_at = now_ns();
-        std::thread::sleep(PERIOD);
+        std::thread::sleep(period);
     }
-    let cpu_ns = read("/proc/thread-self/schedstat").split_whitespace().next().and_then(|v| v.parse().ok()).unwrap_or(0);
-    Sampled { watched, samples, cpu_ns, span_ns: now_ns() - started }
+    let cpu_ns = own().1;
+    Sampled { watched, samples, cpu_ns, span_ns: now_ns() - started, scans_skipped, stretched_periods }
 }
