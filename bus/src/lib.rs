@@ -10,6 +10,7 @@
 //! * [`port`]: opening the node and the ports with the project's quality of service, and cleaning
 //!   up after participants that died.
 //! * [`wait`]: bounded polling for lockstep hand-offs.
+//! * [`probe`]: the raw round trip between two processes, measured beside a run.
 //! * [`watch`]: a participant started by hand watches the executive's heartbeat and leaves when
 //!   it stops.
 //!
@@ -19,6 +20,7 @@
 pub mod msg;
 pub mod participant;
 pub mod port;
+pub mod probe;
 pub mod topic;
 pub mod wait;
 pub mod watch;

@@ -20,12 +20,18 @@ pub struct BaselineReport {
     /// Wake-ups later than one period, and later than the attitude task's deadline.
     pub over_one_period: u64,
     pub over_deadline: u64,
+    /// The raw iceoryx2 round trip between this process and another, measured before the loop
+    /// (see [`crate::round_trip`]); `null` with `round_trip_error` saying why when it could not be.
+    pub round_trip_us: Option<Distribution>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub round_trip_error: Option<String>,
 }
 
 /// Runs the loop for `cycles` periods on a thread set up like the dispatcher.
 pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
+    let round_trip = crate::round_trip::measure();
     let plan = plan.clone();
-    std::thread::Builder::new()
+    let report = std::thread::Builder::new()
         .name("baseline".into())
         .spawn(move || {
             let rt = realtime::setup::apply(&plan.realtime.dispatcher);
@@ -54,9 +60,12 @@ pub fn baseline(plan: &Plan, cycles: u64) -> BaselineReport {
                 latency_us: Distribution::of(&histogram).expect("at least one cycle"),
                 over_one_period: over,
                 over_deadline,
+                round_trip_us: None,
+                round_trip_error: None,
             }
         })
         .expect("a thread starts")
         .join()
-        .expect("the baseline loop does not panic")
+        .expect("the baseline loop does not panic");
+    BaselineReport { round_trip_error: round_trip.as_ref().err().cloned(), round_trip_us: round_trip.ok(), ..report }
 }

@@ -54,6 +54,16 @@ pub enum Command {
     Doctor(DoctorArgs),
     /// Show the configuration.
     Config(ConfigArgs),
+    /// The answering side of the round trip that `baseline` and lockstep runs measure (started
+    /// by them, tied to their life).
+    #[command(hide = true)]
+    Echo(EchoArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct EchoArgs {
+    #[arg(long)]
+    pub run: String,
 }
 
 /// What to fly: shared by `sim` and `run`.
@@ -470,6 +480,10 @@ fn run_baseline(args: BaselineArgs) -> Result<i32, CliError> {
         println!("bare clock_nanosleep loop: {} cycles of {} µs, {} {} on {cpu}", r.cycles, r.period_us, r.policy, r.priority);
         println!("  wake-up latency (µs)  min {:.1}  avg {:.1}  p50 {:.1}  p99 {:.1}  p99.9 {:.1}  max {:.1}", d.min, d.avg, d.p50, d.p99, d.p999, d.max);
         println!("  wake-ups later than one period: {}", r.over_one_period);
+        match (&r.round_trip_us, &r.round_trip_error) {
+            (Some(d), _) => println!("  iceoryx2 round trip to another process (µs, busy-polling)  min {:.2}  p50 {:.2}  p99 {:.2}  max {:.1}", d.min, d.p50, d.p99, d.max),
+            (None, e) => println!("  iceoryx2 round trip: not measured: {}", e.as_deref().unwrap_or("?")),
+        }
     }
     Ok(0)
 }
@@ -570,6 +584,7 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
             print!("{DEFAULT_TOML}");
             Ok(0)
         }
+        Command::Echo(a) => crate::round_trip::echo(&a.run).map(|()| 0).map_err(CliError::Failed),
     }
 }
 

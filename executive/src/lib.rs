@@ -18,6 +18,7 @@ pub mod plan;
 pub mod plots;
 pub mod replay;
 pub mod reproduce;
+pub mod round_trip;
 pub mod run;
 pub mod sim;
 pub mod telemetry_out;

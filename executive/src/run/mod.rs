@@ -93,6 +93,9 @@ pub struct RunOutcome {
     /// The telemetry processes, still running until the `stopped` event (see
     /// [`RunOutcome::finish_telemetry`]).
     pub telemetry: Option<telemetry_children::Telemetry>,
+    /// Lockstep: the raw round trip between two processes, measured once the participants have
+    /// gone, so the tick can be stated as a multiple of it (or why it could not be measured).
+    pub round_trip: Option<Result<crate::round_trip::RoundTrip, String>>,
 }
 
 impl RunOutcome {
@@ -249,5 +252,9 @@ pub fn run(plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions) -> Re
     let dispatched = await_dispatcher(dispatcher, plan, &flags, opts.progress);
     let (exits, losses) = wind_down(&run, supervisor, &flags, &dispatched);
     let dispatch = dispatched.map_err(RunError)?;
-    Ok(RunOutcome { run, mode: opts.mode, dispatch, losses, exits, telemetry })
+    let round_trip = (opts.mode == Mode::Lockstep).then(crate::round_trip::measure);
+    if let Some(Err(e)) = &round_trip {
+        realtime::diag!("executive: warning: the round trip to compare the tick with was not measured: {e}");
+    }
+    Ok(RunOutcome { run, mode: opts.mode, dispatch, losses, exits, telemetry, round_trip })
 }

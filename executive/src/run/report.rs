@@ -131,6 +131,13 @@ pub struct Timing {
     /// Lockstep: wall time spent waiting for the plant's states and for the disturbance draws
     /// (ms), the rest of `wall_s` being the executive's own work.
     pub lockstep_wait_ms: Option<LockstepWaits>,
+    /// Lockstep: the wall time of one tick (`wall_s` over the frames flown, µs); the raw iceoryx2
+    /// round trip between two processes measured after the flight, in the same run (µs, see
+    /// `executive::round_trip`); and the tick as a multiple of that round trip's median (a tick
+    /// is one round trip plus both sides' work, so 1 is the floor).
+    pub lockstep_tick_us: Option<f64>,
+    pub round_trip_us: Option<Distribution>,
+    pub lockstep_tick_vs_round_trip: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -342,6 +349,9 @@ impl RunReport {
             .map(|g| Setting { process: "executive", setting: g.setting().name(), requested: g.setting().requested(), granted: g.granted(), detail: g.reason().to_owned() })
             .collect();
         let wall_s = d.wall_ns as f64 * 1e-9;
+        let frames = (flown_s / plan.tick_s()).round();
+        let lockstep_tick_us = (o.mode == Mode::Lockstep && frames > 0.0).then(|| wall_s * 1e6 / frames);
+        let round_trip_us = o.round_trip.clone().and_then(Result::ok);
         Self {
             flight,
             mode: o.mode,
@@ -372,6 +382,9 @@ impl RunReport {
                 sensor_spin_ms_per_s: d.sensor.map(|s| if wall_s > 0.0 { s.spun_ns as f64 * 1e-6 / wall_s } else { 0.0 }),
                 sensor_misses: d.sensor.map(|s| s.missed),
                 lockstep_wait_ms: d.lockstep_waits.map(|(p, w)| LockstepWaits { plant: p as f64 * 1e-6, disturbance: w as f64 * 1e-6 }),
+                lockstep_tick_vs_round_trip: lockstep_tick_us.zip(round_trip_us.as_ref()).map(|(tick, rt)| tick / rt.p50),
+                lockstep_tick_us,
+                round_trip_us,
             },
             system: System { kernel, preempt_rt, cpus: realtime::setup::available_cpus(), processes, settings },
             wall_s,
@@ -509,6 +522,13 @@ fn actuation_lines(out: &mut String, r: &RunReport) {
     if let Some(w) = t.lockstep_wait_ms {
         let _ = writeln!(out, "  lockstep hand-offs: {:.1} ms waiting for the plant, {:.1} ms for the disturbance draws", w.plant, w.disturbance);
     }
+    if let Some(tick) = t.lockstep_tick_us {
+        let against = match (&t.round_trip_us, t.lockstep_tick_vs_round_trip) {
+            (Some(rt), Some(x)) => format!("{x:.2}× this machine's raw round trip between two processes (p50 {:.2} µs, measured after the flight)", rt.p50),
+            _ => "raw round trip not measured".to_owned(),
+        };
+        let _ = writeln!(out, "  lockstep tick {tick:.2} µs: {against}");
+    }
     if let (Some(spin), Some(missed)) = (t.sensor_spin_ms_per_s, t.sensor_misses) {
         let _ = writeln!(out, "  release by sensor: spinning {spin:.1} ms per s | states not in their window {missed}");
     }
@@ -518,6 +538,14 @@ fn actuation_lines(out: &mut String, r: &RunReport) {
         for row in &c.table {
             let _ = writeln!(out, "    {:<44} {:>6}  {:>5.1} %  worst {:.0} µs", row.cause, row.count, 100.0 * row.share, row.worst_us);
         }
+    }
+    if let Some(c) = &t.causes {
+        let kept = if c.scans_skipped + c.stretched_periods > 0 {
+            format!(": over it at times, it skipped {} scans and stretched {} periods", c.scans_skipped, c.stretched_periods)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(out, "  cause sampler: {:.1} ms of CPU a second (budget {:.0}){kept}", c.sampler_cpu_ms_per_s, c.sampler_budget_ms_per_s);
     }
     if t.stale_inputs > 0 || t.states_unrecorded > 0 || t.send_failures > 0 || t.frames_run_late > 0 {
         let _ = writeln!(
