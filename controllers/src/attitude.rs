@@ -1,13 +1,14 @@
 //! The 1 kHz attitude loop: cascade PID, angle P outside, rate PID inside (Table 3).
 //!
-//! Readings taken (PAPER-NOTES items 7 and 8): the angle loop commands body rates directly from
-//! the Euler-angle error (the paper's `Θ̇ ≈ ω`); the rate PID outputs angular acceleration and the
-//! torque is `J·α`. The integrator is clamped and frozen while the mixer saturates (anti-windup).
+//! Readings taken (docs/reproduction.md, readings 7 and 8): the angle loop commands body rates
+//! directly from the Euler-angle error (the paper's `Θ̇ ≈ ω`); the rate PID outputs angular
+//! acceleration and the torque is `J·α`. The integrator is clamped and frozen while the mixer
+//! saturates (anti-windup).
 //!
 //! The derivative term has two readings ([`Derivative`]): on the rate error, as a PID with gains
 //! `k_ωp, k_ωi, k_ωd` is written, or on the measured rate only, as PX4's rate controller has it
 //! (no kick when the rate command steps). They are different control laws, not two ways of
-//! writing one: see the README's reproduction section for what each does to the helix.
+//! writing one: see docs/reproduction.md, reading 13, for what each does to the helix.
 
 use crate::{Vec3, extraction::AttitudeSetpoint};
 use nalgebra::UnitQuaternion;

@@ -1,8 +1,8 @@
 //! Boundary-layer replacements for `sgn(s)` in the sliding-mode laws.
 //!
-//! The paper's "Sigmoid" is kept exactly as written, for reproduction, although it jumps from
-//! about 0.46 to 1 at `|s| = ε` (PAPER-NOTES item 3); continuous saturation is the well-behaved
-//! alternative. The configuration picks one and every report names it.
+//! The paper's "Sigmoid" is kept exactly as written, for reproduction, although it jumps from about
+//! 0.46 to 1 at `|s| = ε` (docs/reproduction.md, reading 3); continuous saturation is the
+//! well-behaved alternative. The configuration picks one and every report names it.
 
 use crate::sig::sgn;
 

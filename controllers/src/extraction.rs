@@ -2,8 +2,9 @@
 //!
 //! Inverts the translational model `ẍ = −(f/m)(cφ sθ cψ + sφ sψ)`, `ÿ = −(f/m)(cφ sθ sψ − sφ cψ)`,
 //! `z̈ = g − (f/m) cφ cθ` for `f`, `φ`, `θ` at a given `ψ`. `θ` uses `atan2`, which stays right
-//! when `U_z ≥ g` (the paper's `atan` does not); the `asin` argument is clipped (PAPER-NOTES
-//! item 2). Tilt and thrust are then limited, so the setpoint is always one the vehicle can fly.
+//! when `U_z ≥ g` (the paper's `atan` does not); the `asin` argument is clipped
+//! (docs/reproduction.md, reading 2). Tilt and thrust are then limited, so the setpoint is always
+//! one the vehicle can fly.
 
 use crate::Vec3;
 

@@ -1,5 +1,5 @@
-//! Flight metrics as PAPER-NOTES item 11 defines them, accumulated sample by sample in O(1)
-//! memory so they can run inside the loop without allocating.
+//! Flight metrics as docs/reproduction.md, reading 11, defines them, accumulated sample by sample
+//! in O(1) memory so they can run inside the loop without allocating.
 
 use crate::Vec3;
 

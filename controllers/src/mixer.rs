@@ -2,9 +2,9 @@
 //!
 //! Rotor 1 is forward, 2 right, 3 aft, 4 left (body FRD). With `w_i = Ω_i²`:
 //! `f = k_T Σ w_i`, `τx = d k_T (w4 − w2)`, `τy = d k_T (w1 − w3)`,
-//! `τz = k_Q (w1 − w2 + w3 − w4)` (PAPER-NOTES item 10). The solution is clamped to the rotor
-//! speed limits; the output says whether any rotor saturated, so the attitude integrators can
-//! stop winding up.
+//! `τz = k_Q (w1 − w2 + w3 − w4)` (docs/reproduction.md, reading 10). The solution is clamped
+//! to the rotor speed limits; the output says whether any rotor saturated, so the attitude
+//! integrators can stop winding up.
 
 use crate::Vec3;
 

@@ -6,11 +6,11 @@
 //!
 //! * NTSMC (Feng, Yu & Man 2002): `s = e + sig(ė, p/q)/β`,
 //!   `U = p̈_c − β(q/p)·sig(ė, 2 − p/q) − (D + η)·φ(s)`.
-//! * SMC (PAPER-NOTES item 12): `s = ė + λe`, `U = p̈_c − λė − (D + η)·φ(s)`.
+//! * SMC (docs/reproduction.md, reading 12): `s = ė + λe`, `U = p̈_c − λė − (D + η)·φ(s)`.
 //!
 //! With `φ` a boundary-layer function the error is ultimately bounded, not zero in finite time
-//! (PAPER-NOTES item 4): the reaching law `ṡ = −K sgn(s)` the paper states does not follow from
-//! its control; the control gives `ṡ = (p/(qβ))|ė|^(p/q−1)(d − (D+η)φ(s))`.
+//! (docs/reproduction.md, reading 4): the reaching law `ṡ = −K sgn(s)` the paper states does not
+//! follow from its control; the control gives `ṡ = (p/(qβ))|ė|^(p/q−1)(d − (D+η)φ(s))`.
 
 use crate::{
     Vec3,
@@ -48,7 +48,7 @@ impl NtsmcAxis {
     }
 
     /// The SMC slope that gives the same on-surface speed at `|e| = 1 m`: `λ = β^(q/p)`
-    /// (PAPER-NOTES item 12).
+    /// (docs/reproduction.md, reading 12).
     pub fn equivalent_smc_lambda(&self) -> f64 {
         self.beta.powf(f64::from(self.q) / f64::from(self.p))
     }

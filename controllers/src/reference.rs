@@ -1,7 +1,8 @@
 //! Reference trajectories with their derivatives, as functions of time.
 //!
 //! The position laws need the reference's position, velocity and acceleration; having all three
-//! in closed form keeps the feed-forward exact. Scenarios are defined in PAPER-NOTES item 11.
+//! in closed form keeps the feed-forward exact. The scenarios are defined in
+//! docs/reproduction.md, reading 11.
 
 use crate::Vec3;
 

@@ -2,7 +2,7 @@
 //!
 //! `x.powf(a)` is NaN for negative `x` and fractional `a`, and `f64::signum(0.0)` is 1.0: both
 //! are wrong for the NTSMC's `ė^(p/q)`. These two functions are the only way the laws raise a
-//! signed quantity to a power (PAPER-NOTES item 1).
+//! signed quantity to a power (docs/reproduction.md, reading 1).
 
 /// The sign function with `sgn(0) = 0` (and `sgn(NaN)` = NaN, so a bad input stays visible).
 #[inline]

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """The x/y oscillation, predicted and measured, for both derivative readings of the rate PID.
 
-Prediction (the README's linearised analysis): small angles, psi = 0, motor lag T_m, Table 3
-gains. The pitch loop theta/theta_c = N(s)/D(s) with
+Prediction (the linearised analysis in docs/reproduction.md): small angles, psi = 0, motor lag
+T_m, Table 3 gains. The pitch loop theta/theta_c = N(s)/D(s) with
   derivative on the measurement: N = kwp kp,                D = T_m s^3 + (1 + kwd) s^2 + kwp s + kwp kp
   derivative on the error:       N = kwd kp s + kwp kp,     D = T_m s^3 + (1 + kwd) s^2 + (kwp + kwd kp) s + kwp kp
 and the x loop inside the boundary layer (the SMC, whose law is linear there with slope

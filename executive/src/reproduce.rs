@@ -15,7 +15,7 @@ use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
 
-/// The paper's claimed results (PAPER-NOTES, "The paper's claimed results").
+/// The paper's claimed results (docs/reproduction.md, "The paper's claims").
 pub mod paper {
     /// Table 4, set-point settling time (s): x, y, z, total.
     pub const SETTLING_NTSMC: [f64; 4] = [6.2, 6.1, 5.8, 6.2];

@@ -1,5 +1,6 @@
 //! The seeded disturbance model: uniform acceleration in ±A m/s² on each axis, redrawn every
-//! hold period (PAPER-NOTES item 6). The holding is the schedule's job; this module draws.
+//! hold period (docs/reproduction.md, reading 6). The holding is the schedule's job; this module
+//! draws.
 //!
 //! The generator is xoshiro256** seeded through SplitMix64, written out here rather than taken
 //! from a crate, so a seed gives the same wind on every machine and every dependency version: the
