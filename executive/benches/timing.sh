@@ -29,7 +29,7 @@ under_load=${3:-}
 if [ -n "$under_load" ] && [ "$under_load" != load ]; then echo "timing.sh: third argument: \`load\` or nothing, not \`$under_load\`" >&2; exit 2; fi
 if [ -n "$under_load" ] && ! command -v stress-ng > /dev/null; then echo "timing.sh: load needs stress-ng (apt-get install stress-ng)" >&2; exit 2; fi
 json_out=${TIMING_JSON:-target/timing.json}
-cargo build --release -p executive -p plant --quiet
+cargo build --release -p executive -p participants --quiet
 exe=target/release/executive
 out=$(mktemp -d)
 stress=
