@@ -79,7 +79,7 @@ mod tests {
             assert!((o - hover).abs() < 1e-9);
         }
         assert!(!out.saturated);
-        assert!((hover - 576.70).abs() < 0.01, "PAPER-NOTES: hover ≈ 577 rad/s");
+        assert!((hover - 576.70).abs() < 0.01, "docs/reproduction.md: hover ≈ 577 rad/s");
     }
 
     #[test]

@@ -381,12 +381,12 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
         });
     let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some() };
     if !args.json {
+        let law = custom.position_law(&plan.flight).map_or(plan.choices.controller.name(), |l| l.name());
         realtime::diag!(
-            "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
+            "executive: {} run of {} s ({} / {law}), starting plant and disturbance ...",
             args.mode.name(),
             plan.duration_s(),
             plan.choices.scenario.name(),
-            plan.choices.controller.name()
         );
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));

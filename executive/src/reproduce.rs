@@ -381,7 +381,7 @@ fn markdown(r: &ReproduceReport, base: &Config) -> String {
         base.plant.integration_step_s, base.disturbance.seed
     );
     md.push_str(&tables(r));
-    md.push_str("\n## Readings taken (PAPER-NOTES)\n\n");
+    md.push_str("\n## Readings taken (docs/reproduction.md, \"The readings\")\n\n");
     md.push_str("- `sig(x, a) = sgn(x)|x|^a` for every signed power; θ_c from `atan2`, clipped `asin` for φ_c.\n");
     let _ = writeln!(
         md,
