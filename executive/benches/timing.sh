@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Timing benchmarks of multi-process runs, in one command on one machine (run as root for
 # SCHED_FIFO; install Debian's rt-tests for the cyclictest row). Side by side, in one run:
-#   1. speed: the in-process loop and the multi-process lockstep, 30 s disturbed helix;
+#   1. speed: the in-process loop and the multi-process lockstep, 30 s disturbed helix, and the
+#      lockstep tick against the raw round trip each run measures after its flight;
 #   2. the raw iceoryx2 round trip (bus/benches/hop.rs, busy-polling both ends);
 #   3. release latency at 1 kHz, SCHED_FIFO 80 on CPU 1: cyclictest, a bare clock_nanosleep loop
 #      (`executive baseline`), and the executive's attitude task in each release mode:
@@ -103,6 +104,15 @@ result["lockstep_x_realtime"] = [r["speed_x_realtime"] for r in lock]
 same = all(r["trajectory_digest"] == load("sim1.json")["trajectory_digest"] for r in lock)
 print("  multi-process lockstep: %s x real time (digest %s sim's)"
       % (", ".join("%.0f" % r["speed_x_realtime"] for r in lock), "equal to" if same else "DIFFERENT FROM"))
+ticks = [r["timing"].get("lockstep_tick_us") for r in lock]
+ratios = [r["timing"].get("lockstep_tick_vs_round_trip") for r in lock]
+if all(v is not None for v in ticks + ratios):
+    result["lockstep_tick_us"] = ticks
+    result["lockstep_round_trip_p50_us"] = [r["timing"]["round_trip_us"]["p50"] for r in lock]
+    result["lockstep_tick_vs_round_trip"] = ratios
+    print("  lockstep tick: %s us = %s x the raw round trip measured after each (p50 %s us); median %.2f x"
+          % (", ".join("%.2f" % v for v in ticks), ", ".join("%.2f" % v for v in ratios),
+             ", ".join("%.2f" % v for v in result["lockstep_round_trip_p50_us"]), sorted(ratios)[len(ratios) // 2]))
 
 hop = open(os.path.join(out, "hop.txt")).read()
 m = re.search(r"time:\s+\[\s*[0-9.]+\s*\S+\s+([0-9.]+)\s*(ns|µs|us)", hop)
@@ -139,6 +149,10 @@ def latency_section(suffix, title, result):
     b = load("baseline%s.json" % suffix); d = b["latency_us"]
     result["bare_loop_us"] = d
     print(row % ("bare clock_nanosleep loop", "%.1f" % d["p50"], "%.1f" % d["p99"], "%.1f" % d["p999"], "%.1f" % d["max"], "wake-up latency"))
+    if b.get("round_trip_us"):
+        rt = b["round_trip_us"]
+        result["baseline_round_trip_us"] = rt
+        print(row % ("raw round trip, two processes", "%.2f" % rt["p50"], "%.2f" % rt["p99"], "%.2f" % rt["p999"], "%.2f" % rt["max"], "executive baseline, busy-polling"))
     f = lambda d, k: "%.1f" % d[k] if d else "-"
     result["modes"] = {}
     for mode in ("time", "hybrid", "sensor", "sensor-hybrid"):
@@ -195,7 +209,7 @@ print("  attitude p99 without: %s us | with: %s us" % (", ".join("%.1f" % v for 
 if off and on:
     med = sorted(p99(on))[len(on) // 2]
     print("  median with %.1f us, %s the runs without (%.1f to %.1f us)" % (med, "inside" if min(p99(off)) <= med <= max(p99(off)) else ("below" if med < min(p99(off)) else "ABOVE"), min(p99(off)), max(p99(off))))
-print("  sampler CPU: %s ms/s | late releases explained: %s" % (", ".join("%.1f" % v for v in sampler["sampler_cpu_ms_per_s"]),
+print("  sampler CPU: %s ms/s (budget 45; at most 60 asked) | late releases explained: %s" % (", ".join("%.1f" % v for v in sampler["sampler_cpu_ms_per_s"]),
       ", ".join("%.1f %% of %d" % (e, n) for e, n in zip(sampler["explained_percent"], sampler["late_releases"]))))
 if under_load:
     result["under_load"] = {"load": "stress-ng --cpu 1 --vm 1 --vm-bytes 256M --io 1 --taskset 0"}
