@@ -125,20 +125,35 @@ pub fn spawn_executive(args: &[&str]) -> Child {
         .expect("executive starts")
 }
 
-/// Waits for `child` up to `timeout`; kills it and panics if it does not end.
+/// Waits for `child` up to `timeout`; kills it and panics if it does not end. Its piped output
+/// is read meanwhile, so a report longer than a pipe's buffer cannot block it.
 pub fn wait_for(mut child: Child, timeout: Duration) -> (Output, Duration) {
+    use std::io::Read;
+    fn drain(pipe: Option<impl Read + Send + 'static>) -> std::thread::JoinHandle<Vec<u8>> {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    }
     let started = Instant::now();
-    loop {
-        if child.try_wait().expect("try_wait").is_some() {
-            return (child.wait_with_output().expect("output"), started.elapsed());
+    let (stdout, stderr) = (drain(child.stdout.take()), drain(child.stderr.take()));
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            break status;
         }
         if started.elapsed() > timeout {
             let _ = child.kill();
-            let out = child.wait_with_output().expect("output");
-            panic!("did not end within {timeout:?}; stderr: {}", String::from_utf8_lossy(&out.stderr));
+            let _ = child.wait();
+            panic!("did not end within {timeout:?}; stderr: {}", String::from_utf8_lossy(&stderr.join().unwrap_or_default()));
         }
         std::thread::sleep(Duration::from_millis(5));
-    }
+    };
+    let took = started.elapsed();
+    let output = Output { status, stdout: stdout.join().expect("stdout"), stderr: stderr.join().expect("stderr") };
+    (output, took)
 }
 
 /// The one JSON object on stdout.
