@@ -313,6 +313,28 @@ fn process_facts(j: &JoinMsg) -> ProcessFacts {
     }
 }
 
+impl System {
+    /// The machine, and what each process of the run asked for and was granted.
+    fn of(d: &super::dispatcher::DispatchOutcome) -> Self {
+        let (kernel, preempt_rt) = realtime::setup::kernel();
+        let mut processes = vec![ProcessFacts {
+            process: "executive",
+            pid: std::process::id(),
+            policy: d.policy.0,
+            priority: d.policy.1,
+            cpu: d.cpu,
+            mlockall: d.mlocked,
+        }];
+        processes.extend(d.joined.iter().map(process_facts));
+        let settings = d
+            .grants
+            .iter()
+            .map(|g| Setting { process: "executive", setting: g.setting().name(), requested: g.setting().requested(), granted: g.granted(), detail: g.reason().to_owned() })
+            .collect();
+        Self { kernel, preempt_rt, cpus: realtime::setup::available_cpus(), processes, settings }
+    }
+}
+
 impl RunReport {
     pub fn new(plan: &Plan, o: &RunOutcome) -> Self {
         let d = &o.dispatch;
@@ -333,21 +355,6 @@ impl RunReport {
             Mode::Realtime => super::tail::samples_of(&d.table, &d.series, &d.timing).iter().map(|s| Some(super::tail::tail_of(s, &super::tail::FitSettings::default()))).collect(),
             Mode::Lockstep => vec![None; t.len()],
         };
-        let (kernel, preempt_rt) = realtime::setup::kernel();
-        let mut processes = vec![ProcessFacts {
-            process: "executive",
-            pid: std::process::id(),
-            policy: d.policy.0,
-            priority: d.policy.1,
-            cpu: d.cpu,
-            mlockall: d.mlocked,
-        }];
-        processes.extend(d.joined.iter().map(process_facts));
-        let settings = d
-            .grants
-            .iter()
-            .map(|g| Setting { process: "executive", setting: g.setting().name(), requested: g.setting().requested(), granted: g.granted(), detail: g.reason().to_owned() })
-            .collect();
         let wall_s = d.wall_ns as f64 * 1e-9;
         let frames = (flown_s / plan.tick_s()).round();
         let lockstep_tick_us = (o.mode == Mode::Lockstep && frames > 0.0).then(|| wall_s * 1e6 / frames);
@@ -386,7 +393,7 @@ impl RunReport {
                 lockstep_tick_us,
                 round_trip_us,
             },
-            system: System { kernel, preempt_rt, cpus: realtime::setup::available_cpus(), processes, settings },
+            system: System::of(d),
             wall_s,
             speed_x_realtime: if wall_s > 0.0 { flown_s / wall_s } else { 0.0 },
             epoch_monotonic_ns: d.epoch_ns,
