@@ -383,18 +383,25 @@ fn a_late_release_is_blamed_on_the_thread_that_took_the_dispatchers_cpu() {
     await_process("plant", &run, Duration::from_secs(15));
     // 1.2 s into the flight, as the plant's states show (the watch is gone before the hog runs).
     RunWatch::open(&run).await_cycle(1200, Duration::from_secs(20));
+    // The hog then sleeps until the run is over, as a real one stays: a thread that is gone by
+    // the sampler's next scan cannot be named by anything that reads /proc.
+    let (spun, run_over) = (std::sync::mpsc::channel(), std::sync::mpsc::channel::<()>());
     let hog = std::thread::Builder::new()
         .name("hog-test".into())
-        .spawn(|| {
+        .spawn(move || {
             assert!(realtime::setup::pin_to_cpu(1).granted() && realtime::setup::set_fifo(90).granted(), "root may pin and raise itself");
             let started = std::time::Instant::now();
             while started.elapsed() < Duration::from_millis(50) {
                 std::hint::spin_loop();
             }
+            spun.0.send(()).unwrap();
+            let _ = run_over.1.recv();
         })
         .unwrap();
-    hog.join().unwrap();
+    spun.1.recv().unwrap();
     let (out, _) = wait_for(child, Duration::from_secs(30));
+    drop(run_over.0);
+    hog.join().unwrap();
     assert!(out.status.success(), "{}", failure(&out));
     let causes = &json(&out)["timing"]["causes"];
     let blamed = causes["table"].as_array().expect("a cause table").iter().find(|c| c["cause"] == "preempted by hog-test").cloned();

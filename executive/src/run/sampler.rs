@@ -16,8 +16,9 @@
 //! the machine, and the threads near a watched one are read every sample. On a busy VM (many
 //! threads, long run-queue waits that trigger scans, slow `/proc`) that reached 182 ms of CPU a
 //! second. So the sampler keeps to a budget ([`BUDGET_MS_PER_S`] of its own CPU time a second,
-//! measured from its schedstat): over it, it skips scans (counted) and reads no near threads, and
-//! it lengthens its period until it is under again. Late releases in those stretches keep the
+//! measured from its schedstat): over it, it skips scans (counted; a wait of a millisecond or more
+//! still gets one, at most every 100 ms) and reads no near threads, and it lengthens its period
+//! until it is under again. Late releases in those stretches keep the
 //! evidence of the plain samples, or are unexplained.
 
 use realtime::time::now_ns;
@@ -34,6 +35,9 @@ pub const BUDGET_MS_PER_S: f64 = 45.0;
 /// A run-queue wait this long between two samples triggers a scan for the thread that ran.
 const WAIT_TRIGGER_NS: u64 = 100_000;
 const BASELINE_SCAN_NS: u64 = 200_000_000;
+/// Over budget, a run-queue wait this long still triggers a scan, at most once per spacing.
+const LONG_WAIT_NS: u64 = 1_000_000;
+const FORCED_SCAN_SPACING_NS: u64 = 100_000_000;
 
 /// A thread to watch.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -338,7 +342,13 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
                 }
             }
         }
-        if wants_scan && !within_budget {
+        // Over budget, a wait long enough to make a release late still gets its scan (at most
+        // one per FORCED_SCAN_SPACING_NS): without it the thread that took the CPU may be gone
+        // before the next scan, and the late releases would be blamed on whoever is left.
+        let previous = samples.last().map_or(&[][..], |p| &p.threads[..]);
+        let long_wait = threads.iter().zip(previous).any(|(s, p)| s.wait_ns.saturating_sub(p.wait_ns) >= LONG_WAIT_NS);
+        let scan_anyway = long_wait && t_ns.saturating_sub(last_scan.0) >= FORCED_SCAN_SPACING_NS;
+        if wants_scan && !within_budget && !scan_anyway {
             scans_skipped += 1;
         } else if wants_scan {
             let now = scan_threads();
