@@ -39,6 +39,40 @@ pub struct PlantStateMsg {
     pub attitude: [f64; 4],
     pub body_rates: [f64; 3],
     pub rotor_speeds: [f64; 4],
+    /// What the plant's sensors read at this state (all zeros: a plant without sensors).
+    pub sensors: SensorsMsg,
+}
+
+/// Bits of [`SensorsMsg::flags`].
+pub mod sensors {
+    /// The IMU sample is there.
+    pub const IMU: u32 = 1;
+    /// A position fix arrived on this tick.
+    pub const FIX: u32 = 2;
+    /// The fix carries a velocity, and a heading.
+    pub const FIX_VELOCITY: u32 = 4;
+    pub const FIX_HEADING: u32 = 8;
+}
+
+/// The sensors' readings at one state: the IMU sample of its tick (body frame: rad/s, m/s²) and
+/// the position fix that arrived on that tick (NED), each stamped with the tick it was sampled
+/// on and that tick's time (s).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Sensors")]
+pub struct SensorsMsg {
+    /// [`sensors`] bits; 0: no readings.
+    pub flags: u32,
+    pub _pad: u32,
+    pub imu_cycle: u64,
+    pub imu_time: f64,
+    pub gyro: [f64; 3],
+    pub accel: [f64; 3],
+    pub fix_cycle: u64,
+    pub fix_time: f64,
+    pub fix_position: [f64; 3],
+    pub fix_velocity: [f64; 3],
+    pub fix_heading: f64,
 }
 
 /// The disturbance acceleration (m/s², NED), held from `cycle` until the next sample.
@@ -248,6 +282,38 @@ pub struct AirframeMsg {
     pub rotor_speed_max: f64,
 }
 
+/// One IMU triad's error figures (see `plant::sensors::TriadParams`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Triad")]
+pub struct TriadMsg {
+    pub noise_density: f64,
+    pub random_walk: f64,
+    pub turn_on_bias_sigma: f64,
+    pub range: f64,
+    pub resolution: f64,
+}
+
+/// The plant's sensors, as the plant builds them (see `plant::SensorSettings`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::SensorSpec")]
+pub struct SensorSpecMsg {
+    /// 0: no sensors (the rest is unused).
+    pub enabled: u32,
+    /// [`sensors::FIX_VELOCITY`] and [`sensors::FIX_HEADING`]: the fix's optional outputs.
+    pub fix_outputs: u32,
+    pub seed: u64,
+    pub gyro: TriadMsg,
+    pub accel: TriadMsg,
+    /// The position sensor's rate (Hz; 0: every tick), σ per axis, heading σ and latency (s).
+    pub fix_rate_hz: f64,
+    pub fix_position_sigma: [f64; 3],
+    pub fix_velocity_sigma: [f64; 3],
+    pub fix_heading_sigma: f64,
+    pub fix_latency_s: f64,
+}
+
 /// Everything a participant needs to play its part, published once (with history) by the
 /// executive so a participant started by hand gets it when it joins.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -287,6 +353,7 @@ pub struct RunSpecMsg {
     /// Real time: the plant finishes the sleep to each tick with a spin this long (ns; 0: sleep
     /// only), as the dispatcher does with `realtime.spin_us`.
     pub spin_ns: u64,
+    pub sensors: SensorSpecMsg,
 }
 
 impl RunSpecMsg {
@@ -458,7 +525,9 @@ mod tests {
     #[test]
     fn payload_sizes_are_what_the_layout_says() {
         // No implicit padding: the size is the sum of the fields.
-        assert_eq!(size_of::<PlantStateMsg>(), 11 * 8 + 17 * 8);
+        assert_eq!(size_of::<PlantStateMsg>(), 11 * 8 + 17 * 8 + size_of::<SensorsMsg>());
+        assert_eq!(size_of::<SensorsMsg>(), 8 + 17 * 8);
+        assert_eq!(size_of::<SensorSpecMsg>(), 2 * 8 + 10 * 8 + 9 * 8);
         assert_eq!(size_of::<DisturbanceMsg>(), 3 * 8 + 3 * 8);
         assert_eq!(size_of::<AttitudeSetpointMsg>(), 3 * 8 + 4 * 8 + 6 * 8);
         assert_eq!(size_of::<RotorCommandMsg>(), 4 * 8 + 4 * 8 + 8);

@@ -278,16 +278,37 @@ fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text).map_err(|e| failed(path, e))
 }
 
+/// `trace.csv`'s columns of the truth beside what the sensors read and the estimators believed:
+/// body rates (rad/s), gyroscope (rad/s) and accelerometer (m/s²) in the body frame, the true and
+/// the estimated Z-Y-X attitude (rad), the estimated position (m) and velocity (m/s), NED.
+const SENSOR_COLUMNS: &str = "p,q,r,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z,roll,pitch,yaw,x_est,y_est,z_est,vx_est,vy_est,vz_est,roll_est,pitch_est,yaw_est";
+
+/// A row's [`SENSOR_COLUMNS`]; empty cells where there is no sensor or estimate.
+fn sensor_cells(r: &flight::sinks::TraceRow) -> String {
+    let triple = |v: Option<plant::Vec3>| v.map_or_else(|| ",,".to_owned(), |v| format!("{},{},{}", v.x, v.y, v.z));
+    let e = r.estimate;
+    [
+        triple(Some(r.body_rates)),
+        triple(r.imu.map(|i| i.gyro)),
+        triple(r.imu.map(|i| i.accel)),
+        triple(Some(controllers::euler_zyx(&r.attitude))),
+        triple(e.and_then(|e| e.position_cycle.map(|_| e.position))),
+        triple(e.and_then(|e| e.position_cycle.map(|_| e.velocity))),
+        triple(e.map(|e| controllers::euler_zyx(&e.attitude))),
+    ]
+    .join(",")
+}
+
 fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
     let file = std::fs::File::create(path).map_err(|e| failed(path, e))?;
     let mut w = BufWriter::new(file);
     let mut write = || -> std::io::Result<()> {
-        writeln!(w, "t,x,y,z,x_ref,y_ref,z_ref,s_x,s_y,s_z,thrust_cmd,roll_cmd,pitch_cmd,w1_cmd,w2_cmd,w3_cmd,w4_cmd,failsafe")?;
+        writeln!(w, "t,x,y,z,x_ref,y_ref,z_ref,s_x,s_y,s_z,thrust_cmd,roll_cmd,pitch_cmd,w1_cmd,w2_cmd,w3_cmd,w4_cmd,failsafe,{SENSOR_COLUMNS}")?;
         for r in &trace.rows {
             let (p, q, s, [w1, w2, w3, w4]) = (r.position, r.reference, r.sliding, r.rotor_cmd);
             writeln!(
                 w,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{w1},{w2},{w3},{w4},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{w1},{w2},{w3},{w4},{},{}",
                 r.t,
                 p.x,
                 p.y,
@@ -301,7 +322,8 @@ fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
                 r.thrust,
                 r.roll_cmd,
                 r.pitch_cmd,
-                r.failsafe.map_or("", flight::failsafe::Action::name)
+                r.failsafe.map_or("", flight::failsafe::Action::name),
+                sensor_cells(r)
             )?;
         }
         w.flush()

@@ -27,6 +27,8 @@ pub struct Config {
     pub realtime: RealtimeConfig,
     pub lockstep: LockstepConfig,
     pub failsafe: FailsafeConfig,
+    pub sensors: SensorsConfig,
+    pub estimator: EstimatorConfig,
 }
 
 /// Table 1, plus the rotor limits the paper leaves out.
@@ -539,6 +541,107 @@ pub struct DisturbanceConfig {
 impl Default for DisturbanceConfig {
     fn default() -> Self {
         Self { enabled: false, amplitude: 0.5, hold_s: 0.1, seed: 1 }
+    }
+}
+
+/// `[sensors]`: the plant's IMU and position sensor. Off, the plant publishes only its true
+/// state and every flight is the one before sensors existed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorsConfig {
+    pub enabled: bool,
+    /// The IMU's figures by name (`plant::sensors::IMU_PRESETS`); `[sensors.gyro]` and
+    /// `[sensors.accel]` override them value by value.
+    pub preset: String,
+    /// The position sensor's by name (`plant::sensors::POSITION_PRESETS`); `[sensors.fix]`
+    /// overrides them.
+    pub position_preset: String,
+    /// Seed of every sensor's noise (each sensor draws from its own stream of it).
+    pub seed: u64,
+    pub gyro: TriadOverrides,
+    pub accel: TriadOverrides,
+    pub fix: FixOverrides,
+}
+
+impl Default for SensorsConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            preset: "px4-iris".into(),
+            position_preset: "mocap".into(),
+            seed: 1,
+            gyro: TriadOverrides::default(),
+            accel: TriadOverrides::default(),
+            fix: FixOverrides::default(),
+        }
+    }
+}
+
+/// Values of one IMU triad that replace its preset's (absent: the preset's). Units: rad/s for the
+/// gyroscope, m/s² for the accelerometer; `range` and `resolution` 0 mean none.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TriadOverrides {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_density: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub random_walk: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turn_on_bias_sigma: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<f64>,
+}
+
+/// Values of the position sensor that replace its preset's (absent: the preset's).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FixOverrides {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_hz: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub position_sigma: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub latency_s: Option<f64>,
+}
+
+/// What the controllers fly on (`estimator.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EstimatorKind {
+    /// The plant's true state.
+    Truth,
+    /// The estimator tasks' estimate from the sensors (needs `sensors.enabled`).
+    Complementary,
+}
+
+impl EstimatorKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Truth => "truth",
+            Self::Complementary => "complementary",
+        }
+    }
+}
+
+/// `[estimator]`: the estimator tasks and their gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EstimatorConfig {
+    pub kind: EstimatorKind,
+    /// The attitude filter's proportional and integral gains (rad/s, rad/s² per rad).
+    pub attitude_kp: f64,
+    pub attitude_ki: f64,
+    /// Relative deadlines of the attitude estimator and the position estimator (µs).
+    pub attitude_deadline_us: u32,
+    pub position_deadline_us: u32,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        let g = controllers::estimator::AttitudeEstimatorParams::default();
+        Self { kind: EstimatorKind::Truth, attitude_kp: g.kp, attitude_ki: g.ki, attitude_deadline_us: 300, position_deadline_us: 300 }
     }
 }
 

@@ -20,7 +20,7 @@ pub mod state;
 pub use airframe::Airframe;
 pub use disturbance::{DisturbanceHold, DisturbanceModel, Xoshiro256StarStar};
 pub use dynamics::rotor_wrench;
-pub use engine::{PlantEngine, PlantTiming};
+pub use engine::{PlantEngine, PlantTiming, SensorSettings};
 pub use esc::Esc;
 pub use quadrotor::Quadrotor;
 pub use sensors::{Imu, ImuParams, PositionSensor, PositionSensorParams, SensorSuite};

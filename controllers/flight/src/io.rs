@@ -8,6 +8,7 @@
 //! once, at its boundary.
 
 use plant::PlantState;
+use plant::sensors::SensorReadings;
 
 /// "No cycle" in the fields of a sample that may have none.
 pub const NO_CYCLE: u64 = u64::MAX;
@@ -36,6 +37,9 @@ pub struct StateSample {
     /// commands refused.
     pub esc_timed_out_ticks: u64,
     pub esc_non_finite_commands: u64,
+    /// What the plant's sensors read at this state (`None`: a plant without sensors): the IMU
+    /// sample of this tick, and the position fix that arrived on it, stamped with its own tick.
+    pub sensors: Option<SensorReadings>,
 }
 
 impl StateSample {

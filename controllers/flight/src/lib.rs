@@ -7,6 +7,7 @@
 //!   [`tasks::Customisation`]), validated into one schedule.
 //! * [`cores`]: the control cores the tasks delegate to, and [`cores::PositionLaw`], the trait a
 //!   user's position controller implements.
+//! * [`estimation`]: the estimator tasks' work, what the controllers fly on instead of the truth.
 //! * [`failsafe`]: between the attitude core and the rotors.
 //! * [`monitor`], [`sample`], [`sinks`], [`stats`]: what a flight records and counts.
 //! * [`io`]: the world as the tasks see it ([`io::FlightIo`]); [`sim`]: that world in memory;
@@ -17,6 +18,7 @@
 //! [`io::FlightIo`] and clocks.
 
 pub mod cores;
+pub mod estimation;
 pub mod failsafe;
 pub mod faults;
 pub mod fly;
@@ -31,4 +33,4 @@ pub mod tasks;
 
 pub use fly::{fly, simulate, simulate_with};
 pub use plan::FlightPlan;
-pub use tasks::{ATTITUDE_TASK, Customisation, FlightTasks, POSITION_TASK};
+pub use tasks::{ATTITUDE_TASK, Customisation, ESTIMATOR_TASK, FlightTasks, POSITION_ESTIMATOR_TASK, POSITION_TASK};

@@ -5,6 +5,7 @@
 //! they cut the rotors. The one place a [`Control`] is built, whichever way the flight runs.
 
 use crate::cores::Timeline;
+use crate::estimation::Estimate;
 use crate::failsafe::{Action, Cause, Failsafe};
 use crate::io::{DisturbanceSample, FlightIo, NO_CYCLE};
 use crate::sample::{Control, FlightSink, Sample};
@@ -38,6 +39,8 @@ pub struct SentCommand {
 pub struct LastOutputs {
     pub position: Option<(u64, PositionOutput)>,
     pub command: Option<SentCommand>,
+    /// The estimators' newest belief (`None`: no estimator, or none yet).
+    pub estimate: Option<Estimate>,
 }
 
 #[derive(Debug)]
@@ -95,7 +98,8 @@ impl<S: FlightSink> Monitor<S> {
             });
             let reference = self.timeline.reference_at(m.cycle);
             let t = self.timeline.time_of(m.cycle);
-            self.sink.record(&Sample { tick: m.cycle, t, state: &m.state, reference: &reference, control: control.as_ref() });
+            let estimate = last.estimate.filter(|e| e.attitude_cycle == m.cycle);
+            self.sink.record(&Sample { tick: m.cycle, t, state: &m.state, reference: &reference, control: control.as_ref(), sensors: m.sensors.as_ref(), estimate: estimate.as_ref() });
         }
         got_new
     }

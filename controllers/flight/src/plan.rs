@@ -3,8 +3,9 @@
 //! tasks' timing and the failsafe's limits. Plain values: no configuration format reaches here.
 
 use crate::failsafe::FailsafeLimits;
+use controllers::estimator::{AttitudeEstimatorParams, PositionEstimatorParams};
 use controllers::{AttitudeController, Mixer, PositionController, Reference};
-use plant::{Airframe, DisturbanceHold, PlantTiming, Vec3};
+use plant::{Airframe, DisturbanceHold, PlantTiming, SensorSettings, Vec3};
 
 /// The vehicle and how the plant is stepped.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +62,16 @@ pub struct ControlPlan {
     pub attitude_release: Release,
 }
 
+/// The estimator tasks: the attitude filter at the IMU's rate (every tick), released before the
+/// attitude task, and the position/velocity filter at the position sensor's rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorPlan {
+    pub attitude: AttitudeEstimatorParams,
+    pub position: PositionEstimatorParams,
+    pub attitude_release: Release,
+    pub position_release: Release,
+}
+
 /// A flight, ready to fly.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightPlan {
@@ -72,6 +83,10 @@ pub struct FlightPlan {
     pub control: ControlPlan,
     pub disturbance: DisturbancePlan,
     pub failsafe: FailsafeLimits,
+    /// The plant's sensors (`None`: none, the truth-fed flight as before them).
+    pub sensors: Option<SensorSettings>,
+    /// The estimator the controllers fly on (`None`: they fly on the true state).
+    pub estimator: Option<EstimatorPlan>,
 }
 
 impl FlightPlan {

@@ -2,8 +2,10 @@
 //! that tick, and what the controllers and the failsafe did with the state. Built in one place,
 //! the monitor ([`crate::monitor`]), whichever way the flight is run.
 
+use crate::estimation::Estimate;
 use crate::failsafe::Action;
 use controllers::{AttitudeSetpoint, PositionOutput, RefSample};
+use plant::sensors::SensorReadings;
 use plant::{PlantState, Vec3};
 
 /// What the controllers did on one tick.
@@ -31,6 +33,10 @@ pub struct Sample<'a> {
     pub state: &'a PlantState,
     pub reference: &'a RefSample,
     pub control: Option<&'a Control>,
+    /// What the sensors read at this state, and the estimators' belief after its frame (`None`:
+    /// no sensors, no estimator).
+    pub sensors: Option<&'a SensorReadings>,
+    pub estimate: Option<&'a Estimate>,
 }
 
 /// Receives every sample of a run, in order. Implementations must not allocate per sample.

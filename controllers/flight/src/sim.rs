@@ -45,7 +45,7 @@ impl SimIo {
         let d = &plan.disturbance;
         Self {
             time: VirtualTime::default(),
-            engine: PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, plan.plant_timing()),
+            engine: sensed(PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, plan.plant_timing()), plan),
             tick_ns: u64::from(plan.minor_us()) * 1000,
             model: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
             hold: d.hold,
@@ -70,6 +70,7 @@ impl SimIo {
             self.draw = Some(DisturbanceSample { cycle: n, acceleration: self.in_force.into() });
         }
         let at = self.time.now_ns;
+        let sensors = self.engine.sense(n);
         let applied = command.filter(|_| n > 0);
         let esc = self.engine.esc();
         self.state = Some(StateSample {
@@ -85,9 +86,18 @@ impl SimIo {
             diverged_at_cycle: NO_CYCLE,
             esc_timed_out_ticks: esc.timed_out_ticks,
             esc_non_finite_commands: esc.non_finite_commands,
+            sensors,
         });
         self.published += 1;
         self.unrecorded = true;
+    }
+}
+
+/// `engine` with `plan`'s sensors. The plan was validated, so building them cannot fail.
+fn sensed(engine: PlantEngine, plan: &FlightPlan) -> PlantEngine {
+    match &plan.sensors {
+        Some(s) => engine.with_sensors(s).expect("the plan's sensors were validated"),
+        None => engine,
     }
 }
 

@@ -92,6 +92,12 @@ pub struct TraceRow {
     /// The rotor speeds sent at this tick (rad/s), and what the failsafe did with them.
     pub rotor_cmd: [f64; 4],
     pub failsafe: Option<Action>,
+    /// The true attitude and body rates, what the IMU read (`None`: no sensors) and what the
+    /// estimators believed (`None`: no estimator).
+    pub attitude: nalgebra::UnitQuaternion<f64>,
+    pub body_rates: Vec3,
+    pub imu: Option<plant::sensors::ImuSample>,
+    pub estimate: Option<crate::estimation::Estimate>,
 }
 
 /// The run at the position rate, for plots and CSV. Capacity is reserved up front.
@@ -120,6 +126,10 @@ impl FlightSink for Trace {
             pitch_cmd: out.setpoint.pitch,
             rotor_cmd: control.rotor_command,
             failsafe: control.failsafe,
+            attitude: sample.state.attitude,
+            body_rates: sample.state.body_rates,
+            imu: sample.sensors.map(|s| s.imu),
+            estimate: sample.estimate.copied(),
         });
     }
 }

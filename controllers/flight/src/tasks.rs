@@ -7,6 +7,9 @@
 //! * The attitude task reads the newest state and the newest setpoint, runs the cascade PID and
 //!   the mixer, passes the command through the [`Failsafe`] (so a NaN never reaches a rotor) and
 //!   sends it.
+//! * With an estimator in the plan, the estimator tasks ([`crate::estimation`]) run first in
+//!   their frames: the attitude estimator every tick, the position estimator at the position
+//!   sensor's rate; the position and attitude tasks then fly on the estimate, not the truth.
 //! * A user's [`Task`] runs at its own rate (a whole number of minor frames), at its place in the
 //!   frame, and reads the flight's signals ([`TaskContext`]).
 //!
@@ -15,6 +18,7 @@
 //! their frames, every signal a task reads written by someone, no signal written twice.
 
 use crate::cores::{AttitudeCore, PositionLaw, Timeline};
+use crate::estimation::Estimation;
 use crate::failsafe::{Cause, Failsafe};
 use crate::faults::{DataFault, DataFaults};
 use crate::io::{CommandSample, FlightIo, Seen, SetpointSample, StateSample, StateSource};
@@ -29,6 +33,9 @@ use scheduling::{ReleaseRecord, ScheduleError, ScheduleTable, TaskId, TaskSet, T
 /// Task ids of the built-in tasks in the schedule table; a user's tasks follow.
 pub const POSITION_TASK: TaskId = 0;
 pub const ATTITUDE_TASK: TaskId = 1;
+/// With an estimator in the plan: the attitude and the position estimator; a user's tasks follow.
+pub const ESTIMATOR_TASK: TaskId = 2;
+pub const POSITION_ESTIMATOR_TASK: TaskId = 3;
 
 /// A signal the tasks share.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -41,6 +48,8 @@ pub enum Signal {
     Setpoint,
     /// The rotor command (written by the attitude task).
     Command,
+    /// The state estimate (written by the estimator).
+    Estimate,
 }
 
 impl Signal {
@@ -50,6 +59,7 @@ impl Signal {
             Self::Reference => "reference",
             Self::Setpoint => "setpoint",
             Self::Command => "command",
+            Self::Estimate => "estimate",
         }
     }
 }
@@ -172,19 +182,30 @@ fn table_of(minor_us: u32, tasks: &[Declared]) -> Result<ScheduleTable, TaskSetE
     Ok(ScheduleTable::new(minor_us, specs)?)
 }
 
-/// The built-in tasks' declarations, from their releases.
-fn built_in(position: Release, attitude: Release) -> [Declared; 2] {
-    [
+/// The built-in tasks' declarations, from their releases: position and attitude, then the
+/// estimators' where there are.
+fn built_in(position: Release, attitude: Release, estimators: Option<(Release, Release)>) -> Vec<Declared> {
+    let mut tasks = vec![
         Declared { name: "position", release: position, reads: &[Signal::State, Signal::Reference], writes: &[Signal::Setpoint] },
         Declared { name: "attitude", release: attitude, reads: &[Signal::State, Signal::Setpoint], writes: &[Signal::Command] },
-    ]
+    ];
+    if let Some((attitude, position)) = estimators {
+        tasks.push(Declared { name: "estimator", release: attitude, reads: &[Signal::State, Signal::Reference], writes: &[Signal::Estimate] });
+        tasks.push(Declared { name: "position-estimator", release: position, reads: &[Signal::Estimate], writes: &[] });
+    }
+    tasks
+}
+
+/// The estimators' releases in `plan`, if it has an estimator.
+fn estimator_releases(plan: &FlightPlan) -> Option<(Release, Release)> {
+    plan.estimator.map(|e| (e.attitude_release, e.position_release))
 }
 
 /// The schedule of `plan`'s built-in tasks and `custom`'s, validated, without flying anything:
 /// what a configuration or a user's task set is checked by before any work.
 pub fn schedule_of(plan: &FlightPlan, custom: &dyn Customisation) -> Result<ScheduleTable, TaskSetError> {
     let c = &plan.control;
-    let mut declared = built_in(c.position_release, c.attitude_release).to_vec();
+    let mut declared = built_in(c.position_release, c.attitude_release, estimator_releases(plan));
     declared.extend(custom.tasks(plan).iter().map(|t| Declared { name: t.name(), release: t.release(), reads: t.reads(), writes: t.writes() }));
     table_of(plan.minor_us(), &declared)
 }
@@ -198,6 +219,10 @@ pub struct FlightTasks<S> {
     user_seen: Vec<Seen>,
     position_release: Release,
     attitude_release: Release,
+    estimators: Option<(Release, Release)>,
+    /// The estimators' state: `Some` exactly where `estimators` is.
+    estimation: Option<Estimation>,
+    estimator_seen: Seen,
     minor_us: u32,
     pub failsafe: Failsafe,
     faults: DataFaults,
@@ -240,6 +265,9 @@ impl<S: FlightSink> FlightTasks<S> {
             user,
             position_release: plan.control.position_release,
             attitude_release: plan.control.attitude_release,
+            estimators: estimator_releases(plan),
+            estimation: plan.estimator.map(|e| Estimation::new(&e, plan.tick_s, plan.scenario.start)),
+            estimator_seen: Seen::default(),
             minor_us: plan.minor_us(),
             failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
             faults,
@@ -259,9 +287,19 @@ impl<S: FlightSink> FlightTasks<S> {
 
     /// The schedule of every task, validated (see the module header).
     pub fn table(&self) -> Result<ScheduleTable, TaskSetError> {
-        let mut declared = built_in(self.position_release, self.attitude_release).to_vec();
+        let mut declared = built_in(self.position_release, self.attitude_release, self.estimators);
         declared.extend(self.user.iter().map(|t| Declared { name: t.name(), release: t.release(), reads: t.reads(), writes: t.writes() }));
         table_of(self.minor_us, &declared)
+    }
+
+    /// The estimators, where the flight has them.
+    pub fn estimation(&self) -> Option<&Estimation> {
+        self.estimation.as_ref()
+    }
+
+    /// How many of the table's tasks are built in (a user's follow).
+    fn built_ins(&self) -> usize {
+        if self.estimators.is_some() { 4 } else { 2 }
     }
 
     /// The position law's name.
@@ -304,7 +342,8 @@ impl<S: FlightSink> FlightTasks<S> {
             return;
         }
         let reference = self.timeline.reference_at(input.cycle);
-        let output = self.position.step(&input.state, &reference);
+        let state = self.estimation.as_ref().map_or(input.state, |e| e.position_view(&input.state, input.cycle));
+        let output = self.position.step(&state, &reference);
         let seq = self.stats.position_outputs;
         self.stats.position_outputs += 1;
         let sample = SetpointSample { seq, cycle: input.cycle, time_ns: input.time_ns, state_published_ns: input.published_ns, published_ns: io.now_ns(), output, reference };
@@ -333,7 +372,8 @@ impl<S: FlightSink> FlightTasks<S> {
         }
         let Some(input) = self.attitude_input else { return };
         let flyable = self.failsafe.check_state(frame, input.cycle, &input.flight_values(), input.attitude_xyzw());
-        let mut mix = flyable.then(|| self.attitude.step(&input.state));
+        let state = self.estimation.as_ref().map_or(input.state, |e| e.attitude_view(&input.state));
+        let mut mix = flyable.then(|| self.attitude.step(&state));
         if let Some(m) = &mut mix
             && self.faults.active(DataFault::NanCommand, frame)
         {
@@ -359,6 +399,26 @@ impl<S: FlightSink> FlightTasks<S> {
         self.last.command = Some(SentCommand { cycle: input.cycle, rotor_speeds, saturated, setpoint: *self.attitude.setpoint(), failsafe: self.failsafe.acting() });
     }
 
+    fn run_estimator<Io: FlightIo>(&mut self, task: TaskId, frame: u64, io: &mut Io) {
+        if task == POSITION_ESTIMATOR_TASK {
+            if let Some(estimation) = self.estimation.as_mut() {
+                estimation.position_step();
+                self.last.estimate = estimation.estimate();
+            }
+        } else if let Some(s) = io.newest_state(&mut self.estimator_seen) {
+            let s = self.input(s, frame);
+            // The acceleration the vehicle is meant to have: the reference's at the state's tick.
+            // Not the position law's command (it grows with the error it corrects, and an
+            // attitude error then feeds itself) nor the position estimate's (it comes from this
+            // very attitude).
+            let meant = self.timeline.reference_at(s.cycle).acceleration;
+            if let Some(estimation) = self.estimation.as_mut() {
+                estimation.attitude_step(&s, Some(meant));
+                self.last.estimate = estimation.estimate();
+            }
+        }
+    }
+
     fn run_user<Io: FlightIo>(&mut self, index: usize, frame: u64, io: &mut Io) {
         let mut cx = TaskContext {
             frame,
@@ -381,7 +441,8 @@ impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
         match task {
             POSITION_TASK => self.run_position(frame, io),
             ATTITUDE_TASK => self.run_attitude(frame, io),
-            user => self.run_user(user - 2, frame, io),
+            ESTIMATOR_TASK | POSITION_ESTIMATOR_TASK if self.estimators.is_some() => self.run_estimator(task, frame, io),
+            user => self.run_user(user - self.built_ins(), frame, io),
         }
     }
 
@@ -424,7 +485,7 @@ mod tests {
     }
 
     fn built_in() -> Vec<Declared> {
-        super::built_in(release(5, 10), release(1, 20)).to_vec()
+        super::built_in(release(5, 10), release(1, 20), None)
     }
 
     #[test]

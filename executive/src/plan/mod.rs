@@ -11,6 +11,7 @@ mod realtime;
 mod safety;
 mod scenario;
 mod schedule;
+mod sensing;
 mod vehicle;
 
 pub use realtime::{LockstepPlan, ParticipantsPlan, RealtimePlan, ReleasePlan};
@@ -68,6 +69,8 @@ impl Plan {
         let lockstep = realtime::lockstep(&config)?;
         let disturbance = scenario::disturbance(&config, tick_s)?;
         let (failsafe, guards) = safety::failsafe(&config, tick_us)?;
+        let sensors = sensing::sensors(&config, tick_s)?;
+        let estimator = sensing::estimator(&config, sensors.as_ref(), &vehicle.airframe, tick_us)?;
         let flight = FlightPlan {
             vehicle,
             tick_s,
@@ -76,6 +79,8 @@ impl Plan {
             control: ControlPlan { position: laws.position, attitude: laws.attitude, mixer: laws.mixer, position_release: releases.position, attitude_release: releases.attitude },
             disturbance,
             failsafe,
+            sensors: sensors.map(|(s, _)| s),
+            estimator,
         };
         let plan = Self {
             choices: Choices { scenario: config.scenario.kind, controller: config.position.controller, boundary: config.position.boundary, actuation: config.plant.actuation },
@@ -210,6 +215,36 @@ mod tests {
         let p = Plan::new(c).unwrap();
         assert_eq!((p.realtime.dispatcher.cpu, p.realtime.participants.priority), (None, None));
         assert_eq!((p.realtime.participants.cpu, p.realtime.dispatcher.fifo), (Some(0), Some(80)));
+    }
+
+    #[test]
+    fn sensors_are_off_by_default_and_checked_by_key() {
+        let p = Plan::new(Config::default()).unwrap();
+        assert_eq!((p.flight.sensors, p.flight.estimator), (None, None));
+        assert_eq!(err(|c| c.sensors.preset = "iris".into()).to_string(), "invalid configuration: `sensors.preset` = \"iris\": must be one of ideal, px4-iris, icm-42688-p");
+        assert_eq!(err(|c| c.sensors.position_preset = "gps".into()).key, "sensors.position_preset");
+        assert_eq!(err(|c| c.sensors.gyro.noise_density = Some(-1.0)).key, "sensors.gyro.noise_density");
+        assert_eq!(err(|c| c.sensors.fix.rate_hz = Some(300.0)).key, "sensors.fix.rate_hz", "not a whole number of 1 ms ticks");
+        assert_eq!(err(|c| c.sensors.fix.latency_s = Some(0.0015)).key, "sensors.fix.latency_s");
+        assert_eq!(err(|c| c.sensors.fix.rate_hz = Some(2.0)).key, "sensors.fix.rate_hz", "500 ticks between fixes");
+        let e = err(|c| c.estimator.kind = crate::config::EstimatorKind::Complementary);
+        assert_eq!((e.key.as_str(), e.reason.as_str()), ("estimator.kind", "needs the sensors: set sensors.enabled = true"));
+        assert_eq!(err(|c| c.estimator.attitude_kp = 0.0).key, "estimator.attitude_kp");
+    }
+
+    #[test]
+    fn the_estimator_runs_at_the_imu_and_the_position_sensor_rates() {
+        let mut c = Config::default();
+        c.sensors.enabled = true;
+        c.sensors.gyro.noise_density = Some(0.0);
+        c.estimator.kind = crate::config::EstimatorKind::Complementary;
+        let p = Plan::new(c.clone()).unwrap();
+        assert_eq!(p.flight.sensors.unwrap().imu.gyro.noise_density, 0.0, "an override replaces the preset's value");
+        assert_eq!(p.flight.sensors.unwrap().imu.gyro.random_walk, 3.8785e-5, "and leaves the others");
+        let e = p.flight.estimator.unwrap();
+        assert_eq!((e.attitude_release.every, e.position_release.every), (1, 10), "1 kHz and the mocap's 100 Hz");
+        c.estimator.attitude_deadline_us = 1001;
+        assert_eq!(Plan::new(c).unwrap_err().key, "estimator.attitude_deadline_us");
     }
 
     #[test]

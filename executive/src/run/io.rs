@@ -14,14 +14,29 @@
 use super::faults::Faults;
 use super::flags::RunFlags;
 use super::stop::{LostReason, Stop};
-use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, PlantStateMsg, ReferenceMsg, RotorCommandMsg};
+use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, PlantStateMsg, ReferenceMsg, RotorCommandMsg, SensorsMsg, sensors};
 use bus::port::{Pub, Sub, send};
 use bus::topic::Topic;
 use flight::io::{CommandSample, DisturbanceSample, FlightIo, Seen, SetpointSample, StateSample, StateSource};
 use nalgebra::{Quaternion, UnitQuaternion};
+use plant::sensors::{ImuSample, PositionSample, SensorReadings};
 use plant::{PlantState, Vec3, Vec4};
 use realtime::time::now_ns;
 use std::sync::Arc;
+
+/// The sensors' readings a sample carries (`None`: a plant without sensors).
+pub fn readings(m: &SensorsMsg) -> Option<SensorReadings> {
+    let has = |bit| m.flags & bit != 0;
+    let imu = ImuSample { cycle: m.imu_cycle, time: m.imu_time, gyro: Vec3::from(m.gyro), accel: Vec3::from(m.accel) };
+    let position = has(sensors::FIX).then(|| PositionSample {
+        cycle: m.fix_cycle,
+        time: m.fix_time,
+        position: Vec3::from(m.fix_position),
+        velocity: has(sensors::FIX_VELOCITY).then(|| Vec3::from(m.fix_velocity)),
+        heading: has(sensors::FIX_HEADING).then_some(m.fix_heading),
+    });
+    has(sensors::IMU).then_some(SensorReadings { imu, position })
+}
 
 /// The plant state carried by a sample, bit for bit (the quaternion is not renormalised).
 #[inline]
@@ -46,6 +61,7 @@ pub fn state_sample(m: &PlantStateMsg) -> StateSample {
         diverged_at_cycle: m.diverged_at_cycle,
         esc_timed_out_ticks: m.esc_timed_out_ticks,
         esc_non_finite_commands: m.esc_non_finite_commands,
+        sensors: readings(&m.sensors),
     }
 }
 

@@ -5,7 +5,7 @@ use super::Mode;
 use super::flags::RunFlags;
 use super::stop::Stop;
 use crate::plan::Plan;
-use bus::msg::{AirframeMsg, ControlMsg, JoinMsg, Role, RunSpecMsg, mode};
+use bus::msg::{AirframeMsg, ControlMsg, JoinMsg, Role, RunSpecMsg, SensorSpecMsg, TriadMsg, mode, sensors};
 use bus::port::{Pub, send};
 use bus::wait::Backoff;
 use bus::{Bus, Topic};
@@ -24,6 +24,29 @@ fn airframe_msg(a: &plant::Airframe) -> AirframeMsg {
         motor_time_constant: a.motor_time_constant,
         rotor_speed_min: a.rotor_speed_min,
         rotor_speed_max: a.rotor_speed_max,
+    }
+}
+
+fn triad_msg(t: &plant::sensors::TriadParams) -> TriadMsg {
+    TriadMsg { noise_density: t.noise_density, random_walk: t.random_walk, turn_on_bias_sigma: t.turn_on_bias_sigma, range: t.range, resolution: t.resolution }
+}
+
+/// The sensors as they cross to the plant (all zeros: none).
+fn sensor_spec(settings: Option<&plant::SensorSettings>) -> SensorSpecMsg {
+    let Some(s) = settings else { return SensorSpecMsg::default() };
+    let p = &s.position;
+    let outputs = p.velocity_sigma.map_or(0, |_| sensors::FIX_VELOCITY) | p.heading_sigma.map_or(0, |_| sensors::FIX_HEADING);
+    SensorSpecMsg {
+        enabled: 1,
+        fix_outputs: outputs,
+        seed: s.seed,
+        gyro: triad_msg(&s.imu.gyro),
+        accel: triad_msg(&s.imu.accel),
+        fix_rate_hz: p.rate_hz.unwrap_or(0.0),
+        fix_position_sigma: p.position_sigma.into(),
+        fix_velocity_sigma: p.velocity_sigma.unwrap_or_default().into(),
+        fix_heading_sigma: p.heading_sigma.unwrap_or(0.0),
+        fix_latency_s: p.latency_s,
     }
 }
 
@@ -53,6 +76,7 @@ pub fn run_spec(plan: &Plan, mode: Mode) -> RunSpecMsg {
         _pad: 0,
         actuation_delay_s: f.vehicle.actuation_delay_s,
         spin_ns: p.spin_ns,
+        sensors: sensor_spec(f.sensors.as_ref()),
     }
 }
 

@@ -15,12 +15,13 @@
 //! the executive has been silent past the spec's bound (a plant started by hand), and removes
 //! what dead nodes of its run left behind on the way out.
 
-use bus::msg::{AirframeMsg, ControlMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, Role, RotorCommandMsg, RunSpecMsg, mode};
+use bus::msg::{AirframeMsg, ControlMsg, DisturbanceMsg, NO_CYCLE, PlantStateMsg, Role, RotorCommandMsg, RunSpecMsg, SensorSpecMsg, SensorsMsg, TriadMsg, mode, sensors};
 use bus::participant::{Joined, ParticipantError, join};
 use bus::port::{Pub, Sub, latest, send};
 use bus::wait::Backoff;
 use bus::{RunId, Topic};
-use plant::{Airframe, DisturbanceHold, PlantEngine, PlantTiming, Vec3};
+use plant::sensors::{SensorReadings, TriadParams};
+use plant::{Airframe, DisturbanceHold, ImuParams, PlantEngine, PlantTiming, PositionSensorParams, SensorSettings, Vec3};
 use realtime::time::{now_ns, sleep_until_ns, wait_until_ns};
 use std::time::Duration;
 
@@ -83,14 +84,57 @@ pub fn airframe(a: &AirframeMsg) -> Airframe {
     }
 }
 
-/// The plant of a run's spec, hovering at its start.
-pub fn engine_of(spec: &RunSpecMsg) -> PlantEngine {
+fn triad(t: &TriadMsg) -> TriadParams {
+    TriadParams { noise_density: t.noise_density, random_walk: t.random_walk, turn_on_bias_sigma: t.turn_on_bias_sigma, range: t.range, resolution: t.resolution }
+}
+
+/// The sensors of a run's spec (`None`: none).
+pub fn sensor_settings(s: &SensorSpecMsg) -> Option<SensorSettings> {
+    let has = |bit| s.fix_outputs & bit != 0;
+    (s.enabled != 0).then(|| SensorSettings {
+        imu: ImuParams { gyro: triad(&s.gyro), accel: triad(&s.accel) },
+        position: PositionSensorParams {
+            rate_hz: (s.fix_rate_hz > 0.0).then_some(s.fix_rate_hz),
+            position_sigma: Vec3::from(s.fix_position_sigma),
+            velocity_sigma: has(sensors::FIX_VELOCITY).then(|| Vec3::from(s.fix_velocity_sigma)),
+            heading_sigma: has(sensors::FIX_HEADING).then_some(s.fix_heading_sigma),
+            latency_s: s.fix_latency_s,
+        },
+        seed: s.seed,
+    })
+}
+
+/// The plant of a run's spec, hovering at its start, with the spec's sensors.
+pub fn engine_of(spec: &RunSpecMsg) -> Result<PlantEngine, ParticipantError> {
     let timing = PlantTiming {
         dt: spec.tick_ns as f64 * 1e-9,
         actuation_delay_s: spec.actuation_delay_s,
         command_timeout_ticks: u64::from(spec.command_timeout_ticks),
     };
-    PlantEngine::new(airframe(&spec.airframe), Vec3::from(spec.start_position), spec.integration_step_s, timing)
+    let engine = PlantEngine::new(airframe(&spec.airframe), Vec3::from(spec.start_position), spec.integration_step_s, timing);
+    match sensor_settings(&spec.sensors) {
+        Some(s) => engine.with_sensors(&s).map_err(|e| ParticipantError::Protocol(format!("the run's sensors: {e}"))),
+        None => Ok(engine),
+    }
+}
+
+/// The sensors' readings as they cross to the executive.
+pub fn sensors_msg(readings: Option<&SensorReadings>) -> SensorsMsg {
+    let Some(r) = readings else { return SensorsMsg::default() };
+    let mut m = SensorsMsg { flags: sensors::IMU, imu_cycle: r.imu.cycle, imu_time: r.imu.time, gyro: r.imu.gyro.into(), accel: r.imu.accel.into(), ..SensorsMsg::default() };
+    if let Some(f) = &r.position {
+        m.flags |= sensors::FIX;
+        (m.fix_cycle, m.fix_time, m.fix_position) = (f.cycle, f.time, f.position.into());
+        if let Some(v) = f.velocity {
+            m.flags |= sensors::FIX_VELOCITY;
+            m.fix_velocity = v.into();
+        }
+        if let Some(h) = f.heading {
+            m.flags |= sensors::FIX_HEADING;
+            m.fix_heading = h;
+        }
+    }
+    m
 }
 
 /// What the plant says about the command it applied over the tick that led to a state.
@@ -125,8 +169,9 @@ impl Timeliness {
 }
 
 /// State `cycle` as published: the plant's state, what it applied over the tick that led to it,
-/// its ESCs' counts and the run's timeliness.
-pub fn message(engine: &PlantEngine, cycle: u64, tick_ns: u64, applied: Option<Applied>, timeliness: &Timeliness) -> PlantStateMsg {
+/// its ESCs' counts, the run's timeliness and what its sensors read (sampled here, once a tick).
+pub fn message(engine: &mut PlantEngine, cycle: u64, tick_ns: u64, applied: Option<Applied>, timeliness: &Timeliness) -> PlantStateMsg {
+    let sensors = sensors_msg(engine.sense(cycle).as_ref());
     let state = engine.state();
     let q = state.attitude.coords;
     let a = applied.unwrap_or(Applied { cycle: NO_CYCLE, latency_ns: 0, slack_ns: 0 });
@@ -147,6 +192,7 @@ pub fn message(engine: &PlantEngine, cycle: u64, tick_ns: u64, applied: Option<A
         attitude: [q.x, q.y, q.z, q.w],
         body_rates: state.body_rates.into(),
         rotor_speeds: state.rotor_speeds.into(),
+        sensors,
     }
 }
 
@@ -306,7 +352,7 @@ pub fn run(args: &Args) -> Result<(), ParticipantError> {
     for warning in joined.refusals() {
         realtime::diag!("plant: warning: {warning}");
     }
-    let mut engine = engine_of(&joined.spec);
+    let mut engine = engine_of(&joined.spec)?;
     let ports = Ports {
         state: joined.bus.publisher(Topic::PlantState)?,
         command: joined.bus.subscriber(Topic::RotorCommand)?,
