@@ -44,6 +44,22 @@ fn lockstep_runs_reproduce_the_in_process_flight_bit_for_bit() {
     }
 }
 
+#[test]
+fn with_noisy_sensors_and_the_estimator_in_the_loop_lockstep_still_flies_sim_bit_for_bit() {
+    let _machine = exclusive();
+    let config = config_file("sensors", "[sensors]\nenabled = true\nseed = 5\n[estimator]\nkind = \"complementary\"\n");
+    let args = ["--scenario", "helix", "--disturbance", "--seed", "3", "--duration", "10", "--config", &config];
+    let reference = sim(&args);
+    let run = lockstep(&run_name("sensors"), &args);
+    assert_eq!(run["trajectory_digest"], reference["trajectory_digest"]);
+    assert_eq!(run["metrics"], reference["metrics"]);
+    assert_eq!(run["timing"]["estimator"]["releases"], 10_000, "every tick, at the IMU's rate");
+    assert_eq!(run["timing"]["position-estimator"]["releases"], 1_000, "at the mocap's 100 Hz");
+    assert_eq!(run["cycle_allocations"]["heap"], 0, "the estimators stay off the heap");
+    let truth = sim(&["--scenario", "helix", "--disturbance", "--seed", "3", "--duration", "10"]);
+    assert_ne!(truth["trajectory_digest"], reference["trajectory_digest"], "flown on the estimate, not the truth");
+}
+
 /// One measurement: a bare-loop baseline, a real-time run, another baseline.
 struct JitterTrial {
     baseline_p99: f64,

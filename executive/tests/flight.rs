@@ -102,3 +102,52 @@ proptest! {
         prop_assert!((tau - torque).norm() < 1e-10);
     }
 }
+
+/// The largest angle between the estimated and the true attitude (rad), over the samples from
+/// `from_s` on, and how many samples carried an estimate.
+#[derive(Default)]
+struct AttitudeError {
+    from_s: f64,
+    max: f64,
+    sum_sq: f64,
+    estimates: u64,
+}
+
+impl FlightSink for AttitudeError {
+    fn record(&mut self, s: &Sample<'_>) {
+        let Some(e) = s.estimate else { return };
+        self.estimates += 1;
+        if s.t >= self.from_s {
+            let angle = s.state.attitude.angle_to(&e.attitude);
+            self.max = self.max.max(angle);
+            self.sum_sq += angle * angle;
+        }
+    }
+}
+
+#[test]
+fn on_the_helix_with_the_iris_imu_the_estimated_attitude_stays_within_a_few_degrees() {
+    use executive::config::EstimatorKind;
+    for disturbed in [false, true] {
+        let p = plan(|c| {
+            c.scenario.kind = ScenarioKind::Helix;
+            c.disturbance.enabled = disturbed;
+            c.sensors.enabled = true;
+            c.estimator.kind = EstimatorKind::Complementary;
+        });
+        let error = AttitudeError { from_s: 2.0, ..AttitudeError::default() };
+        let flown = flight::simulate(&p.flight, &BuiltIn, error, &mut ()).unwrap();
+        let (error, ..) = flown.into_parts();
+        assert_eq!(error.estimates, p.ticks(), "an estimate on every tick flown (not the final state, after the last frame)");
+        // Measured (the angle between the two attitudes, from 2 s on): 4.45° at most, 2.33° RMS;
+        // disturbed 4.54°, 2.29°. A drag-free rotor's
+        // accelerometer reads thrust only, so the filter's tilt reference is the attitude that
+        // gives the reference trajectory's acceleration: what the position law adds to it shows
+        // as tilt error (with the accelerometer's turn-on bias, σ 1.1° of tilt).
+        let samples = (p.ticks() - 2000) as f64;
+        let rms = (error.sum_sq / samples).sqrt();
+        assert!(error.max < 5.5f64.to_radians(), "disturbed {disturbed}: max {:.3}°", error.max.to_degrees());
+        assert!(rms < 3f64.to_radians(), "disturbed {disturbed}: RMS {:.3}°", rms.to_degrees());
+        assert!(rms > 0.1f64.to_radians(), "the estimate is not the truth");
+    }
+}

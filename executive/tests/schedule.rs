@@ -196,3 +196,29 @@ fn sensor_release_runs_each_frame_when_its_state_arrives_position_first_deadline
     let f7 = records.0.iter().find(|r| r.frame == 7).unwrap();
     assert_eq!((f7.release_ns, f7.start_ns, f7.end_ns), (7_000_000, 7_500_000, 7_750_000));
 }
+
+#[test]
+fn the_estimators_run_first_at_the_imu_and_the_position_sensor_rates() {
+    use flight::{ESTIMATOR_TASK, POSITION_ESTIMATOR_TASK};
+    let mut c = Config::default();
+    c.sensors.enabled = true;
+    c.estimator.kind = executive::config::EstimatorKind::Complementary;
+    let frames = 100;
+    let (tasks, _, releases) = run(c, &BuiltIn, frames);
+    // Every frame: the attitude estimator on this tick's IMU sample, then (every 10th, the
+    // mocap's 100 Hz) the position estimator, then position (every 5th) and attitude.
+    let mut expected = Vec::new();
+    for f in 0..frames {
+        expected.push((f, ESTIMATOR_TASK));
+        if f % 10 == 0 {
+            expected.push((f, POSITION_ESTIMATOR_TASK));
+        }
+        if f % 5 == 0 {
+            expected.push((f, POSITION_TASK));
+        }
+        expected.push((f, ATTITUDE_TASK));
+    }
+    let ran: Vec<(u64, TaskId)> = tasks.ran.iter().map(|r| (r.0, r.1)).collect();
+    assert_eq!(ran, expected);
+    assert_eq!(releases, [20, 100, 100, 10], "position, attitude, estimator, position estimator");
+}

@@ -224,9 +224,16 @@ mod tests {
         assert_eq!(err(|c| c.sensors.preset = "iris".into()).to_string(), "invalid configuration: `sensors.preset` = \"iris\": must be one of ideal, px4-iris, icm-42688-p");
         assert_eq!(err(|c| c.sensors.position_preset = "gps".into()).key, "sensors.position_preset");
         assert_eq!(err(|c| c.sensors.gyro.noise_density = Some(-1.0)).key, "sensors.gyro.noise_density");
-        assert_eq!(err(|c| c.sensors.fix.rate_hz = Some(300.0)).key, "sensors.fix.rate_hz", "not a whole number of 1 ms ticks");
-        assert_eq!(err(|c| c.sensors.fix.latency_s = Some(0.0015)).key, "sensors.fix.latency_s");
-        assert_eq!(err(|c| c.sensors.fix.rate_hz = Some(2.0)).key, "sensors.fix.rate_hz", "500 ticks between fixes");
+        let on = |c: &mut Config| c.sensors.enabled = true;
+        assert_eq!(err(|c| (on(c), c.sensors.fix.rate_hz = Some(300.0)).1).key, "sensors.fix.rate_hz", "not a whole number of 1 ms ticks");
+        assert_eq!(err(|c| (on(c), c.sensors.fix.latency_s = Some(0.0015)).1).key, "sensors.fix.latency_s");
+        assert_eq!(err(|c| (on(c), c.sensors.gyro.range = Some(f64::NAN)).1).key, "sensors.gyro.range");
+        let e = err(|c| {
+            c.sensors.fix.rate_hz = Some(2.0);
+            c.sensors.enabled = true;
+            c.estimator.kind = crate::config::EstimatorKind::Complementary;
+        });
+        assert_eq!((e.key.as_str(), e.reason.as_str()), ("sensors.fix.rate_hz", "the position estimator keeps at most 256 ticks between fixes"), "500 ticks between fixes");
         let e = err(|c| c.estimator.kind = crate::config::EstimatorKind::Complementary);
         assert_eq!((e.key.as_str(), e.reason.as_str()), ("estimator.kind", "needs the sensors: set sensors.enabled = true"));
         assert_eq!(err(|c| c.estimator.attitude_kp = 0.0).key, "estimator.attitude_kp");

@@ -19,7 +19,7 @@ const POSITION_ESTIMATOR_ORDER: u8 = 6;
 /// position estimator re-predicts up to a period of ticks per fix).
 const BUDGET_US: u32 = 50;
 
-/// `triad` with the values `o` sets, each checked, named under `key`.
+/// `triad` with the values `o` sets, each checked, named under `key`; a `range` of 0 is none.
 fn overridden(key: &str, mut triad: TriadParams, o: &TriadOverrides) -> Result<TriadParams, ConfigError> {
     let fields: [(&str, Option<f64>, &mut f64); 5] = [
         ("noise_density", o.noise_density, &mut triad.noise_density),
@@ -32,6 +32,9 @@ fn overridden(key: &str, mut triad: TriadParams, o: &TriadOverrides) -> Result<T
         if let Some(v) = value {
             *slot = non_negative(&format!("{key}.{name}"), v)?;
         }
+    }
+    if triad.range == 0.0 {
+        triad.range = f64::INFINITY;
     }
     Ok(triad)
 }
@@ -66,9 +69,13 @@ pub fn sensors(c: &Config, tick_s: f64) -> Result<Option<(SensorSettings, u64)>,
     if let Some(latency) = s.fix.latency_s {
         position.latency_s = non_negative("sensors.fix.latency_s", latency)?;
     }
+    if !s.enabled {
+        // Off, nothing is sampled: only the names and values are checked, not their ticks.
+        return Ok(None);
+    }
     let settings = SensorSettings { imu, position, seed: s.seed };
     let suite = SensorSuite::new(&settings.imu, &settings.position, settings.seed, tick_s).map_err(|e| refused(e, c))?;
-    Ok(s.enabled.then_some((settings, suite.position().period_ticks())))
+    Ok(Some((settings, suite.position().period_ticks())))
 }
 
 /// The estimator of `c`, for `sensors` (with the position sensor's period in ticks) on an
