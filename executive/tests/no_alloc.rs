@@ -54,10 +54,15 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn flight_ticks_do_not_allocate() {
-    for (scenario, disturbed) in [(ScenarioKind::Setpoint, false), (ScenarioKind::Helix, true)] {
+    // The third flies on the estimate of noisy sensors: the sensors and both estimator tasks.
+    for (scenario, disturbed, sensed) in [(ScenarioKind::Setpoint, false, false), (ScenarioKind::Helix, true, false), (ScenarioKind::Helix, true, true)] {
         let mut config = Config::default();
         config.scenario.kind = scenario;
         config.disturbance.enabled = disturbed;
+        config.sensors.enabled = sensed;
+        if sensed {
+            config.estimator.kind = executive::config::EstimatorKind::Complementary;
+        }
         config.scenario.duration_s = 5.0;
         let plan = Plan::new(config).unwrap();
         let mut tasks = FlightTasks::new(&plan.flight, &BuiltIn, sinks_for(&plan, true), DataFaults::default(), false);
@@ -74,7 +79,7 @@ fn flight_ticks_do_not_allocate() {
         assert!(stopped.is_none());
         let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
         let frames = dispatcher.summary().frames_run - 10;
-        assert_eq!(allocated, 0, "{frames} frames of {scenario:?} allocated {allocated} times");
+        assert_eq!(allocated, 0, "{frames} frames of {scenario:?} (sensors {sensed}) allocated {allocated} times");
         assert_eq!(frames, 4990);
         let ((digest, _), _, _, _) = tasks.into_parts();
         assert_eq!(digest.states(), 5000, "the initial state + one per frame so far");
