@@ -602,6 +602,12 @@ pub struct FixOverrides {
     pub rate_hz: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub position_sigma: Option<f64>,
+    /// σ of a velocity output (m/s per axis) or a heading output (rad); either set turns that
+    /// output on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_sigma: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading_sigma: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub latency_s: Option<f64>,
 }

@@ -137,6 +137,10 @@ fn on_the_helix_with_the_iris_imu_the_estimated_attitude_stays_within_a_few_degr
         });
         let error = AttitudeError { from_s: 2.0, ..AttitudeError::default() };
         let flown = flight::simulate(&p.flight, &BuiltIn, error, &mut ()).unwrap();
+        let est = flown.estimation().expect("the estimator is in the flight");
+        // Mocap fixes sampled every 10 ticks, 1 tick late: the one that arrives after the last
+        // position-estimator run (tick 29 991) is never fused.
+        assert_eq!((est.fixes_applied, est.fixes_rejected, est.ticks_dropped), (2999, 0, 0));
         let (error, ..) = flown.into_parts();
         assert_eq!(error.estimates, p.ticks(), "an estimate on every tick flown (not the final state, after the last frame)");
         // Measured (the angle between the two attitudes, from 2 s on): 4.45° at most, 2.33° RMS;

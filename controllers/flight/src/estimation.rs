@@ -12,7 +12,8 @@
 //! The controllers then read [`Estimation::attitude_view`] and [`Estimation::position_view`]:
 //! the state with its attitude and body rates, or its position and velocity, replaced by the
 //! estimate. Between two position-estimator runs the position is carried forward on the
-//! estimated velocity to the state's tick. Nothing here allocates after [`Estimation::new`].
+//! estimated velocity to the state's tick. The failsafe still checks the state as it came (a
+//! bench's guard, not the vehicle's). Nothing here allocates after [`Estimation::new`].
 
 use crate::io::StateSample;
 use crate::plan::EstimatorPlan;
@@ -40,7 +41,6 @@ pub struct Estimate {
     pub attitude: UnitQuaternion<f64>,
     /// Body rates less the estimated gyro bias (rad/s).
     pub rates: Vec3,
-    pub gyro_bias: Vec3,
     /// `None` until the position estimator first ran.
     pub position_cycle: Option<u64>,
     pub position: Vec3,
@@ -57,8 +57,11 @@ pub struct Estimation {
     len: usize,
     last_imu: Option<u64>,
     last_heading: Option<u64>,
+    /// The newest tick the position estimator stepped to.
+    last_position: Option<u64>,
     estimate: Option<Estimate>,
-    /// Fixes fused, refused, and ticks lost because the ring was full.
+    /// Fixes fused, refused, and ticks lost because the ring was full (none where the plan's
+    /// checks held).
     pub fixes_applied: u64,
     pub fixes_rejected: u64,
     pub ticks_dropped: u64,
@@ -76,6 +79,7 @@ impl Estimation {
             len: 0,
             last_imu: None,
             last_heading: None,
+            last_position: None,
             estimate: None,
             fixes_applied: 0,
             fixes_rejected: 0,
@@ -107,25 +111,24 @@ impl Estimation {
             self.ticks_dropped += 1;
         }
         let (position_cycle, position, velocity) = self.estimate.map_or((None, Vec3::zeros(), Vec3::zeros()), |p| (p.position_cycle, p.position, p.velocity));
-        self.estimate = Some(Estimate { attitude_cycle: imu.cycle, attitude: e.attitude, rates: e.rates, gyro_bias: e.gyro_bias, position_cycle, position, velocity });
+        self.estimate = Some(Estimate { attitude_cycle: imu.cycle, attitude: e.attitude, rates: e.rates, position_cycle, position, velocity });
     }
 
     /// The position estimator's step over every tick waiting.
     pub fn position_step(&mut self) {
-        let mut last = None;
         for i in 0..self.len {
             let p = self.pending[i];
-            let dt = last.map_or(self.dt, |c: u64| (p.cycle - c) as f64 * self.dt);
+            let dt = self.last_position.map_or(self.dt, |c| (p.cycle - c) as f64 * self.dt);
             let out = self.position.step(&PositionInput { cycle: p.cycle, accel: p.accel, attitude: p.attitude, fix: p.fix }, dt);
             match out.fix {
                 controllers::estimator::FixOutcome::Applied { .. } => self.fixes_applied += 1,
                 controllers::estimator::FixOutcome::Rejected(_) => self.fixes_rejected += 1,
                 controllers::estimator::FixOutcome::NoFix => {}
             }
-            last = Some(p.cycle);
+            self.last_position = Some(p.cycle);
         }
-        self.len = 0;
-        if let (Some(cycle), Some(e)) = (last, self.estimate.as_mut()) {
+        let stepped = std::mem::take(&mut self.len) > 0;
+        if let (true, Some(cycle), Some(e)) = (stepped, self.last_position, self.estimate.as_mut()) {
             let p = self.position.estimate();
             (e.position_cycle, e.position, e.velocity) = (Some(cycle), p.position, p.velocity);
         }

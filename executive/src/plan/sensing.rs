@@ -66,6 +66,12 @@ pub fn sensors(c: &Config, tick_s: f64) -> Result<Option<(SensorSettings, u64)>,
     if let Some(sigma) = s.fix.position_sigma {
         position.position_sigma = Vec3::repeat(non_negative("sensors.fix.position_sigma", sigma)?);
     }
+    if let Some(sigma) = s.fix.velocity_sigma {
+        position.velocity_sigma = Some(Vec3::repeat(non_negative("sensors.fix.velocity_sigma", sigma)?));
+    }
+    if let Some(sigma) = s.fix.heading_sigma {
+        position.heading_sigma = Some(non_negative("sensors.fix.heading_sigma", sigma)?);
+    }
     if let Some(latency) = s.fix.latency_s {
         position.latency_s = non_negative("sensors.fix.latency_s", latency)?;
     }
