@@ -209,7 +209,8 @@ print("  attitude p99 without: %s us | with: %s us" % (", ".join("%.1f" % v for 
 if off and on:
     med = sorted(p99(on))[len(on) // 2]
     print("  median with %.1f us, %s the runs without (%.1f to %.1f us)" % (med, "inside" if min(p99(off)) <= med <= max(p99(off)) else ("below" if med < min(p99(off)) else "ABOVE"), min(p99(off)), max(p99(off))))
-print("  sampler CPU: %s ms/s (budget 45; at most 60 asked) | late releases explained: %s" % (", ".join("%.1f" % v for v in sampler["sampler_cpu_ms_per_s"]),
+budget = ", budget %.0f" % causes[0]["sampler_budget_ms_per_s"] if causes and "sampler_budget_ms_per_s" in causes[0] else ""
+print("  sampler CPU: %s ms/s%s | late releases explained: %s" % (", ".join("%.1f" % v for v in sampler["sampler_cpu_ms_per_s"]), budget,
       ", ".join("%.1f %% of %d" % (e, n) for e, n in zip(sampler["explained_percent"], sampler["late_releases"]))))
 if under_load:
     result["under_load"] = {"load": "stress-ng --cpu 1 --vm 1 --vm-bytes 256M --io 1 --taskset 0"}

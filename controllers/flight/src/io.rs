@@ -106,7 +106,8 @@ pub trait FlightIo: StateSource {
     /// The next disturbance draw not seen yet, taken.
     fn take_disturbance(&mut self) -> Option<DisturbanceSample>;
     /// Publishes the position task's output (for telemetry: the attitude task gets it from the
-    /// task set); false if it could not be sent.
+    /// task set); false if it could not be sent. A run defers the send to the end of the frame
+    /// and counts its failures there, so it answers true.
     fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool;
     /// Sends a rotor command to the plant; false if it could not be sent.
     fn send_command(&mut self, command: &CommandSample) -> bool;

@@ -48,8 +48,10 @@ pub enum Signal {
     Setpoint,
     /// The rotor command (written by the attitude task).
     Command,
-    /// The state estimate (written by the estimator).
+    /// The attitude estimate (written by the estimator).
     Estimate,
+    /// The position and velocity estimate (written by the position estimator).
+    PositionEstimate,
 }
 
 impl Signal {
@@ -60,6 +62,7 @@ impl Signal {
             Self::Setpoint => "setpoint",
             Self::Command => "command",
             Self::Estimate => "estimate",
+            Self::PositionEstimate => "position estimate",
         }
     }
 }
@@ -115,7 +118,7 @@ pub trait Customisation: Send + Sync {
     fn position_law(&self, _plan: &FlightPlan) -> Option<Box<dyn PositionLaw>> {
         None
     }
-    /// Tasks beside the built-in two.
+    /// Tasks beside the built-in ones (position and attitude, and the estimators where the plan has them).
     fn tasks(&self, _plan: &FlightPlan) -> Vec<Box<dyn Task>> {
         Vec::new()
     }
@@ -185,13 +188,24 @@ fn table_of(minor_us: u32, tasks: &[Declared]) -> Result<ScheduleTable, TaskSetE
 /// The built-in tasks' declarations, from their releases: position and attitude, then the
 /// estimators' where there are.
 fn built_in(position: Release, attitude: Release, estimators: Option<(Release, Release)>) -> Vec<Declared> {
+    let estimated = estimators.is_some();
     let mut tasks = vec![
-        Declared { name: "position", release: position, reads: &[Signal::State, Signal::Reference], writes: &[Signal::Setpoint] },
-        Declared { name: "attitude", release: attitude, reads: &[Signal::State, Signal::Setpoint], writes: &[Signal::Command] },
+        Declared {
+            name: "position",
+            release: position,
+            reads: if estimated { &[Signal::State, Signal::Reference, Signal::PositionEstimate] } else { &[Signal::State, Signal::Reference] },
+            writes: &[Signal::Setpoint],
+        },
+        Declared {
+            name: "attitude",
+            release: attitude,
+            reads: if estimated { &[Signal::State, Signal::Setpoint, Signal::Estimate] } else { &[Signal::State, Signal::Setpoint] },
+            writes: &[Signal::Command],
+        },
     ];
     if let Some((attitude, position)) = estimators {
         tasks.push(Declared { name: "estimator", release: attitude, reads: &[Signal::State, Signal::Reference], writes: &[Signal::Estimate] });
-        tasks.push(Declared { name: "position-estimator", release: position, reads: &[Signal::Estimate], writes: &[] });
+        tasks.push(Declared { name: "position-estimator", release: position, reads: &[Signal::State, Signal::Estimate], writes: &[Signal::PositionEstimate] });
     }
     tasks
 }

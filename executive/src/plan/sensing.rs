@@ -43,12 +43,19 @@ fn overridden(key: &str, mut triad: TriadParams, o: &TriadOverrides) -> Result<T
 fn refused(e: SensorConfigError, c: &Config) -> ConfigError {
     let f = &c.sensors.fix;
     match e {
-        SensorConfigError::InvalidParameter { name, value } => invalid(&format!("sensors.{name}"), value, e.to_string()),
+        SensorConfigError::InvalidParameter { name, value } => {
+            // The IMU's names are `gyro.*` and `accel.*`; the position sensor's sit under `fix`.
+            let section = if name.starts_with("gyro.") || name.starts_with("accel.") { "sensors" } else { "sensors.fix" };
+            invalid(&format!("{section}.{name}"), value, e.to_string())
+        }
         SensorConfigError::RateNotWholeTicks { rate_hz, .. } => invalid("sensors.fix.rate_hz", rate_hz, e.to_string()),
         SensorConfigError::LatencyNotWholeTicks { latency_s, .. } => invalid("sensors.fix.latency_s", latency_s, e.to_string()),
-        SensorConfigError::LatencyTooLong { .. } | SensorConfigError::InvalidTick(_) => {
-            invalid("sensors.fix.latency_s", f.latency_s.map_or_else(|| c.sensors.position_preset.clone(), |v| v.to_string()), e.to_string())
-        }
+        SensorConfigError::LatencyTooLong { .. } => invalid(
+            "sensors.fix.latency_s",
+            f.latency_s.map_or_else(|| format!("{} (the preset's)", c.sensors.position_preset), |v| v.to_string()),
+            format!("{e} (with sensors.fix.rate_hz)"),
+        ),
+        SensorConfigError::InvalidTick(_) => invalid("schedule.attitude_period_us", c.schedule.attitude_period_us, e.to_string()),
     }
 }
 
@@ -97,7 +104,8 @@ pub fn estimator(c: &Config, sensors: Option<&(SensorSettings, u64)>, airframe: 
         return Ok(None);
     };
     if *period > PENDING as u64 {
-        return Err(invalid("sensors.fix.rate_hz", format!("{:?}", settings.position.rate_hz), format!("the position estimator keeps at most {PENDING} ticks between fixes")));
+        let rate = settings.position.rate_hz.map_or_else(|| "every tick".to_owned(), |r| format!("{r} Hz"));
+        return Err(invalid("sensors.fix.rate_hz", rate, format!("the position estimator keeps at most {PENDING} ticks between fixes")));
     }
     let every = *period as u32;
     let deadline = |key: &str, v: u32, limit: u32| {

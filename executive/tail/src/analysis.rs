@@ -368,6 +368,9 @@ impl<'a> Fitted<'a> {
                 } else if pr.method == Method::Tail && pr.p < observable {
                     own.push(extrapolated(pr.p, n));
                 }
+                if pr.method == Method::Tail {
+                    own.extend(against_the_count(data.count_above(b), n, b, pr.interval));
+                }
                 Exceedance {
                     bound_us: b,
                     p_per_release: pr.p,
@@ -512,6 +515,17 @@ pub fn analyse(
     })
 }
 
+/// Where the run itself passed `b` often enough to count (at least [`COUNTABLE`] times), the
+/// counted rate beside the fitted interval: a caveat when the fit misses its own data there.
+fn against_the_count(count: u64, n: f64, b: f64, interval: [f64; 2]) -> Option<String> {
+    let counted = count as f64 / n;
+    let side = if counted > interval[1] { "under-predicts" } else if counted < interval[0] { "over-predicts" } else { return None };
+    (count >= COUNTABLE).then(|| format!("the run itself passed {} µs {count} times ({counted:.2e} per release), outside the fit's interval: the fit {side} its own data there", sig(b)))
+}
+
+/// Exceedances of a bound that the run counts well enough to check the fit against.
+const COUNTABLE: u64 = 10;
+
 fn extrapolated(p: f64, n: f64) -> String {
     format!("extrapolated {:.1} decades below the 1/{} the run itself can show", (1.0 / (n * p)).log10(), n)
 }
@@ -519,4 +533,19 @@ fn extrapolated(p: f64, n: f64) -> String {
 /// `(x, P(X > x))` of a series or histogram, for [`svg`](crate::svg).
 pub fn empirical_exceedance(input: Input<'_>) -> Result<Vec<(f64, f64)>, TailError> {
     Ok(Data::new(input)?.exceedance_curve())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::against_the_count;
+
+    #[test]
+    fn a_fit_that_misses_what_the_run_counted_says_so_and_only_then() {
+        let interval = [2.72e-3, 3.64e-3];
+        let under = against_the_count(920, 119_661.0, 500.0, interval).expect("920 of 119 661 lies above the interval");
+        assert!(under.contains("under-predicts") && under.contains("920 times"), "{under}");
+        assert!(against_the_count(100, 119_661.0, 500.0, interval).unwrap().contains("over-predicts"));
+        assert_eq!(against_the_count(380, 119_661.0, 500.0, interval), None, "inside the interval");
+        assert_eq!(against_the_count(5, 1_000.0, 500.0, [1e-4, 1e-3]), None, "too few to count");
+    }
 }

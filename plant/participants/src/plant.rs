@@ -243,7 +243,8 @@ fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::watch::ExecutiveWa
     let mut backoff = Backoff::new(Duration::from_millis(watch.bound_ms()));
     // The command is what comes most cycles: it is polled every time, the control queue (and the
     // signal flag and the watch behind it) every few polls, which shortens each hand-off.
-    for poll in 0u32.. {
+    let mut poll = 0u32;
+    loop {
         if published.is_some()
             && let Some(command) = latest(&ports.command)
         {
@@ -259,8 +260,8 @@ fn next_step(joined: &Joined, ports: &Ports, watch: &mut bus::watch::ExecutiveWa
             return Ok(order);
         }
         backoff.pause();
+        poll = poll.wrapping_add(1);
     }
-    unreachable!("the polls end in an order or an error")
 }
 
 fn lockstep(joined: &Joined, ports: &Ports, engine: &mut PlantEngine, first: ControlMsg) -> Result<(), ParticipantError> {
