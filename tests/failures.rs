@@ -483,6 +483,9 @@ fn a_participant_started_by_hand_leaves_when_its_executive_dies() {
     let _machine = exclusive();
     let name = run_name("orphan");
     let mut executive = spawn_executive(&["run", "--attach", "--duration", "60", "--json", "--run", &name]);
+    // The executive claims the name first: a node of the test's in the run before then (the
+    // watch below) would make it refuse the name.
+    await_node(&name, "executive", Some(executive.id()), Duration::from_secs(20));
     let start = |who| started(bin(who)).args(["--run", &name, "--wait", "10"]).stderr(Stdio::piped()).spawn().unwrap();
     let (plant, disturbance) = (start("plant"), start("disturbance"));
     // Both joined and the run flying (it starts once both have joined): half a second in.
