@@ -368,3 +368,28 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
     let cpu_ns = own().1;
     Sampled { watched, samples, cpu_ns, span_ns: now_ns() - started, scans_skipped, stretched_periods }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Budget, LONGEST_PERIOD, PERIOD};
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn over_budget_the_period_doubles_up_to_its_longest_and_comes_back_once_under() {
+        let mut b = Budget::new(0, 0);
+        assert!(b.within(100 * MS, 4 * MS), "4 ms in 100 ms is within 45 ms/s");
+        assert_eq!(b.period, PERIOD);
+        // 10 ms of CPU in the next 100 ms: 14 ms in 200 ms, over.
+        assert!(!b.within(200 * MS, 14 * MS));
+        assert_eq!(b.period, PERIOD * 2);
+        for t in 3..8 {
+            assert!(!b.within(t * 100 * MS, 14 * MS + t * 10 * MS));
+        }
+        assert_eq!(b.period, LONGEST_PERIOD, "it stretches no further");
+        // A new window a second in, spent lightly: under again at once.
+        assert!(!b.within(1000 * MS, 100 * MS), "the window's last reading is still over");
+        assert!(b.within(1500 * MS, 110 * MS), "10 ms in the new window's 500 ms");
+        assert_eq!(b.period, PERIOD);
+    }
+}
