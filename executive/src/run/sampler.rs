@@ -163,12 +163,19 @@ fn last_cpu(fields: &[&str]) -> usize {
     fields.get(36).and_then(|v| v.parse().ok()).unwrap_or(usize::MAX)
 }
 
-/// A scanned thread: its name, cumulative run time (ns), last CPU and schedstat path.
+/// Field 40 of stat (`rt_priority`, 0 for a thread that is not real-time).
+fn rt_priority(fields: &[&str]) -> u32 {
+    fields.get(37).and_then(|v| v.parse().ok()).unwrap_or(0)
+}
+
+/// A scanned thread: its name, cumulative run time (ns), last CPU, real-time priority and
+/// schedstat path.
 #[derive(Debug)]
 struct Scanned {
     comm: String,
     run_ns: u64,
     cpu: usize,
+    rt_priority: u32,
     schedstat: String,
 }
 
@@ -186,7 +193,7 @@ fn scan_threads() -> HashMap<u32, Scanned> {
             let run_ns = run_time(&schedstat);
             let stat = read(&format!("{base}/stat"));
             let (comm, fields) = stat_fields(&stat);
-            threads.insert(tid, Scanned { comm, run_ns, cpu: last_cpu(&fields), schedstat });
+            threads.insert(tid, Scanned { comm, run_ns, cpu: last_cpu(&fields), rt_priority: rt_priority(&fields), schedstat });
         }
     }
     threads
@@ -206,9 +213,17 @@ fn ran_between<'a>(before: &HashMap<u32, Scanned>, now: &'a HashMap<u32, Scanned
 }
 
 /// What ran on `cpu`, other than `tid`, between the scans `before` and `now`.
+///
+/// The one that ran most is named, except that a real-time thread is held off only by threads
+/// of its priority or above: where such a thread ran, the one of them that ran most is named
+/// (a CPU hog of lower priority may have run longer over the scans' window, before and after).
 fn scanned(before: &HashMap<u32, Scanned>, now: &HashMap<u32, Scanned>, tid: u32, cpu: usize, since_ns: u64) -> CpuScan {
-    let ran: Vec<(String, u32, u64)> = ran_between(before, now, tid, cpu).map(|(t, s, ns)| (s.comm.clone(), t, ns)).collect();
-    CpuScan { since_ns, others_ns: ran.iter().map(|r| r.2).sum(), top: ran.into_iter().max_by_key(|r| r.2) }
+    let own = now.get(&tid).map_or(0, |s| s.rt_priority);
+    let ran: Vec<(String, u32, u64, bool)> =
+        ran_between(before, now, tid, cpu).map(|(t, s, ns)| (s.comm.clone(), t, ns, own > 0 && s.rt_priority >= own)).collect();
+    let could_preempt = ran.iter().any(|r| r.3);
+    let top = ran.iter().filter(|r| r.3 || !could_preempt).max_by_key(|r| r.2).map(|r| (r.0.clone(), r.1, r.2));
+    CpuScan { since_ns, others_ns: ran.iter().map(|r| r.2).sum(), top }
 }
 
 /// The machine-wide counters, read once per sample.
@@ -371,7 +386,21 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
 
 #[cfg(test)]
 mod tests {
-    use super::{Budget, LONGEST_PERIOD, PERIOD};
+    use super::{Budget, LONGEST_PERIOD, PERIOD, Scanned, scanned};
+    use std::collections::HashMap;
+
+    fn thread(comm: &str, run_ns: u64, rt_priority: u32) -> Scanned {
+        Scanned { comm: comm.into(), run_ns, cpu: 1, rt_priority, schedstat: String::new() }
+    }
+
+    #[test]
+    fn a_real_time_thread_is_blamed_on_the_real_time_thread_that_ran_not_the_longer_hog_below_it() {
+        let before = HashMap::from([(1, thread("dispatcher", 0, 80)), (2, thread("stress-ng-cpu", 0, 0))]);
+        let with_hog = HashMap::from([(1, thread("dispatcher", 10, 80)), (2, thread("stress-ng-cpu", 135_000_000, 0)), (3, thread("hog-test", 50_000_000, 90))]);
+        assert_eq!(scanned(&before, &with_hog, 1, 1, 0).top.map(|t| t.0), Some("hog-test".to_owned()));
+        let without = HashMap::from([(1, thread("dispatcher", 10, 80)), (2, thread("stress-ng-cpu", 135_000_000, 0))]);
+        assert_eq!(scanned(&before, &without, 1, 1, 0).top.map(|t| t.0), Some("stress-ng-cpu".to_owned()), "none above it: the one that ran most");
+    }
 
     const MS: u64 = 1_000_000;
 
