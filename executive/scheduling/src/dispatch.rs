@@ -294,6 +294,20 @@ mod tests {
     }
 
     #[test]
+    fn a_slow_frames_weakly_hard_profile_is_its_miss_and_the_skips_after_it() {
+        let (_, records, _, _) = run(OverrunPolicy::Skip, (3, 2_500_000));
+        let mut stats = crate::timing::TimingStats::new(2);
+        for r in &records.0 {
+            stats.record(r);
+        }
+        let attitude = &stats.tasks[0].weakly_hard;
+        assert_eq!((attitude.max_consecutive_misses(), attitude.max_consecutive_skips()), (3, 2), "frame 3 late, 4 and 5 skipped");
+        assert_eq!(attitude.windows(), [(10, 3), (100, 3), (1000, 3)]);
+        let position = &stats.tasks[1].weakly_hard;
+        assert_eq!((position.max_consecutive_misses(), position.max_consecutive_skips()), (1, 1), "frame 5's release skipped");
+    }
+
+    #[test]
     fn skip_policy_runs_late_a_frame_whose_deadline_is_still_ahead() {
         // Frame 3 ends at 4.3 ms (1 µs + 1.299 ms extra after its 3 ms release): frame 4's
         // release (4 ms) has passed, its deadline (4.5 ms) has not. It runs late, at 4.3 ms.

@@ -1,5 +1,6 @@
 //! The scheduling core: the static schedule table, the dispatcher that runs it against a
-//! [`dispatch::Clock`], the timing statistics of every release, the bounded logs the cycle fills,
+//! [`dispatch::Clock`], the timing statistics of every release (with each task's weakly-hard
+//! profile), the bounded logs the cycle fills,
 //! the virtual clock of in-process runs and tests, and the allocator that proves the cycle
 //! allocates nothing.
 //!
@@ -13,6 +14,7 @@ pub mod dispatch;
 pub mod schedule;
 pub mod timing;
 pub mod virtual_time;
+pub mod weakly_hard;
 
 pub use dispatch::{Clock, DispatchSummary, Dispatcher, OverrunPolicy, ReleaseRecord, TaskSet, TimingSink};
 pub use schedule::{ScheduleError, ScheduleTable, TaskId, TaskSpec};

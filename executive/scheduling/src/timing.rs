@@ -1,9 +1,10 @@
 //! Per-task timing statistics in fixed histograms: release latency (start − release), execution
 //! time (end − start), response time (end − release), and the counts of deadline misses,
-//! overruns and skipped releases. Recording never allocates: the histograms are sized when the
+//! overruns and skipped releases, and the weakly-hard profile. Recording never allocates: the histograms are sized when the
 //! run is planned (1 ns to 10 s, three significant digits).
 
 use crate::dispatch::{ReleaseRecord, TimingSink, flags};
+use crate::weakly_hard::WeaklyHard;
 use hdrhistogram::Histogram;
 
 /// A latency distribution, in microseconds.
@@ -78,6 +79,7 @@ pub struct TaskStats {
     pub deadline_misses: u64,
     pub overruns: u64,
     pub skipped: u64,
+    pub weakly_hard: WeaklyHard,
 }
 
 /// Statistics of every task of a run, indexed by task id.
@@ -97,6 +99,7 @@ impl TimingSink for TimingStats {
     fn record(&mut self, r: &ReleaseRecord) {
         let t = &mut self.tasks[r.task];
         t.releases += 1;
+        t.weakly_hard.note(r.flags & flags::DEADLINE_MISS != 0, r.flags & flags::SKIPPED != 0);
         if r.flags & flags::SKIPPED != 0 {
             t.skipped += 1;
             return;
@@ -129,6 +132,7 @@ mod tests {
         sut.record(&ReleaseRecord { flags: flags::SKIPPED, ..rec(0, 0, 0) });
         let t = &sut.tasks[0];
         assert_eq!((t.releases, t.deadline_misses, t.overruns, t.skipped), (3, 1, 1, 1));
+        assert_eq!((t.weakly_hard.max_consecutive_misses(), t.weakly_hard.max_consecutive_skips()), (2, 1), "the miss, then the skip");
         // Three significant digits: values come back within 0.1 %.
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b;
         let lat = t.release_latency.distribution().unwrap();
