@@ -173,21 +173,20 @@ fn sigint_stops_everything_and_still_writes_the_report() {
     assert!(pids_of("plant", &run).is_empty() && pids_of("disturbance", &run).is_empty());
 }
 
-#[test]
-fn a_real_time_run_whose_commands_all_come_in_time_flies_sims_trajectory_bit_for_bit() {
+/// Sensor release and scheduled actuation (the defaults) with the disturbance on: a run that
+/// kept every command and disturbance sample in time flies what `sim` flies. This VM makes a
+/// command late now and then (a stall of over 200 µs); such a run must say from which cycle it
+/// left the model. Up to 20 short runs, until one is clean (about half are, here).
+fn a_clean_real_time_run_flies_sim(name: &str, config: &str) {
     let _machine = exclusive();
-    // Sensor release and scheduled actuation (the defaults) with the disturbance on: a run that
-    // kept every command and disturbance sample in time flies what `sim` flies. This VM makes a
-    // command late now and then (a stall of over 200 µs); such a run must say from which cycle
-    // it left the model. Up to 20 short runs, until one is clean (about half are, here).
-    let args = ["--scenario", "helix", "--disturbance", "--duration", "0.5"];
-    let model = sim(&args)["trajectory_digest"].clone();
     // An acting failsafe would change the flight; off, it only counts.
-    let config = config_file("det-config", FAILSAFE_OFF);
+    let config = config_file(name, &format!("{FAILSAFE_OFF}{config}"));
+    let args = ["--scenario", "helix", "--disturbance", "--duration", "0.5", "--config", &config];
+    let model = sim(&args)["trajectory_digest"].clone();
     let mut diverged = Vec::new();
     for attempt in 0..20 {
-        let mut all = vec!["run", "--json", "--config", &config, "--run"];
-        let name = run_name(&format!("det{attempt}"));
+        let mut all = vec!["run", "--json", "--run"];
+        let name = run_name(&format!("{name}{attempt}"));
         all.push(&name);
         all.extend_from_slice(&args);
         let out = executive(&all);
@@ -208,6 +207,16 @@ fn a_real_time_run_whose_commands_all_come_in_time_flies_sims_trajectory_bit_for
         diverged.push(cycle);
     }
     panic!("20 runs of 0.5 s, each with a late command (diverged at cycles {diverged:?})");
+}
+
+#[test]
+fn a_real_time_run_whose_commands_all_come_in_time_flies_sims_trajectory_bit_for_bit() {
+    a_clean_real_time_run_flies_sim("det", "");
+}
+
+#[test]
+fn flown_on_noisy_sensors_and_the_estimators_a_clean_real_time_run_still_flies_sim_bit_for_bit() {
+    a_clean_real_time_run_flies_sim("det-sensors", "[sensors]\nenabled = true\nseed = 5\n[estimator]\nkind = \"complementary\"\n");
 }
 
 #[test]

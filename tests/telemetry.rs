@@ -55,7 +55,8 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let config = config_file("telemetry-config", FAILSAFE_OFF);
+    // Flown on the IMU and the estimators: the truth and the belief both go out.
+    let config = config_file("telemetry-config", &format!("{FAILSAFE_OFF}[sensors]\nenabled = true\n[estimator]\nkind = \"complementary\"\n"));
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "10", "--json", "--run", &run_name("telemetry"), "--config", &config,
         "--record", mcap.to_str().unwrap(), "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "2",
@@ -63,7 +64,8 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     assert!(out.status.success(), "{}", failure(&out));
     let r = json(&out);
     let t = &r["telemetry"];
-    let releases = r["timing"]["attitude"]["releases"].as_u64().unwrap() + r["timing"]["position"]["releases"].as_u64().unwrap();
+    let tasks = ["attitude", "position", "estimator", "position-estimator"];
+    let releases: u64 = tasks.iter().map(|task| r["timing"][task]["releases"].as_u64().unwrap()).sum();
     // echo writes out whatever it holds whenever no sample is waiting: wait until its file shows
     // the run's end, every pose the bridge published and a timing sample per release (or give
     // up after 10 s, and let the assertions below say what is missing).
@@ -80,7 +82,7 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     signal(echo.id(), "INT");
     wait_for(echo, Duration::from_secs(10));
     let echoed = std::fs::read_to_string(&echo_file).unwrap();
-    assert!(releases >= 12_000, "{releases} releases in 10 s");
+    assert!(releases >= 23_000, "{releases} releases in 10 s");
 
     let poses = sequences(&echoed, "plant/pose");
     let timing = sequences(&echoed, "timing/task");
@@ -92,12 +94,20 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     assert_eq!(t["bridge"]["published"]["plant/pose"], poses.len() as u64);
     assert_eq!(t["recorder"]["recorded"]["plant/pose"], poses.len() as u64);
     assert_eq!(t["recorder"]["recorded"]["timing/task"], releases);
+    // The IMU sample of every state, and the estimators' belief after every frame.
+    let (imu, estimates) = (sequences(&echoed, "sensors/imu"), sequences(&echoed, "estimate/pose"));
+    assert!(contiguous(&imu) && imu.len() == poses.len(), "an IMU sample with each of the {} states: {} came", poses.len(), imu.len());
+    assert!(contiguous(&estimates) && estimates.len() as u64 == num(&r["timing"]["estimator"]["releases"]) as u64 - num(&r["timing"]["estimator"]["skipped"]) as u64, "one estimate per estimator run: {} came", estimates.len());
+    assert!(echoed.lines().any(|l| l.starts_with("sensors/imu ") && l.contains(" gyro=[") && l.contains(" accel=[")), "the IMU decodes");
+    for topic in ["sensors/imu", "estimate/pose", "estimate/twist"] {
+        assert_eq!(t["recorder"]["recorded"][topic], t["bridge"]["published"][topic], "{topic}");
+    }
     assert_eq!(t["published"], t["recorded"]);
     assert!(echoed.contains("events seq=") && echoed.contains("kind=stopped"), "the stop event came through");
     wait_for(top, Duration::from_secs(20));
     let screen = std::fs::read_to_string(&top_file).unwrap();
     let last = screen.rsplit("quadexec top").next().unwrap();
-    assert!(last.contains("attitude") && last.contains("position") && last.contains("P99"), "top shows every task:\n{last}");
+    assert!(tasks.iter().all(|task| last.contains(task)) && last.contains("P99"), "top shows every task:\n{last}");
 
     // The Python MCAP readers decode the recording: same counts.
     let py = python("read_mcap.py", &[mcap.to_str().unwrap()]).output().expect("the test environment's python runs");
@@ -105,6 +115,8 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     let m: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
     assert_eq!(m["counts"]["/quad0/plant/pose"], poses.len() as u64);
     assert_eq!(m["counts"]["/quad0/timing/task"], releases);
+    assert_eq!(m["counts"]["/quad0/sensors/imu"], imu.len() as u64);
+    assert_eq!(m["counts"]["/quad0/estimate/pose"], estimates.len() as u64);
     assert_eq!(m["encodings"][0], serde_json::json!(["ros2msg", "cdr"]));
     assert_eq!(m["pose"]["frame_id"], "ned");
 }
@@ -247,10 +259,10 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     let view_lines = lines_of(&mut view);
     expect_line(&view_lines, "foxglove: ready", Duration::from_secs(10), "the foxglove tool did not start");
     // The viewer uses the Foxglove app's own protocol client and CDR reader.
-    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary", "--expect-stdin"]);
+    let mut viewer = node("foxglove_subscribe.mjs", &[&format!("ws://127.0.0.1:{port}"), "/quad0/plant/pose,/quad0/events,/quad0/timing/summary,/quad0/sensors/imu,/quad0/estimate/pose", "--expect-stdin"]);
     let viewer_lines = lines_of(&mut viewer);
     expect_line(&viewer_lines, "subscribed", Duration::from_secs(20), "the viewer did not subscribe");
-    let config = config_file("foxglove-config", FAILSAFE_OFF);
+    let config = config_file("foxglove-config", &format!("{FAILSAFE_OFF}[sensors]\nenabled = true\n[estimator]\nkind = \"complementary\"\n"));
     let out = executive(&[
         "run", "--mode", "realtime", "--duration", "3", "--json", "--run", &run_name("foxglove"), "--config", &config,
         "--telemetry", "--telemetry-endpoint", &ep, "--telemetry-wait-peers", "1",
@@ -259,7 +271,12 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     let published = &json(&out)["telemetry"]["bridge"]["published"];
     // After the `stopped` event the viewer takes messages until it has as many as the bridge
     // published (or 10 s): no fixed wait for those still on their way.
-    let want = serde_json::json!({"/quad0/plant/pose": published["plant/pose"], "/quad0/timing/summary": published["timing/summary"]});
+    let want = serde_json::json!({
+        "/quad0/plant/pose": published["plant/pose"],
+        "/quad0/timing/summary": published["timing/summary"],
+        "/quad0/sensors/imu": published["sensors/imu"],
+        "/quad0/estimate/pose": published["estimate/pose"],
+    });
     writeln!(viewer.stdin.take().expect("stdin is piped"), "{want}").expect("the viewer reads its counts");
     let summary: serde_json::Value = serde_json::from_str(&viewer_lines.recv_timeout(Duration::from_secs(30)).expect("the viewer reports")).unwrap();
     let (viewer_out, _) = wait_for(viewer, Duration::from_secs(10));
@@ -268,11 +285,21 @@ fn a_foxglove_websocket_viewer_receives_and_decodes_every_pose() {
     assert_eq!(summary["decode_errors"], 0);
     assert_eq!(summary["counts"]["/quad0/plant/pose"], published["plant/pose"], "every pose reached the viewer");
     assert_eq!(summary["counts"]["/quad0/timing/summary"], published["timing/summary"]);
+    assert!(num(&published["sensors/imu"]) > 2_000.0 && num(&published["estimate/pose"]) > 2_000.0, "{published}");
+    for topic in ["sensors/imu", "estimate/pose"] {
+        assert_eq!(summary["counts"][format!("/quad0/{topic}")], published[topic], "the truth's IMU and the belief reach the viewer, decoded");
+    }
     assert_eq!(summary["stamps_increase"], true);
     let channels = summary["channels"].as_array().unwrap();
-    assert_eq!(channels.len(), 9);
+    assert_eq!(channels.len(), 12);
     assert!(channels.iter().all(|c| c["encoding"] == "cdr" && c["schemaEncoding"] == "ros2msg"), "{channels:?}");
     assert_eq!(summary["last_pose"]["frame_id"], "ned");
+    // The IMU as sensor_msgs/Imu defines it: no orientation, the accelerometer's specific force
+    // in the body frame (about −g along its z at the end of the climb).
+    let imu = &summary["last_imu"];
+    assert_eq!((imu["frame_id"].as_str(), num(&imu["orientation_covariance"][0])), (Some("body_frd"), -1.0), "{imu}");
+    let fz = num(&imu["linear_acceleration"]["z"]);
+    assert!((-12.0..-7.5).contains(&fz), "specific force along body z {fz} m/s²: {imu}");
     let z = summary["last_pose"]["position"]["z"].as_f64().unwrap();
     assert!(z < -0.5, "the vehicle climbed towards −5 m (NED): z = {z}");
     let (_, _) = wait_for(view, Duration::from_secs(10));

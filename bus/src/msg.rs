@@ -392,6 +392,53 @@ pub struct ReferenceMsg {
     pub yaw: f64,
 }
 
+/// The estimators' belief after a frame (`[estimator] kind = "complementary"`), executive →
+/// telemetry: the truth is in [`PlantStateMsg`], the belief here.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::Estimate")]
+pub struct EstimateMsg {
+    pub seq: u64,
+    /// The tick of the IMU sample the attitude is of, and when the plant published its state.
+    pub attitude_cycle: u64,
+    pub state_published_ns: u64,
+    /// The tick the position estimate is of ([`NO_CYCLE`]: the position estimator has not run).
+    pub position_cycle: u64,
+    pub published_ns: u64,
+    /// Body FRD → NED, scalar last.
+    pub attitude: [f64; 4],
+    /// Body rates less the estimated gyro bias (rad/s).
+    pub rates: [f64; 3],
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+}
+
+/// Bytes of a task's name in the timing messages.
+pub const TASK_NAME: usize = 24;
+
+/// The length of `text` cut to at most `max` bytes on a character boundary.
+fn cut(text: &str, max: usize) -> usize {
+    let mut end = text.len().min(max);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    end
+}
+
+/// `name` as the timing messages carry it: zero-padded, cut at [`TASK_NAME`] bytes.
+pub fn task_name_bytes(name: &str) -> [u8; TASK_NAME] {
+    let mut bytes = [0u8; TASK_NAME];
+    let end = cut(name, TASK_NAME);
+    bytes[..end].copy_from_slice(&name.as_bytes()[..end]);
+    bytes
+}
+
+/// The task name a timing message carries.
+pub fn task_name_str(bytes: &[u8; TASK_NAME]) -> &str {
+    let len = bytes.iter().position(|&b| b == 0).unwrap_or(TASK_NAME);
+    std::str::from_utf8(&bytes[..len]).unwrap_or("")
+}
+
 /// One release of one task, as timed by the executive.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
 #[repr(C)]
@@ -400,7 +447,7 @@ pub struct TaskTimingMsg {
     /// Count of timing records of the run so far (all tasks): consecutive unless a reader lost
     /// some.
     pub seq: u64,
-    /// Index of the task in the schedule's task set.
+    /// Index of the task in the schedule's task set, and its name ([`task_name_str`]).
     pub task: u32,
     /// Bit set of [`TaskTimingMsg::DEADLINE_MISS`], [`TaskTimingMsg::OVERRUN`],
     /// [`TaskTimingMsg::SKIPPED`].
@@ -412,6 +459,7 @@ pub struct TaskTimingMsg {
     pub start_ns: u64,
     pub end_ns: u64,
     pub deadline_ns: u64,
+    pub task_name: [u8; TASK_NAME],
 }
 
 impl TaskTimingMsg {
@@ -426,8 +474,10 @@ impl TaskTimingMsg {
 #[type_name("quadexec::TimingSummary")]
 pub struct TimingSummaryMsg {
     pub seq: u64,
+    /// The task's index in the schedule and its name ([`task_name_str`]).
     pub task: u32,
     pub _pad: u32,
+    pub task_name: [u8; TASK_NAME],
     /// CLOCK_MONOTONIC instants the window covers.
     pub window_start_ns: u64,
     pub window_end_ns: u64,
@@ -496,10 +546,7 @@ pub struct RunEventMsg {
 impl RunEventMsg {
     /// An event with `text` (cut at [`EVENT_TEXT`] bytes, on a character boundary).
     pub fn new(seq: u64, kind: u32, role: Option<Role>, text: &str) -> Self {
-        let mut end = text.len().min(EVENT_TEXT);
-        while !text.is_char_boundary(end) {
-            end -= 1;
-        }
+        let end = cut(text, EVENT_TEXT);
         let mut buf = [0u8; EVENT_TEXT];
         buf[..end].copy_from_slice(&text.as_bytes()[..end]);
         Self {
@@ -533,9 +580,10 @@ mod tests {
         assert_eq!(size_of::<RotorCommandMsg>(), 4 * 8 + 4 * 8 + 8);
         assert_eq!(size_of::<ControlMsg>(), 32);
         assert_eq!(size_of::<JoinMsg>(), 24);
-        assert_eq!(size_of::<TaskTimingMsg>(), 64);
+        assert_eq!(size_of::<TaskTimingMsg>(), 64 + TASK_NAME);
+        assert_eq!(size_of::<EstimateMsg>(), 5 * 8 + 13 * 8);
         assert_eq!(size_of::<ReferenceMsg>(), 4 * 8 + 10 * 8);
-        assert_eq!(size_of::<TimingSummaryMsg>(), 16 * 8);
+        assert_eq!(size_of::<TimingSummaryMsg>(), 16 * 8 + TASK_NAME);
     }
 
     #[test]
@@ -553,6 +601,14 @@ mod tests {
         let e = RunEventMsg::new(0, event::STOPPED, None, &long);
         assert!(e.text().len() <= EVENT_TEXT && e.text().chars().all(|c| c == 'é'));
         assert_eq!(RunEventMsg::new(1, event::JOINED, Some(Role::Plant), "pid 7").text(), "pid 7");
+    }
+
+    #[test]
+    fn task_names_travel_cut_on_a_character_boundary() {
+        assert_eq!(task_name_str(&task_name_bytes("position-estimator")), "position-estimator");
+        let long = "é".repeat(TASK_NAME);
+        assert_eq!(task_name_str(&task_name_bytes(&long)), "é".repeat(TASK_NAME / 2));
+        assert_eq!(task_name_str(&[0; TASK_NAME]), "");
     }
 
     #[test]

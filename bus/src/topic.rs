@@ -23,6 +23,8 @@ pub enum Topic {
     TimingSummary,
     /// [`crate::msg::ReferenceMsg`], position task → telemetry.
     Reference,
+    /// [`crate::msg::EstimateMsg`], the executive's estimators → telemetry.
+    Estimate,
     /// [`crate::msg::RunEventMsg`], executive → telemetry.
     RunEvent,
     /// Event: wakes the disturbance generator on lockstep ticks where a draw is due.
@@ -43,6 +45,7 @@ impl Topic {
             Self::TaskTiming => "executive/task_timing",
             Self::TimingSummary => "executive/timing_summary",
             Self::Reference => "executive/reference",
+            Self::Estimate => "executive/estimate",
             Self::RunEvent => "run/event",
             Self::DisturbanceWake => "disturbance/wake",
         }
@@ -59,7 +62,7 @@ impl Topic {
             // The control loop reads only the newest of these; the depth is for the telemetry
             // bridge, which polls every millisecond or so: it rides out half a second of a
             // stalled reader before the oldest samples go.
-            Self::PlantState | Self::RotorCommand | Self::AttitudeSetpoint => 512,
+            Self::PlantState | Self::RotorCommand | Self::AttitudeSetpoint | Self::Estimate => 512,
             Self::Disturbance => 16,
             // Telemetry readers poll every millisecond or so; these depths ride out ~0.5 s stalls.
             Self::TaskTiming => 1024 + 256,

@@ -5,7 +5,7 @@
 //! logarithmic buckets, not from the full histograms.
 
 use scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
-use bus::msg::{TaskTimingMsg, TimingSummaryMsg};
+use bus::msg::{TASK_NAME, TaskTimingMsg, TimingSummaryMsg, task_name_bytes};
 use bus::port::{Pub, send};
 
 const BUCKETS: usize = 64;
@@ -74,6 +74,8 @@ pub struct TimingPublisher {
     records: Pub<TaskTimingMsg>,
     summaries: Pub<TimingSummaryMsg>,
     windows: Vec<Window>,
+    /// Each task's name as the messages carry it, by task index.
+    names: Vec<[u8; TASK_NAME]>,
     seq: u64,
     summary_seq: u64,
     /// Records that could not be sent.
@@ -83,8 +85,10 @@ pub struct TimingPublisher {
 const WINDOW_NS: u64 = 1_000_000_000;
 
 impl TimingPublisher {
-    pub fn new(records: Pub<TaskTimingMsg>, summaries: Pub<TimingSummaryMsg>, tasks: usize) -> Self {
-        Self { records, summaries, windows: vec![Window::new(0); tasks], seq: 0, summary_seq: 0, send_failures: 0 }
+    /// A publisher for the tasks named `tasks`, by task index.
+    pub fn new(records: Pub<TaskTimingMsg>, summaries: Pub<TimingSummaryMsg>, tasks: &[&str]) -> Self {
+        let names = tasks.iter().map(|name| task_name_bytes(name)).collect();
+        Self { records, summaries, windows: vec![Window::new(0); tasks.len()], names, seq: 0, summary_seq: 0, send_failures: 0 }
     }
 
     /// Summaries published so far (their sequence numbers are 0..this).
@@ -99,6 +103,7 @@ impl TimingPublisher {
             seq: self.summary_seq,
             task: task as u32,
             _pad: 0,
+            task_name: self.names[task],
             window_start_ns: w.start_ns,
             window_end_ns: end_ns,
             releases: w.releases,
@@ -134,6 +139,7 @@ impl TimingSink for TimingPublisher {
             start_ns: r.start_ns,
             end_ns: r.end_ns,
             deadline_ns: r.deadline_ns,
+            task_name: self.names[r.task],
         };
         self.seq += 1;
         if !send(&self.records, msg) {

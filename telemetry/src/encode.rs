@@ -6,22 +6,15 @@
 
 use crate::cdr::{CdrError, Reader, Writer};
 use bus::msg::{
-    AttitudeSetpointMsg, DisturbanceMsg, PlantStateMsg, ReferenceMsg, Role, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
-    TimingSummaryMsg, event,
+    AttitudeSetpointMsg, DisturbanceMsg, EstimateMsg, PlantStateMsg, ReferenceMsg, Role, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
+    TimingSummaryMsg, event, task_name_str,
 };
 use std::fmt::Write as _;
 
 /// Frame of world-fixed quantities.
 pub const WORLD_FRAME: &str = "ned";
-
-/// Task names by schedule index (position is task 0, attitude task 1).
-pub fn task_name(task: u32) -> &'static str {
-    match task {
-        0 => "position",
-        1 => "attitude",
-        _ => "unknown",
-    }
-}
+/// Frame of the IMU's quantities: the body's (forward, right, down).
+pub const BODY_FRAME: &str = "body_frd";
 
 /// CLOCK_MONOTONIC to system time (CLOCK_REALTIME), by the offset between the two measured on the
 /// machine that ran the run.
@@ -81,6 +74,41 @@ pub fn plant_twist<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg)
     w.finish()
 }
 
+/// `sensor_msgs/msg/Imu` of the state's IMU sample, stamped with the state: no orientation
+/// (its covariance's first element -1, as the message defines), covariances unknown (zeros).
+pub fn imu<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg) -> Option<&'b [u8]> {
+    let mut w = Writer::new(buf);
+    header(&mut w, clock.system_ns(s.published_ns), BODY_FRAME);
+    f64s(&mut w, &[0.0, 0.0, 0.0, 1.0]);
+    let mut no_orientation = [0.0; 9];
+    no_orientation[0] = -1.0;
+    f64s(&mut w, &no_orientation);
+    f64s(&mut w, &s.sensors.gyro);
+    f64s(&mut w, &[0.0; 9]);
+    f64s(&mut w, &s.sensors.accel);
+    f64s(&mut w, &[0.0; 9]);
+    w.finish()
+}
+
+/// `geometry_msgs/msg/PoseStamped` of the estimators' belief, stamped with the state the
+/// attitude estimate is of.
+pub fn estimate_pose<'b>(buf: &'b mut [u8], clock: SystemClock, e: &EstimateMsg) -> Option<&'b [u8]> {
+    let mut w = Writer::new(buf);
+    header(&mut w, clock.system_ns(e.state_published_ns), WORLD_FRAME);
+    f64s(&mut w, &e.position);
+    f64s(&mut w, &e.attitude);
+    w.finish()
+}
+
+/// `geometry_msgs/msg/TwistStamped` of the estimators' belief: NED velocity, FRD body rates.
+pub fn estimate_twist<'b>(buf: &'b mut [u8], clock: SystemClock, e: &EstimateMsg) -> Option<&'b [u8]> {
+    let mut w = Writer::new(buf);
+    header(&mut w, clock.system_ns(e.state_published_ns), WORLD_FRAME);
+    f64s(&mut w, &e.velocity);
+    f64s(&mut w, &e.rates);
+    w.finish()
+}
+
 /// `geometry_msgs/msg/PoseStamped` of the reference, the yaw as a quaternion about z.
 pub fn reference_pose<'b>(buf: &'b mut [u8], clock: SystemClock, r: &ReferenceMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
@@ -121,7 +149,7 @@ pub fn disturbance<'b>(buf: &'b mut [u8], clock: SystemClock, d: &DisturbanceMsg
 pub fn task_timing<'b>(buf: &'b mut [u8], clock: SystemClock, t: &TaskTimingMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
     header(&mut w, clock.system_ns(t.release_ns), "");
-    w.string(task_name(t.task));
+    w.string(task_name_str(&t.task_name));
     for v in [t.release, t.frame, t.release_ns, t.start_ns, t.end_ns, t.deadline_ns] {
         w.u64(v);
     }
@@ -138,7 +166,7 @@ pub fn task_timing<'b>(buf: &'b mut [u8], clock: SystemClock, t: &TaskTimingMsg)
 pub fn timing_summary<'b>(buf: &'b mut [u8], clock: SystemClock, s: &TimingSummaryMsg) -> Option<&'b [u8]> {
     let mut w = Writer::new(buf);
     header(&mut w, clock.system_ns(s.window_end_ns), "");
-    w.string(task_name(s.task));
+    w.string(task_name_str(&s.task_name));
     w.u64(s.releases);
     f64s(&mut w, &[s.rate_hz, s.last_latency_us, s.p50_latency_us, s.p99_latency_us, s.max_latency_us, s.max_exec_us]);
     for v in [s.misses, s.overruns, s.skipped, s.total_releases, s.total_misses] {
@@ -193,6 +221,12 @@ pub fn describe(ros_type: &str, payload: &[u8]) -> Result<String, CdrError> {
         }
         "geometry_msgs/msg/TwistStamped" => {
             let _ = write!(out, " linear={} angular={}", list(&mut r, 3)?, list(&mut r, 3)?);
+        }
+        "sensor_msgs/msg/Imu" => {
+            list(&mut r, 4 + 9)?;
+            let gyro = list(&mut r, 3)?;
+            list(&mut r, 9)?;
+            let _ = write!(out, " gyro={gyro} accel={}", list(&mut r, 3)?);
         }
         "geometry_msgs/msg/Vector3Stamped" => {
             let _ = write!(out, " vector={}", list(&mut r, 3)?);
@@ -309,6 +343,39 @@ mod tests {
     }
 
     #[test]
+    fn imu_golden_and_back() {
+        let mut buf = [0u8; 512];
+        let mut s = state();
+        (s.sensors.gyro, s.sensors.accel) = ([0.01, -0.02, 0.03], [0.5, -0.25, -9.75]);
+        let got = imu(&mut buf, SystemClock::default(), &s).unwrap().to_vec();
+        // Header with "body_frd" (length 9): 4 + 8 + 4 + 9 = 25 bytes, payload offset 21,
+        // padded to 24 for the first f64.
+        let mut want = vec![0, 1, 0, 0, 3, 0, 0, 0, 7, 0, 0, 0, 9, 0, 0, 0];
+        want.extend(b"body_frd\0");
+        want.extend([0; 3]);
+        let mut values = vec![0.0, 0.0, 0.0, 1.0, -1.0];
+        values.extend([0.0; 8]);
+        values.extend([0.01, -0.02, 0.03]);
+        values.extend([0.0; 9]);
+        values.extend([0.5, -0.25, -9.75]);
+        values.extend([0.0; 9]);
+        for v in values {
+            want.extend(le64(v));
+        }
+        assert_eq!(got, want);
+        let line = describe("sensor_msgs/msg/Imu", &got).unwrap();
+        assert_eq!(line, "t=3.000000 gyro=[0.0100, -0.0200, 0.0300] accel=[0.5000, -0.2500, -9.7500]");
+    }
+
+    #[test]
+    fn the_estimate_is_a_pose_and_a_twist_stamped_with_its_state() {
+        let mut buf = [0u8; 256];
+        let e = EstimateMsg { state_published_ns: STAMP_NS, position: [1.0, 2.0, -3.0], attitude: [0.0, 0.0, 0.0, 1.0], velocity: [0.5, 0.0, -1.0], rates: [0.1, 0.2, 0.3], ..Default::default() };
+        assert_eq!(estimate_pose(&mut buf, SystemClock::default(), &e).unwrap().to_vec(), plant_pose(&mut [0u8; 256], SystemClock::default(), &state()).unwrap());
+        assert_eq!(estimate_twist(&mut buf, SystemClock::default(), &e).unwrap().to_vec(), plant_twist(&mut [0u8; 256], SystemClock::default(), &state()).unwrap());
+    }
+
+    #[test]
     fn reference_pose_carries_yaw_as_a_z_rotation() {
         let mut buf = [0u8; 256];
         let r = ReferenceMsg { state_published_ns: STAMP_NS, position: [0.0, 2.0, 0.0], yaw: std::f64::consts::PI, ..Default::default() };
@@ -359,6 +426,7 @@ mod tests {
             start_ns: STAMP_NS + 2000,
             end_ns: STAMP_NS + 5000,
             deadline_ns: STAMP_NS + 500_000,
+            task_name: bus::msg::task_name_bytes("attitude"),
         };
         let mut want = header_empty(); // 13 bytes of payload
         want.extend([0, 0, 0]); // pad to 16 for the string's u32
@@ -380,6 +448,7 @@ mod tests {
         let mut buf = [0u8; 512];
         let s = TimingSummaryMsg {
             task: 0,
+            task_name: bus::msg::task_name_bytes("position"),
             releases: 200,
             rate_hz: 200.0,
             last_latency_us: 20.5,
@@ -436,7 +505,7 @@ mod tests {
     #[test]
     fn timing_summary_and_run_event_decode_back() {
         let mut buf = vec![0u8; 20 * 1024];
-        let s = TimingSummaryMsg { task: 1, releases: 1000, rate_hz: 1000.0, p99_latency_us: 48.0, window_end_ns: STAMP_NS, ..Default::default() };
+        let s = TimingSummaryMsg { task: 1, task_name: bus::msg::task_name_bytes("attitude"), releases: 1000, rate_hz: 1000.0, p99_latency_us: 48.0, window_end_ns: STAMP_NS, ..Default::default() };
         let line = describe("quadexec_msgs/msg/TimingSummary", timing_summary(&mut buf, SystemClock::default(), &s).unwrap()).unwrap();
         assert!(line.contains("task=attitude releases=1000 rate_hz=1000.0") && line.contains("p99_us=48.0"), "{line}");
         let e = RunEventMsg::new(0, event::LOST, Some(Role::Plant), "killed");

@@ -12,9 +12,12 @@ pub struct TopicInfo {
 }
 
 /// Every topic the bridge publishes.
-pub const TOPICS: [TopicInfo; 9] = [
+pub const TOPICS: [TopicInfo; 12] = [
     TopicInfo { name: "plant/pose", ros_type: "geometry_msgs/msg/PoseStamped", rate: "1 kHz", what: "plant position (NED, m) and attitude (body FRD → NED)" },
     TopicInfo { name: "plant/twist", ros_type: "geometry_msgs/msg/TwistStamped", rate: "1 kHz", what: "linear: velocity (NED, m/s); angular: body rates p, q, r (FRD, rad/s)" },
+    TopicInfo { name: "sensors/imu", ros_type: "sensor_msgs/msg/Imu", rate: "1 kHz, with [sensors]", what: "the IMU sample of each tick (body FRD): gyro (rad/s), accelerometer (m/s²), no orientation" },
+    TopicInfo { name: "estimate/pose", ros_type: "geometry_msgs/msg/PoseStamped", rate: "1 kHz, with [estimator]", what: "the estimators' position (NED, m) and attitude (body FRD → NED)" },
+    TopicInfo { name: "estimate/twist", ros_type: "geometry_msgs/msg/TwistStamped", rate: "1 kHz, with [estimator]", what: "linear: estimated velocity (NED, m/s); angular: body rates less the estimated gyro bias (FRD, rad/s)" },
     TopicInfo { name: "reference/pose", ros_type: "geometry_msgs/msg/PoseStamped", rate: "200 Hz", what: "the reference the position task flew (NED), yaw as orientation" },
     TopicInfo { name: "control/attitude_setpoint", ros_type: "quadexec_msgs/msg/AttitudeSetpoint", rate: "200 Hz", what: "thrust, roll, pitch, yaw commands, sliding variables, commanded acceleration" },
     TopicInfo { name: "control/rotor_command", ros_type: "quadexec_msgs/msg/RotorCommand", rate: "1 kHz", what: "rotor speed commands (rad/s), mixer saturation" },
@@ -39,7 +42,7 @@ pub fn dds_type(ros_type: &str) -> String {
 
 /// Every message definition the topics use, by full ROS 2 type name: the standard ones as their
 /// packages define them (comments dropped), the project's from `telemetry/msg/`.
-const DEFINITIONS: [(&str, &str); 15] = [
+const DEFINITIONS: [(&str, &str); 16] = [
     ("builtin_interfaces/msg/Time", "int32 sec\nuint32 nanosec\n"),
     ("std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
     ("geometry_msgs/msg/Point", "float64 x\nfloat64 y\nfloat64 z\n"),
@@ -50,6 +53,12 @@ const DEFINITIONS: [(&str, &str); 15] = [
     ("geometry_msgs/msg/Vector3Stamped", "std_msgs/Header header\nVector3 vector\n"),
     ("geometry_msgs/msg/Twist", "Vector3 linear\nVector3 angular\n"),
     ("geometry_msgs/msg/TwistStamped", "std_msgs/Header header\nTwist twist\n"),
+    (
+        "sensor_msgs/msg/Imu",
+        "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] orientation_covariance\n\
+         geometry_msgs/Vector3 angular_velocity\nfloat64[9] angular_velocity_covariance\n\
+         geometry_msgs/Vector3 linear_acceleration\nfloat64[9] linear_acceleration_covariance\n",
+    ),
     ("quadexec_msgs/msg/AttitudeSetpoint", include_str!("../msg/AttitudeSetpoint.msg")),
     ("quadexec_msgs/msg/RotorCommand", include_str!("../msg/RotorCommand.msg")),
     ("quadexec_msgs/msg/TaskTiming", include_str!("../msg/TaskTiming.msg")),

@@ -31,6 +31,7 @@ const bySubscription = new Map();
 const counts = {};
 let decodeErrors = 0;
 let lastPose = null;
+let lastImu = null;
 let lastStamp = -Infinity;
 let stampsIncrease = true;
 let stopped = false;
@@ -44,7 +45,7 @@ function finishIfAllCame() {
 }
 
 function finish() {
-  console.log(JSON.stringify({ channels, counts, decode_errors: decodeErrors, stamps_increase: stampsIncrease, stopped, last_pose: lastPose }));
+  console.log(JSON.stringify({ channels, counts, decode_errors: decodeErrors, stamps_increase: stampsIncrease, stopped, last_pose: lastPose, last_imu: lastImu }));
   client.close();
   process.exit(0);
 }
@@ -72,6 +73,9 @@ client.on("message", ({ subscriptionId, data }) => {
   }
   counts[sub.topic] += 1;
   if (expectStdin) finishIfAllCame();
+  if (sub.topic.endsWith("/sensors/imu")) {
+    lastImu = { frame_id: msg.header.frame_id, orientation_covariance: Array.from(msg.orientation_covariance), angular_velocity: msg.angular_velocity, linear_acceleration: msg.linear_acceleration };
+  }
   if (sub.topic.endsWith("/plant/pose")) {
     const t = stampOf(msg.header);
     stampsIncrease &&= t > lastStamp;

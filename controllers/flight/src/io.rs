@@ -7,6 +7,7 @@
 //! The samples here are the flight's own plain types: each side converts its messages into them
 //! once, at its boundary.
 
+use crate::estimation::Estimate;
 use plant::PlantState;
 use plant::sensors::SensorReadings;
 
@@ -109,6 +110,9 @@ pub trait FlightIo: StateSource {
     /// task set); false if it could not be sent. A run defers the send to the end of the frame
     /// and counts its failures there, so it answers true.
     fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool;
+    /// Publishes the estimators' newest belief, of the state published at `state_published_ns`
+    /// (for telemetry; a run sends the frame's last at the end of the frame). In-process: nothing.
+    fn publish_estimate(&mut self, _estimate: &Estimate, _state_published_ns: u64) {}
     /// Sends a rotor command to the plant; false if it could not be sent.
     fn send_command(&mut self, command: &CommandSample) -> bool;
     /// Now (ns): CLOCK_MONOTONIC in a run, virtual time in-process.

@@ -237,6 +237,8 @@ pub struct FlightTasks<S> {
     /// The estimators' state: `Some` exactly where `estimators` is.
     estimation: Option<Estimation>,
     estimator_seen: Seen,
+    /// When the plant published the state the attitude estimator last stepped on.
+    estimated_state_published_ns: u64,
     minor_us: u32,
     pub failsafe: Failsafe,
     faults: DataFaults,
@@ -282,6 +284,7 @@ impl<S: FlightSink> FlightTasks<S> {
             estimators: estimator_releases(plan),
             estimation: plan.estimator.map(|e| Estimation::new(&e, plan.tick_s, plan.scenario.start)),
             estimator_seen: Seen::default(),
+            estimated_state_published_ns: 0,
             minor_us: plan.minor_us(),
             failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
             faults,
@@ -420,6 +423,7 @@ impl<S: FlightSink> FlightTasks<S> {
                 self.last.estimate = estimation.estimate();
             }
         } else if let Some(s) = io.newest_state(&mut self.estimator_seen) {
+            self.estimated_state_published_ns = s.published_ns;
             let s = self.input(s, frame);
             // The acceleration the vehicle is meant to have: the reference's at the state's tick.
             // Not the position law's command (it grows with the error it corrects, and an
@@ -430,6 +434,9 @@ impl<S: FlightSink> FlightTasks<S> {
                 estimation.attitude_step(&s, Some(meant));
                 self.last.estimate = estimation.estimate();
             }
+        }
+        if let Some(e) = &self.last.estimate {
+            io.publish_estimate(e, self.estimated_state_published_ns);
         }
     }
 

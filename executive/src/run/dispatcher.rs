@@ -134,7 +134,7 @@ pub fn dispatcher_main(job: DispatchJob) -> Result<DispatchOutcome, String> {
     let mut events = Events { publisher: bus.publisher(Topic::RunEvent).map_err(err)?, sent: 0 };
     let tasks = FlightTasks::new(&job.plan.flight, job.custom.as_ref(), sinks_for(&job.plan, true), faults::data_faults(&job.faults), job.mode == Mode::Realtime);
     let table = tasks.table().map_err(|e| e.to_string())?;
-    let publisher = TimingPublisher::new(bus.publisher(Topic::TaskTiming).map_err(err)?, bus.publisher(Topic::TimingSummary).map_err(err)?, table.tasks().len());
+    let publisher = TimingPublisher::new(bus.publisher(Topic::TaskTiming).map_err(err)?, bus.publisher(Topic::TimingSummary).map_err(err)?, &table.tasks().iter().map(|t| t.name).collect::<Vec<_>>());
     let joined = await_participants(&bus, run_spec(&job.plan, job.mode), &job.flags, job.plan.lockstep.join_timeout).inspect_err(|_| stop_participants(&control, [0; 2]))?;
     let pid_of = |role: Role| joined.iter().find(|j| j.role == role as u32).map_or(0, |j| j.pid);
     let admitted = [pid_of(Role::Plant), pid_of(Role::Disturbance)];
@@ -311,7 +311,7 @@ impl Flying {
         let task_figures = self.tasks.task_figures();
         let states_unrecorded = self.io.ports.states.overflowed();
         let ((digest, (metrics, trace)), mut stats, failsafe, states_log) = self.tasks.into_parts();
-        stats.send_failures += self.io.setpoint_send_failures;
+        stats.send_failures += self.io.telemetry_send_failures;
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());
         DispatchOutcome {
             digest,

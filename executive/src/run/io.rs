@@ -14,9 +14,10 @@
 use super::faults::Faults;
 use super::flags::RunFlags;
 use super::stop::{LostReason, Stop};
-use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, PlantStateMsg, ReferenceMsg, RotorCommandMsg, SensorsMsg, sensors};
+use bus::msg::{AttitudeSetpointMsg, DisturbanceMsg, EstimateMsg, NO_CYCLE, PlantStateMsg, ReferenceMsg, RotorCommandMsg, SensorsMsg, sensors};
 use bus::port::{Pub, Sub, send};
 use bus::topic::Topic;
+use flight::estimation::Estimate;
 use flight::io::{CommandSample, DisturbanceSample, FlightIo, Seen, SetpointSample, StateSample, StateSource};
 use nalgebra::{Quaternion, UnitQuaternion};
 use plant::sensors::{ImuSample, PositionSample, SensorReadings};
@@ -158,6 +159,7 @@ pub struct Ports {
     pub states: StateInbox,
     pub setpoint_out: Pub<AttitudeSetpointMsg>,
     pub reference_out: Pub<ReferenceMsg>,
+    pub estimate_out: Pub<EstimateMsg>,
     pub command_out: Pub<RotorCommandMsg>,
     pub disturbances: Sub<DisturbanceMsg>,
 }
@@ -168,6 +170,7 @@ impl Ports {
             states: StateInbox::new(bus.subscriber(Topic::PlantState)?),
             setpoint_out: bus.publisher(Topic::AttitudeSetpoint)?,
             reference_out: bus.publisher(Topic::Reference)?,
+            estimate_out: bus.publisher(Topic::Estimate)?,
             command_out: bus.publisher(Topic::RotorCommand)?,
             disturbances: bus.subscriber(Topic::Disturbance)?,
         })
@@ -179,6 +182,7 @@ impl Ports {
         connect(&self.states.sub);
         connect(&self.setpoint_out);
         connect(&self.reference_out);
+        connect(&self.estimate_out);
         connect(&self.command_out);
         connect(&self.disturbances);
     }
@@ -210,11 +214,13 @@ pub struct RunIo {
     /// The newest rotor command sent: its cycle and when (ns). In lockstep, command k is also the
     /// plant's order to step to k + 1, so the clock sends no tick of its own after one.
     pub last_command: Option<(u64, u64)>,
-    /// The position task's output, published at the end of the frame, once the frame's command
-    /// has gone: the telemetry copy must not delay the plant's order. And the copies that could
-    /// not be sent.
+    /// The position task's output and the estimators' newest belief, published at the end of
+    /// the frame, once the frame's command has gone: the telemetry copies must not delay the
+    /// plant's order. And the copies that could not be sent.
     setpoint_outbox: Option<(AttitudeSetpointMsg, ReferenceMsg)>,
-    pub setpoint_send_failures: u64,
+    estimate_outbox: Option<EstimateMsg>,
+    estimates_sent: u64,
+    pub telemetry_send_failures: u64,
     /// The cycle the disturbance generator was declared lost at, and how it was found: by the
     /// lockstep clock at the hand-off it missed, or in real time by [`FlightIo::end_frame`].
     disturbance_loss: Option<(u64, LostReason)>,
@@ -232,7 +238,9 @@ impl RunIo {
             faults,
             last_command: None,
             setpoint_outbox: None,
-            setpoint_send_failures: 0,
+            estimate_outbox: None,
+            estimates_sent: 0,
+            telemetry_send_failures: 0,
             disturbance_loss: None,
             last_new_state_ns: now,
             last_disturbance_ns: now,
@@ -323,6 +331,22 @@ impl FlightIo for RunIo {
     }
 
     #[inline]
+    fn publish_estimate(&mut self, e: &Estimate, state_published_ns: u64) {
+        let q = e.attitude.coords;
+        self.estimate_outbox = Some(EstimateMsg {
+            seq: self.estimates_sent,
+            attitude_cycle: e.attitude_cycle,
+            state_published_ns,
+            position_cycle: e.position_cycle.unwrap_or(NO_CYCLE),
+            published_ns: now_ns(),
+            attitude: [q.x, q.y, q.z, q.w],
+            rates: e.rates.into(),
+            position: e.position.into(),
+            velocity: e.velocity.into(),
+        });
+    }
+
+    #[inline]
     fn send_command(&mut self, c: &CommandSample) -> bool {
         let msg = RotorCommandMsg {
             seq: c.seq,
@@ -357,7 +381,13 @@ impl FlightIo for RunIo {
         if let Some((setpoint, flown)) = self.setpoint_outbox.take()
             && !(send(&self.ports.setpoint_out, setpoint) & send(&self.ports.reference_out, flown))
         {
-            self.setpoint_send_failures += 1;
+            self.telemetry_send_failures += 1;
+        }
+        if let Some(estimate) = self.estimate_outbox.take() {
+            self.estimates_sent += 1;
+            if !send(&self.ports.estimate_out, estimate) {
+                self.telemetry_send_failures += 1;
+            }
         }
         self.flags.frame.store(frame, std::sync::atomic::Ordering::Relaxed);
         let now = now_ns();

@@ -104,10 +104,10 @@ impl View {
             println!("last event: {}{gone}\n", self.status);
         }
         let vehicle_column = |ns: &str| if fleet { format!("{ns:<10} ") } else { String::new() };
-        println!("{}{:<10} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P50 µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
+        println!("{}{:<18} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>12}", vehicle_column("VEHICLE"), "TASK", "RATE Hz", "REL/s", "LAST µs", "P50 µs", "P99 µs", "MAX µs", "EXEC µs", "MISSES", "TOTAL MISS");
         for ((ns, task), r) in &self.rows {
             println!(
-                "{}{task:<10} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
+                "{}{task:<18} {:>9.1} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7} {:>5}/{:<6}",
                 vehicle_column(ns),
                 r.rate_hz,
                 r.releases,

@@ -30,7 +30,7 @@ pub use link::{FLUSH_TIMEOUT, Flushed, Lag, Link, flush};
 use crate::{encode, schema, wire, zconf};
 use bus::watch::ExecutiveWatch;
 use bus::msg::{
-    AttitudeSetpointMsg, ControlMsg, DisturbanceMsg, EVENT_TEXT, PlantStateMsg, ReferenceMsg, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
+    AttitudeSetpointMsg, ControlMsg, DisturbanceMsg, EVENT_TEXT, EstimateMsg, PlantStateMsg, ReferenceMsg, RotorCommandMsg, RunEventMsg, TaskTimingMsg,
     TimingSummaryMsg, event,
 };
 use bus::port::Sub;
@@ -124,6 +124,7 @@ struct Inputs {
     setpoint: Sub<AttitudeSetpointMsg>,
     command: Sub<RotorCommandMsg>,
     disturbance: Sub<DisturbanceMsg>,
+    estimate: Sub<EstimateMsg>,
     timing: Sub<TaskTimingMsg>,
     summary: Sub<TimingSummaryMsg>,
     events: Sub<RunEventMsg>,
@@ -136,6 +137,7 @@ fn open_inputs(bus: &Bus) -> Result<Inputs, bus::BusError> {
         setpoint: bus.subscriber(Topic::AttitudeSetpoint)?,
         command: bus.subscriber(Topic::RotorCommand)?,
         disturbance: bus.subscriber(Topic::Disturbance)?,
+        estimate: bus.subscriber(Topic::Estimate)?,
         timing: bus.subscriber(Topic::TaskTiming)?,
         summary: bus.subscriber(Topic::TimingSummary)?,
         events: bus.subscriber(Topic::RunEvent)?,
@@ -144,9 +146,9 @@ fn open_inputs(bus: &Bus) -> Result<Inputs, bus::BusError> {
 
 /// Moves everything queued to Zenoh; returns (samples moved, whether the run stopped).
 fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
-    let (pose, twist, reference, setpoint, command, disturbance, timing, summary, events) = (
-        Bridge::index("plant/pose"),
-        Bridge::index("plant/twist"),
+    let (pose, twist, imu, estimate_pose, estimate_twist) =
+        (Bridge::index("plant/pose"), Bridge::index("plant/twist"), Bridge::index("sensors/imu"), Bridge::index("estimate/pose"), Bridge::index("estimate/twist"));
+    let (reference, setpoint, command, disturbance, timing, summary, events) = (
         Bridge::index("reference/pose"),
         Bridge::index("control/attitude_setpoint"),
         Bridge::index("control/rotor_command"),
@@ -164,6 +166,17 @@ fn pump(b: &mut Bridge, inp: &Inputs, buf: &mut [u8]) -> (u64, bool) {
         b.outs[twist].counts.saw(s.cycle);
         b.put(pose, encode::plant_pose(buf, b.clock, &s), s.cycle, s.published_ns);
         b.put(twist, encode::plant_twist(buf, b.clock, &s), s.cycle, s.published_ns);
+        if s.sensors.flags & bus::msg::sensors::IMU != 0 {
+            b.outs[imu].counts.saw(s.cycle);
+            b.put(imu, encode::imu(buf, b.clock, &s), s.cycle, s.published_ns);
+        }
+        moved += 1;
+    }
+    while let Ok(Some(e)) = inp.estimate.receive() {
+        b.outs[estimate_pose].counts.saw(e.seq);
+        b.outs[estimate_twist].counts.saw(e.seq);
+        b.put(estimate_pose, encode::estimate_pose(buf, b.clock, &e), e.seq, e.state_published_ns);
+        b.put(estimate_twist, encode::estimate_twist(buf, b.clock, &e), e.seq, e.state_published_ns);
         moved += 1;
     }
     while let Ok(Some(r)) = inp.reference.receive() {
