@@ -242,7 +242,7 @@ fn every_report_is_documented_field_by_field_in_report_schema_md() {
 fn the_check_fails_on_an_undocumented_a_missing_or_a_mistyped_field() {
     let good = serde_json::json!({
         "scenario": "setpoint", "controller": "ntsmc", "boundary": "saturation", "disturbance": false, "seed": 1,
-        "duration_s": 30.0, "metrics": {"settling_s": {"x": 6.1, "y": 6.1, "z": 2.6, "total": null}}, "trajectory_digest": "ab",
+        "duration_s": 30.0, "metrics": {"settling_s": {"x": 6.1, "y": 6.1, "z": 2.6, "total": null}}, "trajectory_digest": "ab", "estimation": null,
     });
     assert_eq!(check("sim", &good), Vec::<String>::new());
     let mut extra = good.clone();

@@ -1,12 +1,13 @@
 //! `executive reproduce`: the paper's two experiments for both controllers and both boundary
-//! functions, the SMC's λ sweep, Tables 4 and 5 as measured beside the paper's claims, and what
-//! each reading the paper leaves open does to them (flown the other way, one at a time).
+//! functions, the SMC's λ sweep, Tables 4 and 5 as measured beside the paper's claims, what
+//! each reading the paper leaves open does to them (flown the other way, one at a time), and
+//! both tables again flown on noisy sensors through the estimators, with the estimators' error.
 //!
 //! The paper's numbers appear only in the `paper` columns, labelled as claims; nothing here is
 //! tuned towards them.
 
 use crate::{
-    config::{ActuationKind, BoundaryKind, Config, ControllerKind, DerivativeKind, ScenarioKind},
+    config::{ActuationKind, BoundaryKind, Config, ControllerKind, DerivativeKind, EstimatorKind, ScenarioKind},
     plan::{ConfigError, Plan},
     plots::{Labelled, write_run_plots},
     sim::{Settling, SimOutcome, SimReport, Xyz, simulate},
@@ -82,6 +83,27 @@ pub struct ReadingEffect {
     pub helix_disturbed_rmse_3d_steady_alternate_m: f64,
 }
 
+/// The estimators' own error over a flight, from `steady_from_s` on, at the position task's
+/// ticks: the angle between the true and the estimated attitude, and the position the position
+/// task flew on (the estimate carried forward to the tick) against the true one.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct EstimatorError {
+    pub attitude_rms_deg: f64,
+    pub attitude_max_deg: f64,
+    pub position_rms_m: f64,
+}
+
+/// Tables 4 and 5 flown on the sensors and through the estimators (`[sensors]` as configured,
+/// enabled; the complementary estimator), with the estimators' error on each helix.
+#[derive(Debug, Clone, Serialize)]
+pub struct OnSensors {
+    pub imu_preset: String,
+    pub position_preset: String,
+    pub setpoint: ByController<SimReport>,
+    pub helix: ByController<CleanDisturbed<SimReport>>,
+    pub estimator_error: ByController<CleanDisturbed<EstimatorError>>,
+}
+
 /// The `reproduce --json` object. The top-level `setpoint` and `helix` use the configured
 /// boundary function; `alternate_boundary` repeats them with the other one.
 #[derive(Debug, Clone, Serialize)]
@@ -94,6 +116,7 @@ pub struct ReproduceReport {
     pub alternate_boundary: ExperimentSet,
     pub smc_lambda_sweep: Vec<LambdaPoint>,
     pub readings: Vec<ReadingEffect>,
+    pub on_sensors: OnSensors,
     pub paper: PaperValues,
 }
 
@@ -183,6 +206,46 @@ fn reading_effect(reading: String, config: &Config) -> Result<ReadingEffect, Con
     })
 }
 
+/// `base` flown on its sensors through the complementary estimator.
+fn sensed(base: &Config) -> Config {
+    let mut c = base.clone();
+    c.sensors.enabled = true;
+    c.estimator.kind = EstimatorKind::Complementary;
+    c
+}
+
+fn estimator_error(outcome: &SimOutcome, from_s: f64, tick_s: f64) -> EstimatorError {
+    let (mut n, mut attitude_sq, mut attitude_max, mut position_sq) = (0.0, 0.0, 0.0f64, 0.0);
+    for row in outcome.trace.iter().flat_map(|t| &t.rows).filter(|r| r.t >= from_s) {
+        let Some(e) = row.estimate else { continue };
+        let angle = row.attitude.angle_to(&e.attitude).to_degrees();
+        let ahead = e.position_cycle.map_or(0.0, |c| row.t - c as f64 * tick_s);
+        n += 1.0;
+        attitude_sq += angle * angle;
+        attitude_max = attitude_max.max(angle);
+        position_sq += (e.position + e.velocity * ahead - row.position).norm_squared();
+    }
+    EstimatorError { attitude_rms_deg: (attitude_sq / n).sqrt(), attitude_max_deg: attitude_max, position_rms_m: (position_sq / n).sqrt() }
+}
+
+fn on_sensors(base: &Config) -> Result<OnSensors, ConfigError> {
+    let config = sensed(base);
+    let plan = Plan::new(config.clone())?;
+    let traces = experiment_set(&config, base.position.boundary, true)?;
+    let (setpoint, helix) = reports(&traces);
+    let error = |o: &CleanDisturbed<SimOutcome>| {
+        let e = |o: &SimOutcome| estimator_error(o, plan.flight.scenario.steady_from_s, plan.tick_s());
+        CleanDisturbed { clean: e(&o.clean), disturbed: e(&o.disturbed) }
+    };
+    Ok(OnSensors {
+        imu_preset: config.sensors.preset.clone(),
+        position_preset: config.sensors.position_preset.clone(),
+        setpoint,
+        helix,
+        estimator_error: ByController { ntsmc: error(&traces.helix.ntsmc), smc: error(&traces.helix.smc) },
+    })
+}
+
 /// Runs everything. `progress` hears one line per group of runs.
 fn run_all(base: &Config, mut progress: impl FnMut(&str)) -> Result<(ReproduceReport, Traces), ConfigError> {
     let primary = base.position.boundary;
@@ -212,6 +275,8 @@ fn run_all(base: &Config, mut progress: impl FnMut(&str)) -> Result<(ReproduceRe
     }
     progress("the readings, one at a time");
     let readings = reading_variants(base).into_iter().map(|(name, c)| reading_effect(name, &c)).collect::<Result<Vec<_>, _>>()?;
+    progress("both experiments on the sensors, through the estimators");
+    let on_sensors = on_sensors(base)?;
     let (setpoint, helix) = reports(&traces);
     let report = ReproduceReport {
         boundary: primary.function().name(),
@@ -221,6 +286,7 @@ fn run_all(base: &Config, mut progress: impl FnMut(&str)) -> Result<(ReproduceRe
         alternate_boundary: ExperimentSet { boundary: other.function().name(), setpoint: alt_setpoint, helix: alt_helix },
         smc_lambda_sweep: sweep,
         readings,
+        on_sensors,
         paper: PaperValues {
             settling_s: ByController { ntsmc: paper::SETTLING_NTSMC, smc: paper::SETTLING_SMC },
             helix_ntsmc_rmse_clean_m: paper::RMSE_CLEAN,
@@ -323,7 +389,36 @@ pub fn tables(r: &ReproduceReport) -> String {
             e.helix_disturbed_rmse_3d_steady_alternate_m
         );
     }
+    sensed_tables(&mut t, r);
     t
+}
+
+/// Tables 4 and 5 on the sensors beside the truth-fed ones (configured boundary).
+fn sensed_tables(t: &mut String, r: &ReproduceReport) {
+    let s = &r.on_sensors;
+    let _ = writeln!(
+        t,
+        "\nOn the sensors (IMU `{}`, position sensor `{}`) through the estimators, beside the truth ({} boundary)\n",
+        s.imu_preset, s.position_preset, r.boundary
+    );
+    t.push_str("Table 4 on the sensors: set-point settling time (s)\n\n| run | x | y | z | total |\n|---|---|---|---|---|\n");
+    t.push_str(&settling_row("NTSMC, truth", &r.setpoint.ntsmc));
+    t.push_str(&settling_row("NTSMC, estimate", &s.setpoint.ntsmc));
+    t.push_str(&settling_row("SMC, truth", &r.setpoint.smc));
+    t.push_str(&settling_row("SMC, estimate", &s.setpoint.smc));
+    t.push_str("\nTable 5 on the sensors: helix RMSE over t ≥ 5 s (m), and the estimators' own error there (attitude RMS / max, °; position RMS, mm)\n\n");
+    t.push_str("| run | RMSE x | y | z | 3D | estimator attitude | estimator position |\n|---|---|---|---|---|---|---|\n");
+    let mut row = |label: &str, flown: &SimReport, error: Option<&EstimatorError>| {
+        let e = xyz(flown.metrics.rmse_steady_m);
+        let est = error.map_or_else(|| "— | —".to_owned(), |x| format!("{:.2} / {:.2} | {:.2}", x.attitude_rms_deg, x.attitude_max_deg, x.position_rms_m * 1e3));
+        let _ = writeln!(t, "| {label} | {:.4} | {:.4} | {:.4} | {:.4} | {est} |", e[0], e[1], e[2], rmse_3d(flown));
+    };
+    for (name, truth, sensed, error) in [("NTSMC", &r.helix.ntsmc, &s.helix.ntsmc, &s.estimator_error.ntsmc), ("SMC", &r.helix.smc, &s.helix.smc, &s.estimator_error.smc)] {
+        row(&format!("{name}, truth"), &truth.clean, None);
+        row(&format!("{name}, estimate"), &sensed.clean, Some(&error.clean));
+        row(&format!("{name}, truth, disturbed"), &truth.disturbed, None);
+        row(&format!("{name}, estimate, disturbed"), &sensed.disturbed, Some(&error.disturbed));
+    }
 }
 
 /// Errors of a `reproduce` run.

@@ -68,6 +68,24 @@ pub struct SimReport {
     /// What a user's own tasks found, by task and figure.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub task_figures: BTreeMap<&'static str, BTreeMap<&'static str, f64>>,
+    /// The estimators' account (`null`: flown on the truth).
+    pub estimation: Option<EstimationCounts>,
+}
+
+/// What the estimators did with the position sensor's fixes over a flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct EstimationCounts {
+    pub fixes_applied: u64,
+    pub fixes_rejected: u64,
+    /// Ticks the position estimator never saw (its ring was full; none where the plan's checks
+    /// held).
+    pub ticks_dropped: u64,
+}
+
+impl EstimationCounts {
+    pub fn of(e: &flight::estimation::Estimation) -> Self {
+        Self { fixes_applied: e.fixes_applied, fixes_rejected: e.fixes_rejected, ticks_dropped: e.ticks_dropped }
+    }
 }
 
 /// A user's tasks' figures, as reports carry them (tasks with none left out).
@@ -115,6 +133,7 @@ pub fn report_of(plan: &Plan, controller: &'static str, metrics: Metrics, trajec
         metrics,
         trajectory_digest,
         task_figures: BTreeMap::new(),
+        estimation: None,
     }
 }
 
@@ -138,8 +157,9 @@ pub fn simulate_custom(plan: &Plan, custom: &dyn Customisation, with_trace: bool
     let tasks = flight::simulate(&plan.flight, custom, sinks_for(plan, with_trace), &mut ())?;
     let controller = tasks.position_law();
     let task_figures = figures_of(&tasks.task_figures());
+    let estimation = tasks.estimation().map(EstimationCounts::of);
     let ((digest, (metrics, trace)), _, _, _) = tasks.into_parts();
-    let report = SimReport { task_figures, ..report_of(plan, controller, metrics_of(plan, &metrics), digest.hex()) };
+    let report = SimReport { task_figures, estimation, ..report_of(plan, controller, metrics_of(plan, &metrics), digest.hex()) };
     Ok(SimOutcome { report, trace: with_trace.then_some(trace) })
 }
 
@@ -188,6 +208,9 @@ pub fn summary(r: &SimReport) -> String {
     for (task, figures) in &r.task_figures {
         let shown: Vec<String> = figures.iter().map(|(k, v)| format!("{k} {v:.4}")).collect();
         let _ = writeln!(out, "  task {task}: {}", shown.join(", "));
+    }
+    if let Some(e) = r.estimation {
+        let _ = writeln!(out, "  estimators      {} fixes fused, {} refused, {} ticks dropped", e.fixes_applied, e.fixes_rejected, e.ticks_dropped);
     }
     let _ = writeln!(out, "  trajectory digest {}", r.trajectory_digest);
     out

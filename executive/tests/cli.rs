@@ -23,6 +23,10 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+fn num(v: &serde_json::Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
 fn json(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "stderr: {}", stderr(o));
     serde_json::from_str(&stdout(o)).expect("one JSON object on stdout")
@@ -151,6 +155,13 @@ fn reproduce_prints_both_tables_and_writes_its_report() {
     assert_eq!(readings[0]["helix_rmse_m"], v["helix"]["ntsmc"]["clean"]["metrics"]["rmse_m"]);
     assert_eq!(readings[1]["reading"], "attitude.derivative = \"measurement\"");
     assert_ne!(readings[1]["helix_rmse_m"], readings[0]["helix_rmse_m"]);
+    // Both tables again on the sensors, through the estimators: another flight, its own error.
+    let sensed = &v["on_sensors"];
+    assert_eq!((sensed["imu_preset"].as_str(), sensed["position_preset"].as_str()), (Some("px4-iris"), Some("mocap")));
+    assert_ne!(sensed["helix"]["ntsmc"]["clean"]["trajectory_digest"], v["helix"]["ntsmc"]["clean"]["trajectory_digest"]);
+    let error = &sensed["estimator_error"]["ntsmc"]["clean"];
+    assert!((0.1..5.0).contains(&num(&error["attitude_rms_deg"])) && num(&error["position_rms_m"]) < 0.01, "{error}");
+    assert!(text.contains("Table 5 on the sensors"), "{text}");
     // The JSON on stdout is the same report.
     let j = json(&executive(&["reproduce", "--json"]));
     assert_eq!(j, v);

@@ -23,6 +23,7 @@ use bus::{Bus, RunId, Topic};
 use flight::failsafe::{Cause, Failsafe};
 use flight::monitor::StateSeen;
 use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest};
+use crate::sim::EstimationCounts;
 use flight::stats::FlightStats;
 use flight::tasks::{Customisation, FlightTasks};
 use realtime::setup::{self, Grant};
@@ -41,6 +42,7 @@ pub struct DispatchOutcome {
     pub metrics: FlightMetrics,
     pub trace: Trace,
     pub stats: FlightStats,
+    pub estimation: Option<EstimationCounts>,
     /// The schedule flown: every task's name and timing, in task-id order.
     pub table: ScheduleTable,
     pub timing: TimingStats,
@@ -309,6 +311,7 @@ impl Flying {
         }
         let position_law = self.tasks.position_law();
         let task_figures = self.tasks.task_figures();
+        let estimation = self.tasks.estimation().map(EstimationCounts::of);
         let states_unrecorded = self.io.ports.states.overflowed();
         let ((digest, (metrics, trace)), mut stats, failsafe, states_log) = self.tasks.into_parts();
         stats.send_failures += self.io.telemetry_send_failures;
@@ -324,6 +327,7 @@ impl Flying {
             stop: flown.stop,
             position_law,
             task_figures,
+            estimation,
             joined,
             grants: self.rt.grants,
             policy: self.policy,
