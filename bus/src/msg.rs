@@ -497,6 +497,11 @@ pub struct TimingSummaryMsg {
     pub skipped: u64,
     pub total_releases: u64,
     pub total_misses: u64,
+    /// Since the start, as weakly-hard constraints count misses (deadline misses and skipped
+    /// releases): the longest run of them, and the most in any 10, 100, 1000 releases.
+    pub max_consecutive_misses: u64,
+    pub max_misses_in_window: [u32; 3],
+    pub _pad2: u32,
 }
 
 /// Run event kinds.
@@ -583,7 +588,7 @@ mod tests {
         assert_eq!(size_of::<TaskTimingMsg>(), 64 + TASK_NAME);
         assert_eq!(size_of::<EstimateMsg>(), 5 * 8 + 13 * 8);
         assert_eq!(size_of::<ReferenceMsg>(), 4 * 8 + 10 * 8);
-        assert_eq!(size_of::<TimingSummaryMsg>(), 16 * 8 + TASK_NAME);
+        assert_eq!(size_of::<TimingSummaryMsg>(), 17 * 8 + 4 * 4 + TASK_NAME);
     }
 
     #[test]

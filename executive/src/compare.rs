@@ -3,8 +3,9 @@
 //! For the question a bench user asks all day: did isolating a CPU, changing the governor, or
 //! the new build make it better? The reports are read as JSON, not as this build's report type,
 //! so a report written by an older build still compares; a figure one report lacks (a `sim`
-//! report has no timing) shows as "-". Real-time reports' cause tables are set side by side
-//! too. With `--out`, the attitude task's release latency histograms of the two run folders
+//! report has no timing) shows as "-". Beside the microseconds, each task's weakly-hard
+//! profile (its misses in a row, and in any 10, 100, 1000 releases). Real-time reports' cause
+//! tables are set side by side too. With `--out`, the attitude task's release latency histograms of the two run folders
 //! (`histogram.txt`) are drawn over each other.
 
 use serde::Serialize;
@@ -79,6 +80,10 @@ fn figures() -> Vec<(String, Vec<&'static str>)> {
         list.push((format!("{task} exec p99 (µs)"), vec!["timing", task, "exec_us", "p99"]));
         for count in ["releases", "deadline_misses", "skipped"] {
             list.push((format!("{task} {}", count.replace('_', " ")), vec!["timing", task, count]));
+        }
+        list.push((format!("{task} misses in a row, most"), vec!["timing", task, "weakly_hard", "max_consecutive_misses"]));
+        for (i, k) in ["0", "1", "2"].into_iter().zip(scheduling::weakly_hard::WINDOWS) {
+            list.push((format!("{task} misses in any {k} releases, most"), vec!["timing", task, "weakly_hard", "windows", i, "max_misses"]));
         }
     }
     for (what, key) in [("state -> command", "state_to_command_us"), ("sensor -> actuator", "sensor_to_actuator_us")] {
@@ -164,8 +169,12 @@ fn tails(a: &Value, b: &Value) -> Vec<Row> {
     rows
 }
 
+/// The value at `path`; a key that is a number indexes an array.
 fn at<'a>(v: &'a Value, path: &[&str]) -> &'a Value {
-    path.iter().fold(v, |v, key| &v[*key])
+    path.iter().fold(v, |v, key| match (v, key.parse::<usize>()) {
+        (Value::Array(items), Ok(i)) => items.get(i).unwrap_or(&Value::Null),
+        _ => &v[*key],
+    })
 }
 
 pub fn compare(a: &Side, b: &Side) -> Comparison {

@@ -5,6 +5,7 @@
 //! logarithmic buckets, not from the full histograms.
 
 use scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
+use scheduling::weakly_hard::WeaklyHard;
 use bus::msg::{TASK_NAME, TaskTimingMsg, TimingSummaryMsg, task_name_bytes};
 use bus::port::{Pub, send};
 
@@ -74,8 +75,10 @@ pub struct TimingPublisher {
     records: Pub<TaskTimingMsg>,
     summaries: Pub<TimingSummaryMsg>,
     windows: Vec<Window>,
-    /// Each task's name as the messages carry it, by task index.
+    /// Each task's name as the messages carry it, and its weakly-hard profile so far, by task
+    /// index.
     names: Vec<[u8; TASK_NAME]>,
+    weakly_hard: Vec<WeaklyHard>,
     seq: u64,
     summary_seq: u64,
     /// Records that could not be sent.
@@ -88,7 +91,8 @@ impl TimingPublisher {
     /// A publisher for the tasks named `tasks`, by task index.
     pub fn new(records: Pub<TaskTimingMsg>, summaries: Pub<TimingSummaryMsg>, tasks: &[&str]) -> Self {
         let names = tasks.iter().map(|name| task_name_bytes(name)).collect();
-        Self { records, summaries, windows: vec![Window::new(0); tasks.len()], names, seq: 0, summary_seq: 0, send_failures: 0 }
+        let weakly_hard = vec![WeaklyHard::default(); tasks.len()];
+        Self { records, summaries, windows: vec![Window::new(0); tasks.len()], names, weakly_hard, seq: 0, summary_seq: 0, send_failures: 0 }
     }
 
     /// Summaries published so far (their sequence numbers are 0..this).
@@ -118,6 +122,9 @@ impl TimingPublisher {
             skipped: w.skipped,
             total_releases: w.total_releases,
             total_misses: w.total_misses,
+            max_consecutive_misses: self.weakly_hard[task].max_consecutive_misses(),
+            max_misses_in_window: self.weakly_hard[task].windows().map(|(_, n)| n),
+            _pad2: 0,
         };
         self.summary_seq += 1;
         if !send(&self.summaries, msg) {
@@ -145,6 +152,7 @@ impl TimingSink for TimingPublisher {
         if !send(&self.records, msg) {
             self.send_failures += 1;
         }
+        self.weakly_hard[r.task].note(r.flags & flags::DEADLINE_MISS != 0, r.flags & flags::SKIPPED != 0);
         if self.windows[r.task].start_ns == 0 {
             self.windows[r.task] = Window::new(r.release_ns);
         } else if r.release_ns >= self.windows[r.task].start_ns + WINDOW_NS {

@@ -13,3 +13,8 @@ uint64 overruns
 uint64 skipped
 uint64 total_releases
 uint64 total_misses
+# The run so far, as weakly-hard constraints count misses (deadline misses and skipped
+# releases): the longest run of consecutive misses, and the most misses in any window of 10, 100
+# and 1000 consecutive releases.
+uint64 max_consecutive_misses
+uint32[3] max_misses_in_window

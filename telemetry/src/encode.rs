@@ -169,8 +169,11 @@ pub fn timing_summary<'b>(buf: &'b mut [u8], clock: SystemClock, s: &TimingSumma
     w.string(task_name_str(&s.task_name));
     w.u64(s.releases);
     f64s(&mut w, &[s.rate_hz, s.last_latency_us, s.p50_latency_us, s.p99_latency_us, s.max_latency_us, s.max_exec_us]);
-    for v in [s.misses, s.overruns, s.skipped, s.total_releases, s.total_misses] {
+    for v in [s.misses, s.overruns, s.skipped, s.total_releases, s.total_misses, s.max_consecutive_misses] {
         w.u64(v);
+    }
+    for v in s.max_misses_in_window {
+        w.u32(v);
     }
     w.finish()
 }
@@ -259,7 +262,16 @@ pub fn describe(ros_type: &str, payload: &[u8]) -> Result<String, CdrError> {
             let releases = r.u64()?;
             let (rate, last, p50, p99, max, _exec) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?, r.f64()?, r.f64()?);
             let misses = r.u64()?;
-            let _ = write!(out, " task={task} releases={releases} rate_hz={rate:.1} last_us={last:.1} p50_us={p50:.1} p99_us={p99:.1} max_us={max:.1} misses={misses}");
+            for _ in 0..4 {
+                r.u64()?;
+            }
+            let in_a_row = r.u64()?;
+            let windows = [r.u32()?, r.u32()?, r.u32()?];
+            let _ = write!(
+                out,
+                " task={task} releases={releases} rate_hz={rate:.1} last_us={last:.1} p50_us={p50:.1} p99_us={p99:.1} max_us={max:.1} misses={misses} misses_in_a_row={in_a_row} most_misses_in_10/100/1000={}/{}/{}",
+                windows[0], windows[1], windows[2]
+            );
         }
         "quadexec_msgs/msg/RunEvent" => {
             let kind = r.string()?.to_owned();
@@ -461,6 +473,8 @@ mod tests {
             skipped: 3,
             total_releases: 1000,
             total_misses: 4,
+            max_consecutive_misses: 2,
+            max_misses_in_window: [2, 3, 4],
             window_end_ns: STAMP_NS,
             ..Default::default()
         };
@@ -473,7 +487,10 @@ mod tests {
         for v in [200.0, 20.5, 12.0, 48.0, 70.25, 3.5] {
             want.extend(le64(v));
         }
-        for v in [1u64, 2, 3, 1000, 4] {
+        for v in [1u64, 2, 3, 1000, 4, 2] {
+            want.extend(v.to_le_bytes());
+        }
+        for v in [2u32, 3, 4] {
             want.extend(v.to_le_bytes());
         }
         assert_eq!(timing_summary(&mut buf, SystemClock::default(), &s).unwrap(), want.as_slice());

@@ -54,10 +54,37 @@ pub struct TaskTiming {
     pub overruns: u64,
     /// Releases the overrun policy skipped.
     pub skipped: u64,
+    /// Its misses as weakly-hard constraints count them (see `scheduling::weakly_hard`).
+    pub weakly_hard: WeaklyHardProfile,
     /// Real time: how often it will miss, from the tails of its release latency and response
     /// time (see `run::tail`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tail: Option<super::tail::TaskTail>,
+}
+
+/// A task's weakly-hard profile: misses are deadline misses and skipped releases.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct WeaklyHardProfile {
+    pub max_consecutive_misses: u64,
+    pub max_consecutive_skipped: u64,
+    /// The most misses in any window of `k` consecutive releases.
+    pub windows: Vec<MissWindow>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct MissWindow {
+    pub k: usize,
+    pub max_misses: u32,
+}
+
+impl WeaklyHardProfile {
+    fn of(w: &scheduling::weakly_hard::WeaklyHard) -> Self {
+        Self {
+            max_consecutive_misses: w.max_consecutive_misses(),
+            max_consecutive_skipped: w.max_consecutive_skips(),
+            windows: w.windows().iter().map(|&(k, max_misses)| MissWindow { k, max_misses }).collect(),
+        }
+    }
 }
 
 impl TaskTiming {
@@ -72,6 +99,7 @@ impl TaskTiming {
             deadline_misses: s.deadline_misses,
             overruns: s.overruns,
             skipped: s.skipped,
+            weakly_hard: WeaklyHardProfile::of(&s.weakly_hard),
             tail,
         }
     }
@@ -501,6 +529,19 @@ fn timing_lines(out: &mut String, r: &RunReport) {
     let _ = writeln!(out, "  timing (µs)             min       avg       p50       p99     p99.9       max");
     for (name, t) in &r.timing.tasks.0 {
         let _ = writeln!(out, "  T: {name:<9} C: {:<7} deadline misses {} | overruns {} | skipped {}", t.releases, t.deadline_misses, t.overruns, t.skipped);
+        if t.deadline_misses + t.skipped > 0 {
+            let w = &t.weakly_hard;
+            let ks: Vec<String> = w.windows.iter().map(|x| x.k.to_string()).collect();
+            let most: Vec<String> = w.windows.iter().map(|x| x.max_misses.to_string()).collect();
+            let _ = writeln!(
+                out,
+                "     weakly hard: {} misses in a row at most ({} skipped in a row); most in any {} releases: {}",
+                w.max_consecutive_misses,
+                w.max_consecutive_skipped,
+                ks.join(" / "),
+                most.join(" / ")
+            );
+        }
         dist_row(out, "release latency", &t.release_latency_us);
         dist_row(out, "execution", &t.exec_us);
         dist_row(out, "response", &t.response_us);
