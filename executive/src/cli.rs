@@ -460,7 +460,7 @@ fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     } else {
         print!("{}", tables(&report));
     }
-    realtime::diag!("reproduce: {} runs in {:.2} s", 2 * 6 + 2 * report.smc_lambda_sweep.len() + 4 * report.readings.len(), started.elapsed().as_secs_f64());
+    realtime::diag!("reproduce: {} runs in {:.2} s", 3 * 6 + 2 * report.smc_lambda_sweep.len() + 4 * report.readings.len(), started.elapsed().as_secs_f64());
     if let Some(dir) = &args.out {
         realtime::diag!("reproduce: wrote report.md, report.json, config.toml and plots to {}", dir.display());
     }
