@@ -74,7 +74,13 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     while Instant::now() < deadline {
         let text = std::fs::read_to_string(&echo_file).unwrap_or_default();
         let stopped = text.lines().any(|l| l.contains("events seq=") && l.contains("kind=stopped"));
-        if stopped && sequences(&text, "plant/pose").len() as u64 >= published_poses && sequences(&text, "timing/task").len() as u64 >= releases {
+        let estimates = t["bridge"]["published"]["estimate/pose"].as_u64().unwrap_or(0);
+        if stopped
+            && sequences(&text, "plant/pose").len() as u64 >= published_poses
+            && sequences(&text, "sensors/imu").len() as u64 >= published_poses
+            && sequences(&text, "estimate/pose").len() as u64 >= estimates
+            && sequences(&text, "timing/task").len() as u64 >= releases
+        {
             break;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -97,7 +103,8 @@ fn every_state_and_timing_sample_of_a_10_s_run_reaches_a_zenoh_subscriber_and_th
     // The IMU sample of every state, and the estimators' belief after every frame.
     let (imu, estimates) = (sequences(&echoed, "sensors/imu"), sequences(&echoed, "estimate/pose"));
     assert!(contiguous(&imu) && imu.len() == poses.len(), "an IMU sample with each of the {} states: {} came", poses.len(), imu.len());
-    assert!(contiguous(&estimates) && estimates.len() as u64 == num(&r["timing"]["estimator"]["releases"]) as u64 - num(&r["timing"]["estimator"]["skipped"]) as u64, "one estimate per estimator run: {} came", estimates.len());
+    assert!(contiguous(&estimates) && estimates.len() as u64 == t["produced"]["estimate/pose"].as_u64().unwrap(), "every estimate the executive sent: {} came of {}", estimates.len(), t["produced"]);
+    assert!(estimates.len() as f64 > num(&r["timing"]["estimator"]["releases"]) / 2.0, "about one per frame: {}", estimates.len());
     assert!(echoed.lines().any(|l| l.starts_with("sensors/imu ") && l.contains(" gyro=[") && l.contains(" accel=[")), "the IMU decodes");
     for topic in ["sensors/imu", "estimate/pose", "estimate/twist"] {
         assert_eq!(t["recorder"]["recorded"][topic], t["bridge"]["published"][topic], "{topic}");

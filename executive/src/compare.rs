@@ -3,8 +3,8 @@
 //! For the question a bench user asks all day: did isolating a CPU, changing the governor, or
 //! the new build make it better? The reports are read as JSON, not as this build's report type,
 //! so a report written by an older build still compares; a figure one report lacks (a `sim`
-//! report has no timing) shows as "-". Beside the microseconds, each task's weakly-hard
-//! profile (its misses in a row, and in any 10, 100, 1000 releases). Real-time reports' cause
+//! report has no timing) shows as "-". Beside the microseconds, the attitude and
+//! position tasks' weakly-hard profiles (misses in a row, and in any 10, 100, 1000 releases). Real-time reports' cause
 //! tables are set side by side too. With `--out`, the attitude task's release latency histograms of the two run folders
 //! (`histogram.txt`) are drawn over each other.
 
@@ -82,7 +82,8 @@ fn figures() -> Vec<(String, Vec<&'static str>)> {
             list.push((format!("{task} {}", count.replace('_', " ")), vec!["timing", task, count]));
         }
         list.push((format!("{task} misses in a row, most"), vec!["timing", task, "weakly_hard", "max_consecutive_misses"]));
-        for (i, k) in ["0", "1", "2"].into_iter().zip(scheduling::weakly_hard::WINDOWS) {
+        const WINDOW_INDEX: [&str; scheduling::weakly_hard::WINDOWS.len()] = ["0", "1", "2"];
+        for (i, k) in WINDOW_INDEX.into_iter().zip(scheduling::weakly_hard::WINDOWS) {
             list.push((format!("{task} misses in any {k} releases, most"), vec!["timing", task, "weakly_hard", "windows", i, "max_misses"]));
         }
     }

@@ -85,7 +85,8 @@ pub struct ReadingEffect {
 
 /// The estimators' own error over a flight, from `steady_from_s` on, at the position task's
 /// ticks: the angle between the true and the estimated attitude, and the position the position
-/// task flew on (the estimate carried forward to the tick) against the true one.
+/// task flew on (the estimate carried forward to the tick) against the true one. NaN (`null`)
+/// where no estimate came from `steady_from_s` on.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct EstimatorError {
     pub attitude_rms_deg: f64,

@@ -152,7 +152,6 @@ impl TimingSink for TimingPublisher {
         if !send(&self.records, msg) {
             self.send_failures += 1;
         }
-        self.weakly_hard[r.task].note(r.flags & flags::DEADLINE_MISS != 0, r.flags & flags::SKIPPED != 0);
         if self.windows[r.task].start_ns == 0 {
             self.windows[r.task] = Window::new(r.release_ns);
         } else if r.release_ns >= self.windows[r.task].start_ns + WINDOW_NS {
@@ -161,6 +160,7 @@ impl TimingSink for TimingPublisher {
             let (total_releases, total_misses) = (prev.total_releases, prev.total_misses);
             self.windows[r.task] = Window { total_releases, total_misses, ..Window::new(r.release_ns) };
         }
+        self.weakly_hard[r.task].note(r.flags & flags::DEADLINE_MISS != 0, r.flags & flags::SKIPPED != 0);
         let w = &mut self.windows[r.task];
         w.releases += 1;
         w.total_releases += 1;

@@ -1,6 +1,6 @@
 # One release of one task of the executive's schedule. Instants are CLOCK_MONOTONIC ns.
 std_msgs/Header header
-string task               # "position" or "attitude"
+string task               # its name in the schedule: "position", "attitude", "estimator", a user's task
 uint64 release            # this task's release count
 uint64 frame              # minor frame of the release
 uint64 release_ns

@@ -110,8 +110,9 @@ pub trait FlightIo: StateSource {
     /// task set); false if it could not be sent. A run defers the send to the end of the frame
     /// and counts its failures there, so it answers true.
     fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool;
-    /// Publishes the estimators' newest belief, of the state published at `state_published_ns`
-    /// (for telemetry; a run sends the frame's last at the end of the frame). In-process: nothing.
+    /// Publishes the estimators' belief each time it changes, of the state published at
+    /// `state_published_ns` (for telemetry; a run sends the frame's last at the end of the
+    /// frame). In-process: nothing.
     fn publish_estimate(&mut self, _estimate: &Estimate, _state_published_ns: u64) {}
     /// Sends a rotor command to the plant; false if it could not be sent.
     fn send_command(&mut self, command: &CommandSample) -> bool;

@@ -417,13 +417,13 @@ impl<S: FlightSink> FlightTasks<S> {
     }
 
     fn run_estimator<Io: FlightIo>(&mut self, task: TaskId, frame: u64, io: &mut Io) {
+        let before = self.last.estimate;
         if task == POSITION_ESTIMATOR_TASK {
             if let Some(estimation) = self.estimation.as_mut() {
                 estimation.position_step();
                 self.last.estimate = estimation.estimate();
             }
         } else if let Some(s) = io.newest_state(&mut self.estimator_seen) {
-            self.estimated_state_published_ns = s.published_ns;
             let s = self.input(s, frame);
             // The acceleration the vehicle is meant to have: the reference's at the state's tick.
             // Not the position law's command (it grows with the error it corrects, and an
@@ -434,9 +434,12 @@ impl<S: FlightSink> FlightTasks<S> {
                 estimation.attitude_step(&s, Some(meant));
                 self.last.estimate = estimation.estimate();
             }
+            if self.last.estimate.map(|e| e.attitude_cycle) != before.map(|e| e.attitude_cycle) {
+                self.estimated_state_published_ns = s.published_ns;
+            }
         }
-        if let Some(e) = &self.last.estimate {
-            io.publish_estimate(e, self.estimated_state_published_ns);
+        if let Some(e) = self.last.estimate.filter(|e| Some(*e) != before) {
+            io.publish_estimate(&e, self.estimated_state_published_ns);
         }
     }
 

@@ -301,10 +301,10 @@ mod tests {
             stats.record(r);
         }
         let attitude = &stats.tasks[0].weakly_hard;
-        assert_eq!((attitude.max_consecutive_misses(), attitude.max_consecutive_skips()), (3, 2), "frame 3 late, 4 and 5 skipped");
+        assert_eq!((attitude.max_consecutive_misses(), attitude.max_consecutive_skipped()), (3, 2), "frame 3 late, 4 and 5 skipped");
         assert_eq!(attitude.windows(), [(10, 3), (100, 3), (1000, 3)]);
         let position = &stats.tasks[1].weakly_hard;
-        assert_eq!((position.max_consecutive_misses(), position.max_consecutive_skips()), (1, 1), "frame 5's release skipped");
+        assert_eq!((position.max_consecutive_misses(), position.max_consecutive_skipped()), (1, 1), "frame 5's release skipped");
     }
 
     #[test]

@@ -132,7 +132,7 @@ mod tests {
         sut.record(&ReleaseRecord { flags: flags::SKIPPED, ..rec(0, 0, 0) });
         let t = &sut.tasks[0];
         assert_eq!((t.releases, t.deadline_misses, t.overruns, t.skipped), (3, 1, 1, 1));
-        assert_eq!((t.weakly_hard.max_consecutive_misses(), t.weakly_hard.max_consecutive_skips()), (2, 1), "the miss, then the skip");
+        assert_eq!((t.weakly_hard.max_consecutive_misses(), t.weakly_hard.max_consecutive_skipped()), (2, 1), "the miss, then the skip");
         // Three significant digits: values come back within 0.1 %.
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b;
         let lat = t.release_latency.distribution().unwrap();

@@ -14,6 +14,8 @@ pub const WINDOWS: [usize; 3] = [10, 100, 1000];
 
 const RING_BITS: usize = 1024;
 const WORDS: usize = RING_BITS / 64;
+// The outcome leaving a window must still be in the ring.
+const _: () = assert!(WINDOWS[WINDOWS.len() - 1] < RING_BITS);
 
 /// The profile of one task, fed one outcome per release.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -78,7 +80,7 @@ impl WeaklyHard {
         self.max_consecutive_misses
     }
 
-    pub fn max_consecutive_skips(&self) -> u64 {
+    pub fn max_consecutive_skipped(&self) -> u64 {
         self.max_consecutive_skips
     }
 
@@ -116,7 +118,7 @@ mod tests {
     }
 
     fn figures(w: &WeaklyHard) -> (u64, u64, [u32; 3]) {
-        (w.max_consecutive_misses(), w.max_consecutive_skips(), w.windows().map(|(_, n)| n))
+        (w.max_consecutive_misses(), w.max_consecutive_skipped(), w.windows().map(|(_, n)| n))
     }
 
     #[test]

@@ -15,7 +15,7 @@ use super::spec::{await_participants, run_spec, stop_participants};
 use super::stop::{LostReason, Stop};
 use super::{Mode, TIMELINE_RELEASES};
 use crate::plan::{Plan, ReleasePlan};
-use crate::sim::{SimSinks, sinks_for};
+use crate::sim::{EstimationCounts, SimSinks, sinks_for};
 use crate::telemetry_out::TimingPublisher;
 use bus::msg::{ControlMsg, JoinMsg, Role, RunEventMsg, event};
 use bus::port::{Pub, send};
@@ -23,7 +23,6 @@ use bus::{Bus, RunId, Topic};
 use flight::failsafe::{Cause, Failsafe};
 use flight::monitor::StateSeen;
 use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest};
-use crate::sim::EstimationCounts;
 use flight::stats::FlightStats;
 use flight::tasks::{Customisation, FlightTasks};
 use realtime::setup::{self, Grant};
@@ -71,6 +70,9 @@ pub struct DispatchOutcome {
     pub events_sent: u64,
     /// Telemetry records that could not be sent, and the timing summaries published.
     pub telemetry_send_failures: u64,
+    /// Estimates sent for telemetry, and whether the plant's states carry IMU samples.
+    pub estimates_sent: u64,
+    pub sensors: bool,
     pub timing_summaries: u64,
     /// The failsafe at the end of the run, and the faults injected.
     pub failsafe: Failsafe,
@@ -314,7 +316,7 @@ impl Flying {
         let estimation = self.tasks.estimation().map(EstimationCounts::of);
         let states_unrecorded = self.io.ports.states.overflowed();
         let ((digest, (metrics, trace)), mut stats, failsafe, states_log) = self.tasks.into_parts();
-        stats.send_failures += self.io.telemetry_send_failures;
+        stats.send_failures += self.io.copy_send_failures;
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());
         DispatchOutcome {
             digest,
@@ -341,6 +343,8 @@ impl Flying {
             cycle_allocations: flown.cycle_allocations,
             events_sent: events.sent,
             telemetry_send_failures: self.sinks.publisher.send_failures,
+            estimates_sent: self.io.estimates_sent,
+            sensors: job.plan.flight.sensors.is_some(),
             timing_summaries: self.sinks.publisher.summaries_sent(),
             failsafe,
             faults: job.faults,

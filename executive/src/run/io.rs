@@ -219,8 +219,8 @@ pub struct RunIo {
     /// plant's order. And the copies that could not be sent.
     setpoint_outbox: Option<(AttitudeSetpointMsg, ReferenceMsg)>,
     estimate_outbox: Option<EstimateMsg>,
-    estimates_sent: u64,
-    pub telemetry_send_failures: u64,
+    pub estimates_sent: u64,
+    pub copy_send_failures: u64,
     /// The cycle the disturbance generator was declared lost at, and how it was found: by the
     /// lockstep clock at the hand-off it missed, or in real time by [`FlightIo::end_frame`].
     disturbance_loss: Option<(u64, LostReason)>,
@@ -240,7 +240,7 @@ impl RunIo {
             setpoint_outbox: None,
             estimate_outbox: None,
             estimates_sent: 0,
-            telemetry_send_failures: 0,
+            copy_send_failures: 0,
             disturbance_loss: None,
             last_new_state_ns: now,
             last_disturbance_ns: now,
@@ -338,7 +338,7 @@ impl FlightIo for RunIo {
             attitude_cycle: e.attitude_cycle,
             state_published_ns,
             position_cycle: e.position_cycle.unwrap_or(NO_CYCLE),
-            published_ns: now_ns(),
+            published_ns: 0,
             attitude: [q.x, q.y, q.z, q.w],
             rates: e.rates.into(),
             position: e.position.into(),
@@ -381,12 +381,12 @@ impl FlightIo for RunIo {
         if let Some((setpoint, flown)) = self.setpoint_outbox.take()
             && !(send(&self.ports.setpoint_out, setpoint) & send(&self.ports.reference_out, flown))
         {
-            self.telemetry_send_failures += 1;
+            self.copy_send_failures += 1;
         }
         if let Some(estimate) = self.estimate_outbox.take() {
             self.estimates_sent += 1;
-            if !send(&self.ports.estimate_out, estimate) {
-                self.telemetry_send_failures += 1;
+            if !send(&self.ports.estimate_out, EstimateMsg { published_ns: now_ns(), ..estimate }) {
+                self.copy_send_failures += 1;
             }
         }
         self.flags.frame.store(frame, std::sync::atomic::Ordering::Relaxed);

@@ -102,13 +102,16 @@ impl RunOutcome {
     /// What the run gave its telemetry, per topic, where the executive knows it exactly: what it
     /// published itself, and the plant's states up to the newest it saw (the plant may have
     /// published a few more before it stopped; those are not counted).
-    fn produced(&self) -> [(&'static str, u64); 7] {
+    fn produced(&self) -> [(&'static str, u64); 10] {
         let d = &self.dispatch;
         let states = d.stats.newest_cycle.map_or(0, |c| c + 1);
         let releases = d.timing.tasks.iter().map(|t| t.releases).sum();
         [
             ("plant/pose", states),
             ("plant/twist", states),
+            ("sensors/imu", if d.sensors { states } else { 0 }),
+            ("estimate/pose", d.estimates_sent),
+            ("estimate/twist", d.estimates_sent),
             ("reference/pose", d.stats.position_outputs),
             ("control/attitude_setpoint", d.stats.position_outputs),
             ("control/rotor_command", d.stats.commands),

@@ -81,7 +81,7 @@ impl WeaklyHardProfile {
     fn of(w: &scheduling::weakly_hard::WeaklyHard) -> Self {
         Self {
             max_consecutive_misses: w.max_consecutive_misses(),
-            max_consecutive_skipped: w.max_consecutive_skips(),
+            max_consecutive_skipped: w.max_consecutive_skipped(),
             windows: w.windows().iter().map(|&(k, max_misses)| MissWindow { k, max_misses }).collect(),
         }
     }
