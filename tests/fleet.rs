@@ -272,7 +272,7 @@ fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_coun
     let echo_file = dir.join("echo.txt");
     let _echo = Reaped(lab.command("station", &bin("echo"), &station).stdout(std::fs::File::create(&echo_file).unwrap()).stderr(Stdio::null()).spawn().unwrap());
     let config = config_file("fleet-restart-config", FAILSAFE_OFF);
-    let run = bench(&lab, "bench0", "quad0", "8", &config);
+    let mut run = bench(&lab, "bench0", "quad0", "8", &config);
     // The bench's iceoryx2 is in /tmp and /dev/shm, shared by every network namespace: the
     // test watches its flight from here.
     let run_id = run_name("fleet-quad0");
@@ -281,7 +281,15 @@ fn a_router_restart_mid_run_leaves_the_loop_alone_and_the_bridge_reconnects_coun
     // The router goes once two seconds of flight have reached the station through it, and comes
     // back after two seconds more of flight without it.
     let reached = |text: &str| text.lines().filter_map(|l| l.split_whitespace().nth(1)?.strip_prefix("seq=")?.parse::<u64>().ok()).any(|s| s >= 2000);
-    await_true("the station seeing pose 2000 of quad0", Duration::from_secs(30), || reached(&std::fs::read_to_string(&echo_file).unwrap_or_default()));
+    // A bench that ended first (its bridge found no subscriber within 10 s, say) says why.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !reached(&std::fs::read_to_string(&echo_file).unwrap_or_default()) {
+        if run.try_wait().unwrap().is_some() || Instant::now() > deadline {
+            let out = finish(run, Duration::from_secs(20));
+            panic!("the station never saw pose 2000 of quad0; the bench: {}", failure(&out));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     drop(router);
     let gone_at = watch.cycle().expect("the plant publishes");
     watch.await_cycle(gone_at + 2000, Duration::from_secs(20));
