@@ -131,8 +131,21 @@ fn process_faults_in_real_time_are_caught_and_named() {
         ("freeze-disturbance@1:1", 4, "disturbance_lost", Some("disturbance"), 1000 + 500 + 100),
     ];
     for (fault, exit, cause, lost, by_cycle) in cases {
-        let name = run_name(&format!("rt-{}", fault.split('@').next().unwrap()));
-        let (code, r, err) = run(&name, &["--duration", "3", "--fault", fault]);
+        // This VM's stalls can trip the failsafe on their own before the fault acts (a command
+        // 50 ms late under load: the ESC timeout): such a run is flown again, up to three times.
+        let mut attempt = 0;
+        let (name, code, r, err) = loop {
+            let name = run_name(&format!("rt{attempt}-{}", fault.split('@').next().unwrap()));
+            let (code, r, err) = run(&name, &["--duration", "3", "--fault", fault]);
+            let f = &r["failsafe"];
+            let stalled = f["cycle"].as_u64().is_some_and(|c| c < 1000) && matches!(f["cause"].as_str(), Some("stale_state" | "deadline_misses" | "command_timeout"));
+            if stalled && attempt < 2 {
+                eprintln!("{fault}, attempt {attempt}: the VM tripped the failsafe before the fault ({f}); again");
+                attempt += 1;
+                continue;
+            }
+            break (name, code, r, err);
+        };
         assert_eq!(code, Some(exit), "{fault}: {err}");
         let f = &r["failsafe"];
         assert_eq!(f["cause"], cause, "{fault}: {f}");

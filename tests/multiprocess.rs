@@ -175,16 +175,17 @@ fn sigint_stops_everything_and_still_writes_the_report() {
 
 /// Sensor release and scheduled actuation (the defaults) with the disturbance on: a run that
 /// kept every command and disturbance sample in time flies what `sim` flies. This VM makes a
-/// command late now and then (a stall of over 200 µs); such a run must say from which cycle it
-/// left the model. Up to 20 short runs, until one is clean (about half are, here).
+/// command late now and then (a stall of over 200 µs; under `stress-ng --cpu 2` one in about
+/// 200 cycles); such a run must say from which cycle it left the model. Up to 30 runs of 0.3 s,
+/// until one is clean (most are on a quiet machine, one in four or five under that load).
 fn a_clean_real_time_run_flies_sim(name: &str, config: &str) {
     let _machine = exclusive();
     // An acting failsafe would change the flight; off, it only counts.
     let config = config_file(name, &format!("{FAILSAFE_OFF}{config}"));
-    let args = ["--scenario", "helix", "--disturbance", "--duration", "0.5", "--config", &config];
+    let args = ["--scenario", "helix", "--disturbance", "--duration", "0.3", "--config", &config];
     let model = sim(&args)["trajectory_digest"].clone();
     let mut diverged = Vec::new();
-    for attempt in 0..20 {
+    for attempt in 0..30 {
         let mut all = vec!["run", "--json", "--run"];
         let name = run_name(&format!("{name}{attempt}"));
         all.push(&name);
@@ -202,11 +203,11 @@ fn a_clean_real_time_run_flies_sim(name: &str, config: &str) {
             return;
         }
         let cycle = a["diverged_at_cycle"].as_u64().unwrap_or_else(|| panic!("{late} late inputs and no divergence cycle: {a}"));
-        assert!(cycle < 500, "{a}");
+        assert!(cycle <= 300, "{a}");
         assert_ne!(r["trajectory_digest"], model, "a held command changes the flight: {a}");
         diverged.push(cycle);
     }
-    panic!("20 runs of 0.5 s, each with a late command (diverged at cycles {diverged:?})");
+    panic!("30 runs of 0.3 s, each with a late command (diverged at cycles {diverged:?})");
 }
 
 #[test]
