@@ -56,22 +56,25 @@ fn f64s(w: &mut Writer<'_>, v: &[f64]) {
     }
 }
 
+/// A message of the world frame that is a header and then plain float64s (`PoseStamped`,
+/// `TwistStamped`, `Vector3Stamped`): `parts` in order.
+fn world_stamped<'b>(buf: &'b mut [u8], stamp_ns: u64, parts: &[&[f64]]) -> Option<&'b [u8]> {
+    let mut w = Writer::new(buf);
+    header(&mut w, stamp_ns, WORLD_FRAME);
+    for part in parts {
+        f64s(&mut w, part);
+    }
+    w.finish()
+}
+
 /// `geometry_msgs/msg/PoseStamped` of the plant state.
 pub fn plant_pose<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg) -> Option<&'b [u8]> {
-    let mut w = Writer::new(buf);
-    header(&mut w, clock.system_ns(s.published_ns), WORLD_FRAME);
-    f64s(&mut w, &s.position);
-    f64s(&mut w, &s.attitude);
-    w.finish()
+    world_stamped(buf, clock.system_ns(s.published_ns), &[&s.position, &s.attitude])
 }
 
 /// `geometry_msgs/msg/TwistStamped`: NED velocity and FRD body rates.
 pub fn plant_twist<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg) -> Option<&'b [u8]> {
-    let mut w = Writer::new(buf);
-    header(&mut w, clock.system_ns(s.published_ns), WORLD_FRAME);
-    f64s(&mut w, &s.velocity);
-    f64s(&mut w, &s.body_rates);
-    w.finish()
+    world_stamped(buf, clock.system_ns(s.published_ns), &[&s.velocity, &s.body_rates])
 }
 
 /// `sensor_msgs/msg/Imu` of the state's IMU sample, stamped with the state: no orientation
@@ -93,30 +96,18 @@ pub fn imu<'b>(buf: &'b mut [u8], clock: SystemClock, s: &PlantStateMsg) -> Opti
 /// `geometry_msgs/msg/PoseStamped` of the estimators' belief, stamped with the state the
 /// attitude estimate is of.
 pub fn estimate_pose<'b>(buf: &'b mut [u8], clock: SystemClock, e: &EstimateMsg) -> Option<&'b [u8]> {
-    let mut w = Writer::new(buf);
-    header(&mut w, clock.system_ns(e.state_published_ns), WORLD_FRAME);
-    f64s(&mut w, &e.position);
-    f64s(&mut w, &e.attitude);
-    w.finish()
+    world_stamped(buf, clock.system_ns(e.state_published_ns), &[&e.position, &e.attitude])
 }
 
 /// `geometry_msgs/msg/TwistStamped` of the estimators' belief: NED velocity, FRD body rates.
 pub fn estimate_twist<'b>(buf: &'b mut [u8], clock: SystemClock, e: &EstimateMsg) -> Option<&'b [u8]> {
-    let mut w = Writer::new(buf);
-    header(&mut w, clock.system_ns(e.state_published_ns), WORLD_FRAME);
-    f64s(&mut w, &e.velocity);
-    f64s(&mut w, &e.rates);
-    w.finish()
+    world_stamped(buf, clock.system_ns(e.state_published_ns), &[&e.velocity, &e.rates])
 }
 
 /// `geometry_msgs/msg/PoseStamped` of the reference, the yaw as a quaternion about z.
 pub fn reference_pose<'b>(buf: &'b mut [u8], clock: SystemClock, r: &ReferenceMsg) -> Option<&'b [u8]> {
-    let mut w = Writer::new(buf);
-    header(&mut w, clock.system_ns(r.state_published_ns), WORLD_FRAME);
-    f64s(&mut w, &r.position);
     let (s, c) = (r.yaw / 2.0).sin_cos();
-    f64s(&mut w, &[0.0, 0.0, s, c]);
-    w.finish()
+    world_stamped(buf, clock.system_ns(r.state_published_ns), &[&r.position, &[0.0, 0.0, s, c]])
 }
 
 pub fn attitude_setpoint<'b>(buf: &'b mut [u8], clock: SystemClock, a: &AttitudeSetpointMsg, state_published_ns: u64) -> Option<&'b [u8]> {
@@ -140,10 +131,7 @@ pub fn rotor_command<'b>(buf: &'b mut [u8], clock: SystemClock, c: &RotorCommand
 
 /// `geometry_msgs/msg/Vector3Stamped` of the disturbance acceleration.
 pub fn disturbance<'b>(buf: &'b mut [u8], clock: SystemClock, d: &DisturbanceMsg) -> Option<&'b [u8]> {
-    let mut w = Writer::new(buf);
-    header(&mut w, clock.system_ns(d.published_ns), WORLD_FRAME);
-    f64s(&mut w, &d.acceleration);
-    w.finish()
+    world_stamped(buf, clock.system_ns(d.published_ns), &[&d.acceleration])
 }
 
 pub fn task_timing<'b>(buf: &'b mut [u8], clock: SystemClock, t: &TaskTimingMsg) -> Option<&'b [u8]> {
