@@ -13,6 +13,8 @@
 //! * [`io`]: the world as the tasks see it ([`io::FlightIo`]); [`sim`]: that world in memory;
 //!   [`fly`]: the cycle every mode runs.
 //! * [`faults`]: faults on the tasks' data, at exact cycles.
+//! * [`script`]: a multi-process run's timing, as it logged it; [`replay`]: the flight again,
+//!   in virtual time, on it.
 //!
 //! It knows nothing of processes or transports: a multi-process run supplies its own
 //! [`io::FlightIo`] and clocks.
@@ -25,7 +27,9 @@ pub mod fly;
 pub mod io;
 pub mod monitor;
 pub mod plan;
+pub mod replay;
 pub mod sample;
+pub mod script;
 pub mod sim;
 pub mod sinks;
 pub mod stats;

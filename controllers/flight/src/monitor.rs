@@ -14,13 +14,15 @@ use controllers::{AttitudeSetpoint, PositionOutput};
 use plant::Vec3;
 use scheduling::bounded_log::BoundedLog;
 
-/// A state the monitor saw, for a run's trace: when the plant published it, and the cycle of the
-/// command it had applied over the step that led to it ([`NO_CYCLE`]: none).
+/// A state the monitor saw, for a run's trace and timing script: when the plant published it, the
+/// cycle of the command it had applied over the step that led to it ([`NO_CYCLE`]: none).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StateSeen {
     pub cycle: u64,
     pub published_ns: u64,
     pub applied_command_cycle: u64,
+    /// The plant's count of disturbance draws that came late, so far.
+    pub late_disturbances: u64,
 }
 
 /// The attitude task's latest command, as the monitor matches it to its state.
@@ -80,7 +82,7 @@ impl<S: FlightSink> Monitor<S> {
         }
         let mut got_new = false;
         while let Some(m) = io.take_unrecorded_state() {
-            self.states_seen.push(StateSeen { cycle: m.cycle, published_ns: m.published_ns, applied_command_cycle: m.applied_command_cycle });
+            self.states_seen.push(StateSeen { cycle: m.cycle, published_ns: m.published_ns, applied_command_cycle: m.applied_command_cycle, late_disturbances: m.late_disturbances });
             got_new = true;
             stats.note_state(&m);
             if m.esc_timed_out_ticks > stats.esc_timed_out_ticks {

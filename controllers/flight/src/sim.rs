@@ -41,11 +41,10 @@ pub struct SimIo {
 
 impl SimIo {
     pub fn new(plan: &FlightPlan) -> Self {
-        let v = &plan.vehicle;
         let d = &plan.disturbance;
         Self {
             time: VirtualTime::default(),
-            engine: sensed(PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, plan.plant_timing()), plan),
+            engine: engine_of(plan),
             tick_ns: u64::from(plan.minor_us()) * 1000,
             model: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
             hold: d.hold,
@@ -69,35 +68,43 @@ impl SimIo {
             self.in_force = self.model.as_mut().map_or_else(Vec3::zeros, DisturbanceModel::draw);
             self.draw = Some(DisturbanceSample { cycle: n, acceleration: self.in_force.into() });
         }
-        let at = self.time.now_ns;
-        let sensors = self.engine.sense(n);
         let applied = command.filter(|_| n > 0);
-        let esc = self.engine.esc();
-        self.state = Some(StateSample {
-            cycle: n,
-            time_ns: n * self.tick_ns,
-            published_ns: at,
-            state: *self.engine.state(),
-            applied_command_cycle: applied.map_or(NO_CYCLE, |c| c.cycle),
-            applied_command_latency_ns: if applied.is_some() { (self.engine.timing().actuation_delay_s * 1e9).round() as u64 } else { 0 },
-            applied_command_slack_ns: 0,
-            late_commands: 0,
-            late_disturbances: 0,
-            diverged_at_cycle: NO_CYCLE,
-            esc_timed_out_ticks: esc.timed_out_ticks,
-            esc_non_finite_commands: esc.non_finite_commands,
-            sensors,
-        });
+        self.state = Some(sample_of(&mut self.engine, n, self.tick_ns, self.time.now_ns, applied.map(|c| c.cycle)));
         self.published += 1;
         self.unrecorded = true;
     }
 }
 
-/// `engine` with `plan`'s sensors. The plan was validated, so building them cannot fail.
-fn sensed(engine: PlantEngine, plan: &FlightPlan) -> PlantEngine {
+/// The plant of `plan`, hovering at its start, with its sensors. The plan was validated, so
+/// building them cannot fail.
+pub(crate) fn engine_of(plan: &FlightPlan) -> PlantEngine {
+    let v = &plan.vehicle;
+    let engine = PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, plan.plant_timing());
     match &plan.sensors {
         Some(s) => engine.with_sensors(s).expect("the plan's sensors were validated"),
         None => engine,
+    }
+}
+
+/// State `n` of `engine` as the tasks read it, published at `published_ns`, with the cycle of
+/// the command applied over the step that led to it; its sensors sampled (once a tick, in order).
+pub(crate) fn sample_of(engine: &mut PlantEngine, n: u64, tick_ns: u64, published_ns: u64, applied: Option<u64>) -> StateSample {
+    let sensors = engine.sense(n);
+    let esc = engine.esc();
+    StateSample {
+        cycle: n,
+        time_ns: n * tick_ns,
+        published_ns,
+        state: *engine.state(),
+        applied_command_cycle: applied.unwrap_or(NO_CYCLE),
+        applied_command_latency_ns: if applied.is_some() { (engine.timing().actuation_delay_s * 1e9).round() as u64 } else { 0 },
+        applied_command_slack_ns: 0,
+        late_commands: 0,
+        late_disturbances: 0,
+        diverged_at_cycle: NO_CYCLE,
+        esc_timed_out_ticks: esc.timed_out_ticks,
+        esc_non_finite_commands: esc.non_finite_commands,
+        sensors,
     }
 }
 

@@ -76,11 +76,20 @@ impl ReleaseRecord {
 /// Receives every release, in order.
 pub trait TimingSink {
     fn record(&mut self, r: &ReleaseRecord);
+    /// After a frame run and its bookkeeping: the instant (ns) the dispatcher found then, on
+    /// which it decided whether the frame overran and which frames to skip. What a replay of
+    /// the run's timing needs to take the same decisions.
+    fn frame_ended(&mut self, frame: u64, now_ns: u64) {
+        let _ = (frame, now_ns);
+    }
 }
 
 impl<S: TimingSink + ?Sized> TimingSink for &mut S {
     fn record(&mut self, r: &ReleaseRecord) {
         (**self).record(r);
+    }
+    fn frame_ended(&mut self, frame: u64, now_ns: u64) {
+        (**self).frame_ended(frame, now_ns);
     }
 }
 
@@ -175,6 +184,7 @@ impl<'t> Dispatcher<'t> {
             self.summary.frames_run += 1;
             let stop = tasks.end_frame(frame, io).err();
             let now = clock.now(io);
+            timing.frame_ended(frame, now);
             let overran = clock.nominal(frame + 1).is_some_and(|t| now > t);
             let ran = &mut records[..due.len()];
             for record in ran.iter_mut() {

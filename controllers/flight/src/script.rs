@@ -1,0 +1,200 @@
+//! A run's timing script: everything that made a multi-process run's flight differ from the
+//! in-process model, as the run logged it. The dispatcher's side (every release with its
+//! instants and flags, the instant each frame ended on), the world's answers (which state each
+//! read of the plant returned, up to which state the monitor had recorded at the end of each
+//! frame, when each command was sent) and the plant's own account (when it published each
+//! state, which command it applied over the step that led there, how many disturbance draws came
+//! late). [`crate::replay`] flies the same plan again in virtual time on it.
+//!
+//! All instants are the run's CLOCK_MONOTONIC nanoseconds (lockstep: whatever its wall clock
+//! read; nothing there depends on them but the flags they reproduce).
+
+use crate::io::NO_CYCLE;
+use scheduling::{ReleaseRecord, TaskId, dispatch::flags};
+
+/// How the run's frames were due: the nominal release of frame n is `epoch + n·minor + offset`
+/// (real time), or none (lockstep: a frame is never late, nothing is skipped).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Nominal {
+    pub epoch_ns: u64,
+    pub minor_ns: u64,
+    pub offset_ns: u64,
+}
+
+impl Nominal {
+    pub fn of(&self, frame: u64) -> u64 {
+        self.epoch_ns + frame * self.minor_ns + self.offset_ns
+    }
+}
+
+/// The plant's account of state `cycle`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScriptState {
+    pub cycle: u64,
+    pub published_ns: u64,
+    /// The command applied over the step that led here ([`NO_CYCLE`]: the previous held).
+    pub applied_command_cycle: u64,
+    /// Disturbance draws that missed their instant so far.
+    pub late_disturbances: u64,
+}
+
+/// A late release the run's cause table explained: its frame, task and cause (an index into
+/// [`TimingScript::causes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LateEvent {
+    pub frame: u64,
+    pub task: TaskId,
+    pub cause: u16,
+}
+
+/// A run's timing script (see the module header).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TimingScript {
+    /// `None`: lockstep.
+    pub nominal: Option<Nominal>,
+    /// Scheduled actuation: how long after a state's stamp its command must have been sent.
+    pub actuation_delay_ns: u64,
+    /// The cycle the disturbance generator was declared lost at, if it was.
+    pub disturbance_lost_at: Option<u64>,
+    /// Whether the run came to its final release (frame `ticks`, which delivers the last state).
+    pub finished: bool,
+    /// Every release, skipped ones included, in dispatch order.
+    pub releases: Vec<ReleaseRecord>,
+    /// Each frame run: its number and the dispatcher's instant after it.
+    pub frame_ends: Vec<(u64, u64)>,
+    /// What each read of the newest state returned, in order ([`NO_CYCLE`]: nothing new).
+    pub reads: Vec<u64>,
+    /// At each frame's end (the final release's included), the newest state the monitor had
+    /// recorded ([`NO_CYCLE`]: none yet).
+    pub drained: Vec<u64>,
+    /// Each rotor command sent: the state cycle it was computed from, and when it was sent.
+    pub commands: Vec<(u64, u64)>,
+    /// Every state the monitor recorded, in order.
+    pub states: Vec<ScriptState>,
+    /// The names of the causes, and the late releases they explain.
+    pub causes: Vec<String>,
+    pub late: Vec<LateEvent>,
+    /// Entries the run's logs could not keep, and states dropped before the monitor saw them:
+    /// a script with either is incomplete.
+    pub not_kept: u64,
+    pub states_unrecorded: u64,
+}
+
+impl TimingScript {
+    /// Why this script cannot replay its run exactly, if it cannot.
+    pub fn incomplete(&self) -> Option<String> {
+        if self.not_kept > 0 {
+            return Some(format!("{} entries of the run's logs were not kept (the run was longer than they hold)", self.not_kept));
+        }
+        (self.states_unrecorded > 0).then(|| format!("{} states were dropped before the monitor saw them", self.states_unrecorded))
+    }
+
+    /// The state the plant published for `cycle`, if the script has it.
+    pub fn state(&self, cycle: u64) -> Option<&ScriptState> {
+        // States are recorded in cycle order from 0; search where the ring dropped some.
+        match self.states.get(cycle as usize) {
+            Some(s) if s.cycle == cycle => Some(s),
+            _ => self.states.binary_search_by_key(&cycle, |s| s.cycle).ok().map(|i| &self.states[i]),
+        }
+    }
+
+    /// Disturbance draws that came late at tick `cycle` (the plant counts them before it steps
+    /// from `cycle`, so they show in the next state's count).
+    pub fn late_disturbance_at(&self, cycle: u64) -> bool {
+        let count = |c| self.state(c).map_or(0, |s| s.late_disturbances);
+        count(cycle + 1) > count(cycle)
+    }
+
+    /// The last frame the dispatcher ran.
+    pub fn last_frame(&self) -> Option<u64> {
+        self.frame_ends.last().map(|&(f, _)| f)
+    }
+
+    /// The cycles whose command the plant did not apply (held the previous instead).
+    pub fn late_commands(&self) -> impl Iterator<Item = u64> + '_ {
+        self.states.iter().filter(|s| s.cycle > 0 && s.applied_command_cycle == NO_CYCLE).map(|s| s.cycle - 1)
+    }
+}
+
+/// Typical instants of an on-time release, for a release the run never made (a frame it
+/// skipped, run in a what-if) or one put on time: each task's start after its release and its
+/// response (the medians over its on-time releases), and how long after its last release a frame
+/// ends.
+#[derive(Debug, Clone, Default)]
+pub struct Typical {
+    latency_ns: Vec<u64>,
+    response_ns: Vec<u64>,
+    pub frame_tail_ns: u64,
+    /// How long after its tick the plant publishes a state.
+    pub publish_ns: u64,
+}
+
+fn median(mut v: Vec<u64>) -> u64 {
+    v.sort_unstable();
+    v.get(v.len() / 2).copied().unwrap_or(0)
+}
+
+impl Typical {
+    /// `task`'s typical latency and response (ns).
+    pub fn of(&self, task: TaskId) -> (u64, u64) {
+        (self.latency_ns.get(task).copied().unwrap_or(0), self.response_ns.get(task).copied().unwrap_or(0))
+    }
+}
+
+impl TimingScript {
+    /// The typical instants of this run's releases, for its `tasks` tasks.
+    pub fn typical(&self, tasks: usize) -> Typical {
+        let on_time = |r: &&ReleaseRecord| r.flags & (flags::SKIPPED | flags::DEADLINE_MISS) == 0 && r.end_ns >= r.start_ns && r.start_ns >= r.release_ns;
+        let per_task = |f: &dyn Fn(&ReleaseRecord) -> u64| (0..tasks).map(|t| median(self.releases.iter().filter(on_time).filter(|r| r.task == t).map(f).collect())).collect();
+        let tails = self.frame_ends.iter().filter_map(|&(frame, now)| Some(now.saturating_sub(self.last_end(frame)?))).collect();
+        let publish = self.nominal.map_or(0, |n| median(self.states.iter().map(|s| s.published_ns.saturating_sub(n.epoch_ns + s.cycle * n.minor_ns)).collect()));
+        Typical { latency_ns: per_task(&|r| r.start_ns - r.release_ns), response_ns: per_task(&|r| r.end_ns - r.start_ns), frame_tail_ns: median(tails), publish_ns: publish }
+    }
+
+    /// The releases of `frame` (they are in frame order).
+    fn frame_range(&self, frame: u64) -> std::ops::Range<usize> {
+        let from = self.releases.partition_point(|r| r.frame < frame);
+        from..self.releases.partition_point(|r| r.frame <= frame)
+    }
+
+    /// When the last release of `frame` that ran ended.
+    fn last_end(&self, frame: u64) -> Option<u64> {
+        self.releases[self.frame_range(frame)].iter().filter(|r| r.flags & flags::SKIPPED == 0).map(|r| r.end_ns).max()
+    }
+
+    /// This script with `events` on time: each of those releases starts its task's typical
+    /// latency after its release and takes its own response (a skipped one runs, with the
+    /// typical response), its frame ends the typical tail after its last release and its state
+    /// is published the typical time after its tick, if those are sooner. What follows is left as the run had it; a replay on [`crate::replay::Answers::Derived`]
+    /// works out what the change does (fresher reads, commands in time, frames no longer skipped).
+    pub fn with_on_time(&self, events: &[LateEvent]) -> Self {
+        let mut out = self.clone();
+        let tasks = self.releases.iter().map(|r| r.task + 1).max().unwrap_or(0);
+        let typical = self.typical(tasks);
+        let Some(nominal) = self.nominal else { return out };
+        for e in events {
+            let range = out.frame_range(e.frame);
+            let Some(r) = out.releases[range].iter_mut().find(|r| r.task == e.task) else { continue };
+            let (latency, response) = typical.of(e.task);
+            if r.flags & flags::SKIPPED != 0 {
+                r.release_ns = nominal.of(e.frame);
+                (r.start_ns, r.end_ns) = (r.release_ns + latency, r.release_ns + latency + response);
+            } else {
+                let on_time = r.release_ns + latency;
+                let early = r.start_ns.saturating_sub(on_time);
+                (r.start_ns, r.end_ns) = (r.start_ns - early, r.end_ns - early);
+            }
+            r.flags = 0;
+            // On time on the plant's side too: a state published late is published at its tick.
+            if let Some(s) = out.states.iter_mut().find(|s| s.cycle == e.frame) {
+                s.published_ns = s.published_ns.min(nominal.epoch_ns + e.frame * nominal.minor_ns + typical.publish_ns);
+            }
+            let end = out.last_end(e.frame).unwrap_or(0) + typical.frame_tail_ns;
+            match out.frame_ends.binary_search_by_key(&e.frame, |&(f, _)| f) {
+                Ok(i) => out.frame_ends[i].1 = out.frame_ends[i].1.min(end),
+                Err(i) => out.frame_ends.insert(i, (e.frame, end)),
+            }
+        }
+        out
+    }
+}
