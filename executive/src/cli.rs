@@ -10,7 +10,7 @@ use crate::{
     sim::SimReport,
     plan::Plan,
     plots::{Labelled, write_run_plots},
-    replay::{ReplayError, replay},
+    plant_replay::{ReplayError, replay},
     reproduce::{ReproduceError, reproduce, tables},
     sim::{simulate_custom, summary},
 };
@@ -43,6 +43,10 @@ pub enum Command {
     Baseline(BaselineArgs),
     /// Drive the plant open loop from a CSV of rotor speed commands and write its states.
     PlantReplay(ReplayArgs),
+    /// What a run's timing cost its flight: fly the run (its folder, `executive run --out`) again
+    /// in virtual time on its timing script, check the digest, and compare with ideal timing,
+    /// in all and by cause.
+    Replay(RunReplayArgs),
     /// Two runs side by side: per task and figure A, B and B/A (the reports' `report.json`, or
     /// the run folders holding them).
     Compare(CompareArgs),
@@ -186,6 +190,15 @@ pub struct ReplayArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct RunReplayArgs {
+    /// The run's folder (`executive run --out DIR`), holding config.toml and timing-script.bin.
+    pub run_dir: PathBuf,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -436,16 +449,31 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
             let samples = crate::run::tail::samples_of(&d.table, &d.series, &d.timing);
             crate::run::tail::write_plots(dir, &samples, &tails).map_err(|e| failed(dir, e))?;
         }
+        if let Some(script) = &outcome.dispatch.script {
+            let path = dir.join(crate::replay::SCRIPT_FILE);
+            let file = crate::replay::script_file::ScriptFile { mode: args.mode.name().to_owned(), trajectory_digest: report.flight.trajectory_digest.clone(), faults: outcome.dispatch.faults.clone(), deadlines_us: outcome.dispatch.table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect(), script: script.clone() };
+            file.write(&path).map_err(|e| CliError::Failed(e.to_string()))?;
+        }
         let timeline = dir.join("trace.json");
         let kept = crate::run::timeline::write_trace_json(&timeline, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
         if kept.releases_not_kept > 0 {
             realtime::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
         }
         if !args.json {
-            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt, jitter.svg, trace.json and (real time) releases.csv, histograms.csv and tail.svg to {}", dir.display());
+            println!("  wrote report.json, config.toml, trace.csv, plots, histogram.txt, jitter.svg, trace.json, timing-script.bin and (real time) releases.csv, histograms.csv and tail.svg to {}", dir.display());
         }
     }
     Ok(report.exit_code())
+}
+
+fn run_run_replay(args: RunReplayArgs) -> Result<i32, CliError> {
+    let report = crate::replay::replay_run(&args.run_dir, |step| realtime::diag!("replay: {step} ...")).map_err(|e| CliError::Input(e.to_string()))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report).expect("report serialises"));
+    } else {
+        print!("{}", crate::replay::summary(&report));
+    }
+    Ok(0)
 }
 
 fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
@@ -599,6 +627,7 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
         Command::Reproduce(a) => run_reproduce(a),
         Command::Baseline(a) => run_baseline(a),
         Command::PlantReplay(a) => run_replay(a),
+        Command::Replay(a) => run_run_replay(a),
         Command::Compare(a) => run_compare(a),
         Command::Tail(a) => run_tail(a),
         Command::Doctor(a) => run_doctor(a),

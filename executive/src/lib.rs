@@ -16,6 +16,7 @@ pub mod doctor;
 pub mod jitter;
 pub mod plan;
 pub mod plots;
+pub mod plant_replay;
 pub mod replay;
 pub mod reproduce;
 pub mod round_trip;

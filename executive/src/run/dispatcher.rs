@@ -7,7 +7,7 @@ use super::causes;
 use super::clocks::{LockstepClock, LockstepPorts, RealtimeClock, SensorClock};
 use super::faults::{self, Fault, FaultTargets, Faults};
 use super::flags::RunFlags;
-use super::io::{Ports, RunIo, Watch};
+use super::io::{AnswerLogs, Ports, RunIo, Watch};
 use super::sampler;
 use super::sinks::TimingSinks;
 use super::tail::SeriesLog;
@@ -88,6 +88,8 @@ pub struct DispatchOutcome {
     pub causes: Option<causes::Causes>,
     /// Real time: each task's releases in order, for the tail fit.
     pub series: SeriesLog,
+    /// The run's timing script, when the run keeps its timeline.
+    pub script: Option<flight::script::TimingScript>,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -210,17 +212,20 @@ impl Flying {
             Mode::Lockstep => Watch { disturbance_pid: admitted[1], ..Watch::default() },
         };
         let targets = FaultTargets { plant: admitted[0], disturbance: admitted[1], bridge: job.bridge_pid };
-        let io = RunIo::new(ports, job.flags.clone(), watch, Faults::new(job.faults.clone(), targets));
         let ticks = plan.ticks();
         let expected_releases: u64 = table.tasks().iter().map(|t| ticks * u64::from(table.minor_us()) / u64::from(t.period_us)).sum();
         let kept = if job.timeline { (expected_releases as usize).min(TIMELINE_RELEASES) } else { 0 };
-        tasks.keep_states(if job.timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) } else { 0 });
+        // The states the final release finds may run a few past the last tick: room for a queue's worth.
+        let frames_kept = if job.timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) + bus::Topic::PlantState.queue_depth() } else { 0 };
+        tasks.keep_states(frames_kept);
+        let io = RunIo::new(ports, job.flags.clone(), watch, Faults::new(job.faults.clone(), targets), AnswerLogs::with_capacity(frames_kept, kept));
         let sinks = TimingSinks {
             stats: TimingStats::new(table.tasks().len()),
             publisher,
             releases: BoundedLog::with_capacity(kept),
             late: causes::LateLog { log: BoundedLog::with_capacity(if job.mode == Mode::Realtime { 20_000 } else { 0 }), threshold_ns: plan.realtime.late_threshold_ns },
             series: SeriesLog::new(&table, ticks, job.mode == Mode::Realtime),
+            frame_ends: BoundedLog::with_capacity(frames_kept),
         };
         Ok(Self { tasks, table, io, sinks, control, admitted, rt, policy, lockstep })
     }
@@ -316,6 +321,11 @@ impl Flying {
         let estimation = self.tasks.estimation().map(EstimationCounts::of);
         let states_unrecorded = self.io.ports.states.overflowed();
         let ((digest, (metrics, trace)), mut stats, failsafe, states_log) = self.tasks.into_parts();
+        let script = job.timeline.then(|| {
+            let logged = super::script::Logged { releases: &self.sinks.releases, frame_ends: &self.sinks.frame_ends, answers: &self.io.answers, states: &states_log, causes: flown.causes.as_ref() };
+            let epoch = flown.epoch_ns.filter(|_| job.mode == Mode::Realtime);
+            super::script::script_of(&job.plan, &self.table, epoch, &logged, flown.stop.is_none(), disturbance_lost.map(|(c, _)| c), states_unrecorded)
+        });
         stats.send_failures += self.io.copy_send_failures;
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());
         DispatchOutcome {
@@ -354,6 +364,7 @@ impl Flying {
             series: self.sinks.series,
             states_log,
             causes: flown.causes,
+            script,
         }
     }
 }

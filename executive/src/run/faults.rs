@@ -12,7 +12,7 @@ use realtime::signals::signal;
 use std::fmt;
 use std::str::FromStr;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FaultKind {
     /// The executive's tasks read NaN in the plant state.
@@ -104,7 +104,7 @@ impl FromStr for FaultSpec {
 }
 
 /// A fault over attitude cycles `from..until`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Fault {
     pub kind: FaultKind,
     pub from_cycle: u64,

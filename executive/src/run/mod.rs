@@ -15,6 +15,7 @@ pub mod io;
 pub mod participants;
 pub mod report;
 pub mod sampler;
+pub mod script;
 pub mod sinks;
 pub mod spec;
 pub mod stop;

@@ -1,6 +1,7 @@
 //! Where a multi-process run's release records go, all of them allocated before the cycle: the
 //! statistics, the telemetry publisher, the trace's log of every release, the log of late
-//! releases the cause attribution explains, and each task's series for the tail fit.
+//! releases the cause attribution explains, each task's series for the tail fit, and the
+//! instants each frame ended on (for the timing script).
 
 use super::causes::LateLog;
 use super::tail::SeriesLog;
@@ -19,6 +20,8 @@ pub struct TimingSinks {
     pub late: LateLog,
     /// Real time: each task's latency and response time, release by release.
     pub series: SeriesLog,
+    /// Each frame run, and the instant the dispatcher found after it (for the timing script).
+    pub frame_ends: BoundedLog<(u64, u64)>,
 }
 
 impl TimingSink for TimingSinks {
@@ -29,5 +32,10 @@ impl TimingSink for TimingSinks {
         self.releases.record(r);
         self.late.record(r);
         self.series.record(r);
+    }
+
+    #[inline]
+    fn frame_ended(&mut self, frame: u64, now_ns: u64) {
+        self.frame_ends.push((frame, now_ns));
     }
 }

@@ -1,0 +1,263 @@
+//! `executive replay RUN_DIR`: what a run's timing cost its flight. The run's folder holds its
+//! configuration and its timing script (`timing-script.bin`, written by `run --out`); the run is
+//! flown again in virtual time, in-process, on that script ([`flight::replay`]), and the replay's
+//! trajectory digest is checked against the run's. The same plan flown with ideal timing (`sim`)
+//! is the reference the cost is measured against ([`cost`]); [`by_cause`] splits the cost among
+//! the causes the run's cause table found.
+
+pub mod by_cause;
+pub mod cost;
+pub mod script_file;
+
+use crate::config::Config;
+use crate::plan::Plan;
+use crate::run::faults::data_faults;
+use cost::{Cost, CostMeter};
+use flight::faults::DataFaults;
+use flight::replay::{Answers, Divergence, replay};
+use flight::script::TimingScript;
+use flight::sinks::{Trace, TrajectoryDigest};
+use flight::tasks::BuiltIn;
+use script_file::ScriptFile;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The name of a run's timing script in its folder.
+pub const SCRIPT_FILE: &str = "timing-script.bin";
+
+/// A run folder that cannot be replayed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayRunError {
+    #[error("{0}")]
+    Input(String),
+}
+
+/// A run, as its folder holds it.
+#[derive(Debug)]
+pub struct Run {
+    pub dir: PathBuf,
+    pub plan: Plan,
+    pub file: ScriptFile,
+    pub faults: DataFaults,
+}
+
+impl Run {
+    /// Reads `dir`'s configuration and timing script.
+    pub fn load(dir: &Path) -> Result<Self, ReplayRunError> {
+        let bad = |e: String| ReplayRunError::Input(e);
+        let config_path = dir.join("config.toml");
+        if !config_path.is_file() {
+            return Err(bad(format!("{}: no config.toml: not the folder of a run (`executive run --out DIR`)", dir.display())));
+        }
+        let config = Config::from_file(&config_path).map_err(|e| bad(e.to_string()))?;
+        let plan = Plan::new(config).map_err(|e| bad(format!("{}: {e}", config_path.display())))?;
+        let script_path = dir.join(SCRIPT_FILE);
+        if !script_path.is_file() {
+            return Err(bad(format!("{}: no {SCRIPT_FILE}: the run was made before runs wrote their timing script, or without --out", dir.display())));
+        }
+        let file = ScriptFile::read(&script_path).map_err(|e| bad(e.to_string()))?;
+        if plan.flight.vehicle.actuation_delay_s <= 0.0 {
+            return Err(bad(format!("{}: the run used latest actuation (the newest command at each tick, whenever it came): only scheduled actuation can be replayed", config_path.display())));
+        }
+        let faults = data_faults(&file.faults);
+        Ok(Self { dir: dir.to_owned(), plan, file, faults })
+    }
+
+    pub fn script(&self) -> &TimingScript {
+        &self.file.script
+    }
+
+    /// Flies the run again on `script` with `answers`.
+    pub fn fly(&self, script: &TimingScript, answers: Answers) -> Flown {
+        let plan = &self.plan;
+        let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), Trace::for_plan(&plan.flight)));
+        let replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
+        let failsafe = replayed.tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
+        let ((digest, (meter, trace)), ..) = replayed.tasks.into_parts();
+        Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: replayed.divergence }
+    }
+
+    /// The same flight with ideal timing: `sim`'s, with the run's data faults.
+    pub fn ideal(&self) -> Flown {
+        let plan = &self.plan;
+        let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), Trace::default()));
+        let tasks = flight::simulate_with(&plan.flight, &BuiltIn, sinks, self.faults.clone(), &mut ()).expect("the run's own schedule was valid");
+        let failsafe = tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
+        let ((digest, (meter, trace)), ..) = tasks.into_parts();
+        Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: None }
+    }
+}
+
+/// A failsafe trip.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Trip {
+    pub cause: &'static str,
+    pub cycle: u64,
+}
+
+/// One flight of a run's plan.
+#[derive(Debug)]
+pub struct Flown {
+    pub digest: String,
+    pub cost: Cost,
+    pub trace: Trace,
+    pub failsafe: Option<Trip>,
+    pub divergence: Option<Divergence>,
+}
+
+/// Where the replay and the run part.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Difference {
+    pub cycle: u64,
+    pub what: String,
+}
+
+/// What the script holds, counted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ScriptCounts {
+    pub bytes: u64,
+    pub releases: u64,
+    pub deadline_misses: u64,
+    pub skipped: u64,
+    pub late_commands: u64,
+    pub stale_reads: u64,
+    pub late_disturbances: u64,
+    pub late_releases_explained: u64,
+}
+
+impl ScriptCounts {
+    fn of(s: &TimingScript, bytes: u64) -> Self {
+        use scheduling::dispatch::flags;
+        let count = |f: u32| s.releases.iter().filter(|r| r.flags & f != 0).count() as u64;
+        Self {
+            bytes,
+            releases: s.releases.len() as u64,
+            deadline_misses: count(flags::DEADLINE_MISS),
+            skipped: count(flags::SKIPPED),
+            late_commands: s.late_commands().count() as u64,
+            stale_reads: s.reads.iter().filter(|&&c| c == flight::io::NO_CYCLE).count() as u64,
+            late_disturbances: s.states.last().map_or(0, |x| x.late_disturbances),
+            late_releases_explained: s.late.len() as u64,
+        }
+    }
+}
+
+/// The cost of the timing: ideal, measured (the replay), and measured − ideal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CostOfTiming {
+    pub ideal: Cost,
+    pub measured: Cost,
+    pub delta: Cost,
+}
+
+/// The digests: the run's, the replay's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Digests {
+    pub run: String,
+    pub replayed: String,
+    pub ideal: String,
+}
+
+/// The `replay --json` object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplayReport {
+    pub run_dir: String,
+    pub mode: String,
+    pub digest_matches: bool,
+    pub trajectory_digest: Digests,
+    /// Where the replay could not follow the script, or its trajectory parts from the run's
+    /// (`null`: neither).
+    pub first_difference: Option<Difference>,
+    /// Why the script cannot replay the run exactly (`null`: it is complete).
+    pub incomplete: Option<String>,
+    pub script: ScriptCounts,
+    pub failsafe: Option<Trip>,
+    pub cost: CostOfTiming,
+    pub by_cause: Option<by_cause::ByCause>,
+    pub replay_s: f64,
+}
+
+/// The first row of the run's `trace.csv` whose position differs from `trace`'s, as a cycle.
+fn first_trace_difference(dir: &Path, trace: &Trace, tick_s: f64) -> Option<Difference> {
+    let text = std::fs::read_to_string(dir.join("trace.csv")).ok()?;
+    for (row, line) in trace.rows.iter().zip(text.lines().skip(1)) {
+        let cells: Vec<f64> = line.split(',').take(4).filter_map(|c| c.parse().ok()).collect();
+        let [t, x, y, z] = cells[..] else { return None };
+        let p = row.position;
+        if (t, x, y, z) != (row.t, p.x, p.y, p.z) {
+            let cycle = (t / tick_s).round() as u64;
+            return Some(Difference { cycle, what: format!("the trajectories part by t = {t} s (the trace's rows are the position task's): the run was at ({x}, {y}, {z}), the replay at ({}, {}, {})", p.x, p.y, p.z) });
+        }
+    }
+    None
+}
+
+/// Replays the run in `dir` and reports (see the module header); `progress` hears each step.
+pub fn replay_run(dir: &Path, mut progress: impl FnMut(&str)) -> Result<ReplayReport, ReplayRunError> {
+    let started = std::time::Instant::now();
+    let run = Run::load(dir)?;
+    let bytes = std::fs::metadata(dir.join(SCRIPT_FILE)).map_or(0, |m| m.len());
+    progress("replaying the run on its timing script");
+    let measured = run.fly(run.script(), Answers::Recorded);
+    let ideal = run.ideal();
+    let digest_matches = measured.digest == run.file.trajectory_digest;
+    let first_difference = match &measured.divergence {
+        Some(d) => Some(Difference { cycle: d.cycle, what: d.what.clone() }),
+        None if !digest_matches => first_trace_difference(dir, &measured.trace, run.plan.tick_s())
+            .or(Some(Difference { cycle: run.plan.ticks(), what: "the trajectories part, but not within the trace's rows: after its last row, or between rows it does not hold".into() })),
+        None => None,
+    };
+    let by_cause = (run.script().nominal.is_some()).then(|| {
+        progress("replaying each cause's late releases on time");
+        by_cause::by_cause(&run, &ideal.cost)
+    });
+    Ok(ReplayReport {
+        run_dir: dir.display().to_string(),
+        mode: run.file.mode.clone(),
+        digest_matches,
+        trajectory_digest: Digests { run: run.file.trajectory_digest.clone(), replayed: measured.digest.clone(), ideal: ideal.digest.clone() },
+        first_difference,
+        incomplete: run.script().incomplete(),
+        script: ScriptCounts::of(run.script(), bytes),
+        failsafe: measured.failsafe,
+        cost: CostOfTiming { ideal: ideal.cost, measured: measured.cost, delta: measured.cost.minus(&ideal.cost) },
+        by_cause,
+        replay_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// `replay`'s summary for a terminal.
+pub fn summary(r: &ReplayReport) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let s = &r.script;
+    let _ = writeln!(out, "replay of {} ({} run): {} releases, {} deadline misses, {} skipped, {} late commands, {} stale reads, {} late disturbance draws", r.run_dir, r.mode, s.releases, s.deadline_misses, s.skipped, s.late_commands, s.stale_reads, s.late_disturbances);
+    let verdict = if r.digest_matches { "the run's, bit for bit".to_owned() } else { format!("NOT the run's ({} vs {})", &r.trajectory_digest.replayed[..12], &r.trajectory_digest.run[..12.min(r.trajectory_digest.run.len())]) };
+    let _ = writeln!(out, "  trajectory digest: {verdict}");
+    if let Some(d) = &r.first_difference {
+        let _ = writeln!(out, "  first difference at cycle {}: {}", d.cycle, d.what);
+    }
+    if let Some(why) = &r.incomplete {
+        let _ = writeln!(out, "  the script is incomplete: {why}");
+    }
+    if let Some(t) = &r.failsafe {
+        let _ = writeln!(out, "  failsafe: {} at cycle {}", t.cause, t.cycle);
+    }
+    let c = &r.cost;
+    let _ = writeln!(out, "  cost of the timing       ideal        measured     delta");
+    let row = |out: &mut String, label: &str, f: &dyn Fn(&Cost) -> f64, unit: &str| {
+        let _ = writeln!(out, "    {label:<20} {:>12.6} {:>12.6} {:>+12.3e} {unit}", f(&c.ideal), f(&c.measured), f(&c.delta));
+    };
+    row(&mut out, "RMSE 3D", &|k| k.rmse_m.norm, "m");
+    if c.ideal.rmse_steady_m.is_some() {
+        row(&mut out, "RMSE 3D, steady", &|k| k.rmse_steady_m.map_or(f64::NAN, |a| a.norm), "m");
+    }
+    row(&mut out, "max error 3D", &|k| k.max_err_m.norm, "m");
+    row(&mut out, "ISE 3D", &|k| k.ise_m2s.norm, "m²·s");
+    row(&mut out, "effort", &|k| k.effort_rad_s, "rad/s");
+    if let Some(b) = &r.by_cause {
+        out.push_str(&by_cause::summary(b));
+    }
+    let _ = writeln!(out, "  replayed in {:.2} s", r.replay_s);
+    out
+}
