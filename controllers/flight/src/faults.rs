@@ -1,5 +1,5 @@
 //! Faults on the tasks' own inputs and outputs, at exact cycles: a NaN in the state the tasks
-//! read, a NaN out of the attitude core, commands not sent. Data, so the same fault at the same
+//! read, a NaN out of the attitude core, commands not sent, or sent as the hover speed. Data, so the same fault at the same
 //! cycle gives the same flight every time, and a replay of a run can inject it again. (A run's
 //! faults on processes, freezing or killing one, are the run's own.)
 
@@ -12,6 +12,10 @@ pub enum DataFault {
     NanCommand,
     /// No rotor command is sent.
     DropCommands,
+    /// The rotors get the hover speed instead of the attitude task's command: a lost frame whose
+    /// stand-in is the linearised loop's zero output (no torque, the thrust that holds the
+    /// vehicle's weight). Sent as a command, so the ESCs' timeout never sees a gap.
+    HoverCommands,
 }
 
 /// The data faults of a flight, each over cycles `from..until`.

@@ -4,7 +4,7 @@
 use crate::io::FlightIo;
 use crate::plan::FlightPlan;
 use crate::sample::FlightSink;
-use crate::sim::{SimClock, SimIo};
+use crate::sim::{CommandDelay, SimClock, SimIo};
 use crate::tasks::{Customisation, FlightTasks, TaskSetError};
 use crate::faults::DataFaults;
 use scheduling::{Clock, Dispatcher, OverrunPolicy, TaskSet, TimingSink};
@@ -31,10 +31,16 @@ pub fn simulate<S: FlightSink>(plan: &FlightPlan, custom: &dyn Customisation, si
 
 /// [`simulate`] with data faults.
 pub fn simulate_with<S: FlightSink>(plan: &FlightPlan, custom: &dyn Customisation, sink: S, faults: DataFaults, timing: &mut impl TimingSink) -> Result<FlightTasks<S>, TaskSetError> {
+    simulate_delayed(plan, custom, sink, faults, CommandDelay::none(plan), timing)
+}
+
+/// [`simulate_with`], the commands taking effect `delay` after their state instead of the plan's
+/// actuation delay.
+pub fn simulate_delayed<S: FlightSink>(plan: &FlightPlan, custom: &dyn Customisation, sink: S, faults: DataFaults, delay: CommandDelay, timing: &mut impl TimingSink) -> Result<FlightTasks<S>, TaskSetError> {
     let mut tasks = FlightTasks::new(plan, custom, sink, faults, false);
     let table = tasks.table()?;
     let mut dispatcher = Dispatcher::new(&table, OverrunPolicy::RunLate);
-    let mut io = SimIo::new(plan);
+    let mut io = SimIo::delayed(plan, delay);
     let stopped = fly(&mut dispatcher, plan.ticks, &mut SimClock::new(plan), &mut tasks, &mut io, timing);
     match stopped {
         None => Ok(tasks),

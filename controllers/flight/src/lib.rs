@@ -31,6 +31,6 @@ pub mod sinks;
 pub mod stats;
 pub mod tasks;
 
-pub use fly::{fly, simulate, simulate_with};
+pub use fly::{fly, simulate, simulate_delayed, simulate_with};
 pub use plan::FlightPlan;
 pub use tasks::{ATTITUDE_TASK, Customisation, ESTIMATOR_TASK, FlightTasks, POSITION_ESTIMATOR_TASK, POSITION_TASK};

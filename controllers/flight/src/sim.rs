@@ -14,10 +14,14 @@
 //!
 //! After the last frame one more release delivers the final state. No wall clock enters;
 //! nothing allocates in the cycle.
+//!
+//! With a [`CommandDelay`] of m whole ticks ([`SimIo::delayed`]), step 1 applies the command
+//! computed from state n − 1 − m instead, through a delay line sized before the first tick: what
+//! `executive margin` flies to find how much more delay the flight takes.
 
 use crate::io::{CommandSample, DisturbanceSample, FlightIo, NO_CYCLE, Seen, SetpointSample, StateSample, StateSource};
 use crate::plan::FlightPlan;
-use plant::{DisturbanceHold, DisturbanceModel, PlantEngine, Vec3};
+use plant::{DisturbanceHold, DisturbanceModel, PlantEngine, PlantTiming, Vec3};
 use scheduling::{Clock, VirtualTime};
 use std::convert::Infallible;
 
@@ -37,16 +41,78 @@ pub struct SimIo {
     published: u64,
     unrecorded: bool,
     command: Option<CommandSample>,
+    /// The commands on their way to the ESCs (empty: none, the plan's own timing).
+    in_transit: DelayLine,
+}
+
+/// When the commands take effect: `ticks` whole ticks late, then `into_tick_s` into the tick (the
+/// plant's actuation delay). The plan's own timing is 0 ticks and its actuation delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandDelay {
+    pub ticks: usize,
+    pub into_tick_s: f64,
+}
+
+impl CommandDelay {
+    /// The plan's own timing: [`SimIo::delayed`] with it is [`SimIo::new`], bit for bit.
+    pub fn none(plan: &FlightPlan) -> Self {
+        Self { ticks: 0, into_tick_s: plan.vehicle.actuation_delay_s }
+    }
+
+    /// The plan's actuation delay plus `extra_ns`, as D = m·tick + r with 0 ≤ r < tick. Whole
+    /// nanoseconds, so that no rounding makes `extra_ns = 0` differ from [`Self::none`].
+    pub fn extra(plan: &FlightPlan, extra_ns: u64) -> Self {
+        let tick_ns = u64::from(plan.minor_us()) * 1000;
+        let own_ns = (plan.vehicle.actuation_delay_s * 1e9).round() as u64;
+        let total_ns = own_ns + extra_ns;
+        let into_ns = total_ns % tick_ns;
+        let into_tick_s = if into_ns == own_ns { plan.vehicle.actuation_delay_s } else { into_ns as f64 * 1e-9 };
+        Self { ticks: (total_ns / tick_ns) as usize, into_tick_s }
+    }
+}
+
+/// Commands in transit: each leaves `len` ticks after it entered. Primed with the hover command
+/// the ESCs start on, as if the link had carried it before the flight began, so the ESCs' timeout
+/// counts the commands the flight lost and not the line's latency: a delayed command is still a
+/// command received. A command never sent (a dropped frame) travels as a gap.
+#[derive(Debug, Clone)]
+struct DelayLine {
+    slots: Vec<Option<CommandSample>>,
+}
+
+impl DelayLine {
+    fn new(len: usize, primed: [f64; 4]) -> Self {
+        let hover = CommandSample { seq: 0, cycle: NO_CYCLE, state_published_ns: 0, published_ns: 0, rotor_speeds: primed, saturated: false };
+        Self { slots: vec![Some(hover); len] }
+    }
+
+    /// `entering` goes in on the step to tick `n` (n ≥ 1); out comes what went in `len` steps
+    /// earlier.
+    #[inline]
+    fn pass(&mut self, n: u64, entering: Option<CommandSample>) -> Option<CommandSample> {
+        if self.slots.is_empty() {
+            return entering;
+        }
+        let slot = (n % self.slots.len() as u64) as usize;
+        std::mem::replace(&mut self.slots[slot], entering)
+    }
 }
 
 impl SimIo {
     pub fn new(plan: &FlightPlan) -> Self {
+        Self::delayed(plan, CommandDelay::none(plan))
+    }
+
+    /// The world of `plan` with its commands taking effect `delay` after their state.
+    pub fn delayed(plan: &FlightPlan, delay: CommandDelay) -> Self {
         let v = &plan.vehicle;
         let d = &plan.disturbance;
+        let timing = PlantTiming { actuation_delay_s: delay.into_tick_s, ..plan.plant_timing() };
+        let tick_ns = u64::from(plan.minor_us()) * 1000;
         Self {
             time: VirtualTime::default(),
-            engine: sensed(PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, plan.plant_timing()), plan),
-            tick_ns: u64::from(plan.minor_us()) * 1000,
+            engine: sensed(PlantEngine::new(v.airframe, plan.scenario.start, v.integration_step_s, timing), plan),
+            tick_ns,
             model: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
             hold: d.hold,
             in_force: Vec3::zeros(),
@@ -55,12 +121,14 @@ impl SimIo {
             published: 0,
             unrecorded: false,
             command: None,
+            in_transit: DelayLine::new(delay.ticks, [v.airframe.hover_rotor_speed(); 4]),
         }
     }
 
     /// Steps the world to tick `n` (steps 1–3 of the module header).
     fn step_to(&mut self, n: u64) {
-        let command = self.command.take();
+        let sent = self.command.take();
+        let command = if n > 0 { self.in_transit.pass(n, sent) } else { sent };
         if n > 0 {
             self.engine.step_to(n, command.as_ref().map(|c| &c.rotor_speeds), &self.in_force);
         }
@@ -79,7 +147,7 @@ impl SimIo {
             published_ns: at,
             state: *self.engine.state(),
             applied_command_cycle: applied.map_or(NO_CYCLE, |c| c.cycle),
-            applied_command_latency_ns: if applied.is_some() { (self.engine.timing().actuation_delay_s * 1e9).round() as u64 } else { 0 },
+            applied_command_latency_ns: if applied.is_some() { self.in_transit.slots.len() as u64 * self.tick_ns + (self.engine.timing().actuation_delay_s * 1e9).round() as u64 } else { 0 },
             applied_command_slack_ns: 0,
             late_commands: 0,
             late_disturbances: 0,

@@ -242,6 +242,9 @@ pub struct FlightTasks<S> {
     minor_us: u32,
     pub failsafe: Failsafe,
     faults: DataFaults,
+    /// The rotor speed that holds the vehicle's weight (rad/s): what [`DataFault::HoverCommands`]
+    /// sends.
+    hover: f64,
     /// Real time: each release's timing feeds the failsafe's miss counter (never in virtual time,
     /// where wall time must not change the flight).
     count_misses: bool,
@@ -288,6 +291,7 @@ impl<S: FlightSink> FlightTasks<S> {
             minor_us: plan.minor_us(),
             failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
             faults,
+            hover,
             count_misses,
             misses: (0, 0),
             position_input: None,
@@ -396,7 +400,10 @@ impl<S: FlightSink> FlightTasks<S> {
         {
             m.rotor_speeds = [f64::NAN; 4];
         }
-        let rotor_speeds = self.failsafe.command(frame, mix.map(|m| m.rotor_speeds));
+        let mut rotor_speeds = self.failsafe.command(frame, mix.map(|m| m.rotor_speeds));
+        if self.faults.active(DataFault::HoverCommands, frame) {
+            rotor_speeds = [self.hover; 4];
+        }
         let saturated = mix.is_some_and(|m| m.saturated);
         if self.failsafe.trip().is_some() {
             self.stats.failsafe_commands += 1;
