@@ -41,6 +41,10 @@ pub enum Command {
     /// A bare absolute-sleep loop at the attitude period with the dispatcher's real-time
     /// settings: the wake-up latency this machine gives any periodic thread.
     Baseline(BaselineArgs),
+    /// The flight's timing margins, in virtual time: the extra actuation delay it takes (measured
+    /// and from the attitude loop's transfer function) and the longest bursts of lost attitude
+    /// frames it survives at its worst phase.
+    Margin(MarginArgs),
     /// Drive the plant open loop from a CSV of rotor speed commands and write its states.
     PlantReplay(ReplayArgs),
     /// Two runs side by side: per task and figure A, B and B/A (the reports' `report.json`, or
@@ -97,6 +101,25 @@ pub struct SimArgs {
     /// Write report.json, config.toml, trace.csv and plots to this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct MarginArgs {
+    #[command(flatten)]
+    pub flight: FlightArgs,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Resolution of the measured delay margin (ms).
+    #[arg(long, default_value_t = 0.1)]
+    pub resolution_ms: f64,
+    /// Burst start phases on the coarse grid over the flight (refined around the worst).
+    #[arg(long, default_value_t = 60)]
+    pub phases: u64,
+    /// A flight fails when its RMSE over the steady window reaches this many times the ideal
+    /// flight's (a failsafe trip or divergence fails it too).
+    #[arg(long, default_value_t = crate::margin::RMSE_RATIO_BOUND)]
+    pub rmse_ratio: f64,
 }
 
 #[derive(Debug, Args)]
@@ -448,6 +471,38 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
     Ok(report.exit_code())
 }
 
+fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
+    use crate::margin::{MarginError, MarginSettings, PhaseSearch, margins, summary};
+    if !(args.resolution_ms.is_finite() && args.resolution_ms >= 0.001 && args.resolution_ms <= 100.0) {
+        return Err(CliError::Input(format!("--resolution-ms {}: must be between 0.001 and 100 ms", args.resolution_ms)));
+    }
+    if !(1..=100_000).contains(&args.phases) {
+        return Err(CliError::Input(format!("--phases {}: must be between 1 and 100000", args.phases)));
+    }
+    if !(args.rmse_ratio.is_finite() && args.rmse_ratio > 1.0) {
+        return Err(CliError::Input(format!("--rmse-ratio {}: must be a number above 1", args.rmse_ratio)));
+    }
+    let plan = plan_of(&args.flight)?;
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let settings = MarginSettings {
+        rmse_ratio_bound: args.rmse_ratio,
+        delay_resolution_ns: (args.resolution_ms * 1e6).round() as u64,
+        max_delay_ns: 1_000_000_000,
+        max_burst_frames: plan.ticks() / 2,
+        search: PhaseSearch { phases: args.phases, finest: 1, threads },
+    };
+    let report = margins(&plan, custom, &settings, &|step| realtime::diag!("margin: {step}")).map_err(|e| match e {
+        MarginError::Schedule(_) => CliError::Input(e.to_string()),
+        _ => CliError::Failed(e.to_string()),
+    })?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report).expect("report serialises"));
+    } else {
+        print!("{}", summary(&report));
+    }
+    Ok(0)
+}
+
 fn run_reproduce(args: ReproduceArgs) -> Result<i32, CliError> {
     let config = load_config(args.config.as_deref())?;
     let started = std::time::Instant::now();
@@ -598,6 +653,7 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
         Command::Run(a) => run_run(*a, custom),
         Command::Reproduce(a) => run_reproduce(a),
         Command::Baseline(a) => run_baseline(a),
+        Command::Margin(a) => run_margin(a, custom.as_ref()),
         Command::PlantReplay(a) => run_replay(a),
         Command::Compare(a) => run_compare(a),
         Command::Tail(a) => run_tail(a),
