@@ -181,7 +181,9 @@ impl<'a> Judge<'a> {
     pub fn flight(&self, p: Perturbation) -> Flown {
         let (rmse_m, failure) = self.fly(p);
         let ratio = rmse_m / self.ideal_rmse_m;
-        let failure = failure.or_else(|| (!(ratio < self.rmse_ratio_bound)).then_some(Failure::RmseDoubled { ratio }));
+        // A NaN ratio (no steady error to compare) fails too.
+        let within = ratio < self.rmse_ratio_bound;
+        let failure = failure.or_else(|| (!within).then_some(Failure::RmseDoubled { ratio }));
         Flown { rmse_m, ratio, failure }
     }
 
@@ -536,7 +538,7 @@ pub fn margins(plan: &Plan, custom: &dyn Customisation, settings: &MarginSetting
         duration_s: plan.duration_s(),
         steady_from_s: f.scenario.steady_from_s,
         tick_ms: f.tick_s * 1e3,
-        actuation_delay_ms: (f.vehicle.actuation_delay_s * 1e9).round() * 1e-6,
+        actuation_delay_ms: (f.vehicle.actuation_delay_s * 1e9).round() / 1e6,
         command_timeout_ticks: f.vehicle.command_timeout_ticks,
         ideal_rmse_m: judge.ideal_rmse_m,
         rmse_ratio_bound: settings.rmse_ratio_bound,

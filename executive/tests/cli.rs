@@ -283,3 +283,17 @@ fn doctor_names_each_check_with_its_evidence_and_fails_only_on_a_must_have() {
     let bad = executive(&["doctor", "--config", "/nonexistent.toml"]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn margin_refuses_bad_settings_before_flying_anything() {
+    for (args, message) in [
+        (&["margin", "--phases", "0"][..], "--phases 0: must be between 1 and 100000"),
+        (&["margin", "--rmse-ratio", "1"][..], "--rmse-ratio 1: must be a number above 1"),
+        (&["margin", "--resolution-ms", "0"][..], "--resolution-ms 0: must be between 0.001 and 100 ms"),
+        (&["margin", "--duration", "0"][..], "`scenario.duration_s`"),
+    ] {
+        let o = executive(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+    }
+}

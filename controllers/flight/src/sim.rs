@@ -254,3 +254,21 @@ impl Clock<SimIo> for SimClock {
         io.time.now_ns
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn command(cycle: u64) -> Option<CommandSample> {
+        Some(CommandSample { seq: cycle, cycle, state_published_ns: 0, published_ns: 0, rotor_speeds: [cycle as f64; 4], saturated: false })
+    }
+
+    #[test]
+    fn a_delay_line_hands_each_command_on_its_length_later_and_a_gap_as_a_gap() {
+        let mut sut = DelayLine::new(2, [400.0; 4]);
+        let out: Vec<Option<u64>> = [command(0), command(1), None, command(3), command(4), command(5)].into_iter().enumerate().map(|(i, c)| sut.pass(i as u64 + 1, c).map(|c| c.cycle)).collect();
+        assert_eq!(out, [Some(NO_CYCLE), Some(NO_CYCLE), Some(0), Some(1), None, Some(3)], "primed with the hover command, then two ticks late");
+        let mut none = DelayLine::new(0, [400.0; 4]);
+        assert_eq!(none.pass(1, command(7)), command(7), "no length, no delay");
+    }
+}
