@@ -112,7 +112,7 @@ impl<'s> ScriptedIo<'s> {
             answers,
             time: script.releases.first().map_or(0, |r| r.release_ns),
             frame: 0,
-            engine: engine_of(plan),
+            engine: engine_of(plan, plan.plant_timing()),
             tick_ns: u64::from(plan.minor_us()) * 1000,
             hold: d.hold,
             model: d.enabled.then(|| DisturbanceModel::new(d.seed, d.amplitude)),
@@ -197,7 +197,8 @@ impl<'s> ScriptedIo<'s> {
             }
         }
         let published_ns = self.published_at(n).unwrap_or(self.time);
-        let sample = sample_of(&mut self.engine, n, self.tick_ns, published_ns, applied);
+        let latency_ns = (self.engine.timing().actuation_delay_s * 1e9).round() as u64;
+        let sample = sample_of(&mut self.engine, n, self.tick_ns, published_ns, applied.map(|c| (c, latency_ns)));
         self.newest = Some(sample);
         self.published += 1;
         self.unrecorded.push_back(sample);

@@ -124,7 +124,8 @@ mod tests {
 
     #[test]
     fn the_figures_are_the_textbook_ones_on_a_known_error() {
-        let (state, reference) = (plant::PlantState::default(), controllers::RefSample::default());
+        let state = plant::PlantState::hovering_at(plant::Vec3::zeros(), &plant::Airframe::default());
+        let reference = controllers::RefSample { position: plant::Vec3::zeros(), velocity: plant::Vec3::zeros(), acceleration: plant::Vec3::zeros(), yaw: 0.0 };
         let mut meter = CostMeter::new(1.0, 0.5);
         for (t, x) in [(0.0, 3.0), (0.5, 4.0), (1.0, 0.0), (1.5, 2.0)] {
             let mut s = state;
@@ -137,7 +138,7 @@ mod tests {
         assert_eq!(c.rmse_steady_m.unwrap().x, 2.0f64.sqrt(), "t ≥ 1 s: 0 and 2");
         assert_eq!((c.max_err_m.x, c.max_err_m.norm), (4.0, 4.0));
         assert_eq!(c.ise_m2s.x, 29.0 * 0.5);
-        assert_eq!(c.effort_rad_s, 10.0 + 40.0 + 20.0);
+        assert_eq!(c.effort_rad_s, 10.0 + 40.0 + 20.0, "only rotor 1 changed: 30 → 40 → 0 → 20 rad/s");
         assert_eq!(c.rmse_m.norm, c.rmse_m.x, "y and z were on the reference");
     }
 }

@@ -215,7 +215,7 @@ mod tests {
             actuation_delay_ns: 200_000,
             disturbance_lost_at: Some(7),
             finished: true,
-            releases: vec![ReleaseRecord { task: 1, frame: 3, release: 3, release_ns: 1_003_000_000, start_ns: 1_003_000_100, end_ns: 1_003_000_900, deadline_ns: 1_003_000_500, flags: 1 }],
+            releases: vec![ReleaseRecord { task: 1, frame: 3, release: 3, release_ns: 1_003_000_000, start_ns: 1_003_000_100, end_ns: 1_003_000_900, deadline_ns: 1_003_500_000, flags: 0 }],
             frame_ends: vec![(0, 5), (1, 3)],
             reads: vec![0, u64::MAX, 2],
             drained: vec![u64::MAX, 1],
