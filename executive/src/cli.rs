@@ -222,6 +222,16 @@ pub struct RunReplayArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Search this many placements of the run's late timing over the flight for the worst, and
+    /// write it as a run folder (`--worst-out`).
+    #[arg(long, value_name = "N")]
+    pub worst: Option<u64>,
+    /// Seed of the worst-case search.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where the worst timing goes (default: RUN_DIR/worst).
+    #[arg(long, value_name = "DIR")]
+    pub worst_out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -490,6 +500,20 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
 }
 
 fn run_run_replay(args: RunReplayArgs) -> Result<i32, CliError> {
+    if let Some(n) = args.worst {
+        if n == 0 {
+            return Err(CliError::Input("--worst 0: search at least one placement".into()));
+        }
+        let run = crate::replay::Run::load(&args.run_dir).map_err(|e| CliError::Input(e.to_string()))?;
+        let out = args.worst_out.clone().unwrap_or_else(|| args.run_dir.join("worst"));
+        let report = crate::replay::worst::worst(&run, n, args.seed, &out, &mut |step| realtime::diag!("replay --worst: {step} ...")).map_err(CliError::Input)?;
+        if args.json {
+            println!("{}", serde_json::to_string(&report).expect("report serialises"));
+        } else {
+            print!("{}", crate::replay::worst::summary(&report));
+        }
+        return Ok(0);
+    }
     let report = crate::replay::replay_run(&args.run_dir, |step| realtime::diag!("replay: {step} ...")).map_err(|e| CliError::Input(e.to_string()))?;
     if args.json {
         println!("{}", serde_json::to_string(&report).expect("report serialises"));

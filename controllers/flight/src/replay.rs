@@ -23,7 +23,7 @@
 use crate::io::{CommandSample, DisturbanceSample, FlightIo, NO_CYCLE, Seen, SetpointSample, StateSample, StateSource};
 use crate::plan::FlightPlan;
 use crate::sample::FlightSink;
-use crate::script::{TimingScript, Typical};
+use crate::script::{ScriptState, TimingScript, Typical};
 use crate::sim::{engine_of, sample_of};
 use crate::tasks::{Customisation, FlightTasks, TaskSetError};
 use crate::faults::DataFaults;
@@ -86,6 +86,8 @@ pub struct ScriptedIo<'s> {
     typical: Typical,
     disturbance_lost: Option<u64>,
     divergence: Option<Divergence>,
+    /// Derived answers: what this replay answered, as a run's logs would have it.
+    answered: TimingScript,
 }
 
 impl<'s> ScriptedIo<'s> {
@@ -130,6 +132,7 @@ impl<'s> ScriptedIo<'s> {
             typical: script.typical(tasks),
             disturbance_lost: None,
             divergence: None,
+            answered: TimingScript { releases: Vec::new(), states: Vec::new(), causes: Vec::new(), late: Vec::new(), ..script.clone_header() },
         }
     }
 
@@ -197,6 +200,8 @@ impl<'s> ScriptedIo<'s> {
             }
         }
         let published_ns = self.published_at(n).unwrap_or(self.time);
+        let late_disturbances = self.script.state(n).map_or(0, |s| s.late_disturbances);
+        self.answered.states.push(ScriptState { cycle: n, published_ns, applied_command_cycle: applied.unwrap_or(NO_CYCLE), late_disturbances });
         let latency_ns = (self.engine.timing().actuation_delay_s * 1e9).round() as u64;
         let sample = sample_of(&mut self.engine, n, self.tick_ns, published_ns, applied.map(|c| (c, latency_ns)));
         self.newest = Some(sample);
@@ -251,6 +256,7 @@ impl<'s> ScriptedIo<'s> {
         self.time = end_ns;
         for c in self.sent.iter_mut().filter(|c| c.sent_ns == u64::MAX) {
             c.sent_ns = end_ns;
+            self.answered.commands.push((c.cycle, end_ns));
         }
     }
 
@@ -280,7 +286,11 @@ impl StateSource for ScriptedIo<'_> {
             }
             Answers::Derived => self.step_through(self.time),
         }
-        if seen.0 == self.published {
+        let fresh = seen.0 != self.published;
+        if self.answers == Answers::Derived {
+            self.answered.reads.push(self.newest.filter(|_| fresh).map_or(NO_CYCLE, |s| s.cycle));
+        }
+        if !fresh {
             return None;
         }
         seen.0 = self.published;
@@ -337,6 +347,8 @@ impl FlightIo for ScriptedIo<'_> {
 
     fn end_frame(&mut self, frame: u64) -> Result<(), ScriptEnded> {
         self.frames_ended += 1;
+        let drained = self.answered.states.len().checked_sub(self.unrecorded.len() + 1).map_or(NO_CYCLE, |i| self.answered.states[i].cycle);
+        self.answered.drained.push(drained);
         if self.script.disturbance_lost_at.is_some_and(|at| frame >= at) {
             self.disturbance_lost = self.script.disturbance_lost_at;
         }
@@ -401,15 +413,23 @@ impl<'s, T: TaskSet<ScriptedIo<'s>, Stop = ScriptEnded>> TaskSet<ScriptedIo<'s>>
     }
 }
 
-/// Compares the replay's releases with the run's, in order; notes the first that differs.
+/// Compares the replay's releases with the run's, in order, and notes the first that differs;
+/// keeps them, with the frames' ends, for the script of what the replay did.
 struct ScheduleCheck<'s> {
     script: &'s [ReleaseRecord],
     next: usize,
     parted: Option<Divergence>,
+    releases: Vec<ReleaseRecord>,
+    frame_ends: Vec<(u64, u64)>,
 }
 
 impl TimingSink for ScheduleCheck<'_> {
+    fn frame_ended(&mut self, frame: u64, now_ns: u64) {
+        self.frame_ends.push((frame, now_ns));
+    }
+
     fn record(&mut self, r: &ReleaseRecord) {
+        self.releases.push(*r);
         const KEPT: u32 = flags::DEADLINE_MISS | flags::OVERRUN | flags::SKIPPED;
         let run = self.script.get(self.next);
         self.next += 1;
@@ -423,12 +443,15 @@ impl TimingSink for ScheduleCheck<'_> {
     }
 }
 
-/// A replay's result: the task set (its sink, statistics, failsafe) and where it could not
-/// follow its script.
+/// A replay's result: the task set (its sink, statistics, failsafe), where it could not follow
+/// its script, and what it did.
 #[derive(Debug)]
 pub struct Replayed<S> {
     pub tasks: FlightTasks<S>,
     pub divergence: Option<Divergence>,
+    /// Derived answers: the script of what the replay did, which a replay on recorded answers
+    /// flies again bit for bit.
+    pub answered: Option<TimingScript>,
 }
 
 /// Flies `plan` (with `custom`'s changes and data faults `faults`, as the run did) on `script`,
@@ -441,12 +464,13 @@ pub fn replay<S: FlightSink>(plan: &FlightPlan, custom: &dyn Customisation, sink
     let mut io = ScriptedIo::new(plan, script, answers, table.tasks().len());
     let last = if script.finished { plan.ticks } else { script.last_frame().unwrap_or(0) };
     let mut clock = ScriptedClock { last, nominal: script.nominal };
-    let mut check = ScheduleCheck { script: &script.releases, next: 0, parted: None };
+    let mut check = ScheduleCheck { script: &script.releases, next: 0, parted: None, releases: Vec::with_capacity(script.releases.len()), frame_ends: Vec::with_capacity(script.frame_ends.len()) };
     let mut timed = Timed(tasks);
-    let _ = crate::fly(&mut dispatcher, plan.ticks, &mut clock, &mut timed, &mut io, &mut check);
+    let stop = crate::fly(&mut dispatcher, plan.ticks, &mut clock, &mut timed, &mut io, &mut check);
     let divergence = match answers {
         Answers::Recorded => [io.divergence.clone(), check.parted].into_iter().flatten().min_by_key(|d| d.cycle),
         Answers::Derived => io.divergence.clone(),
     };
-    Ok(Replayed { tasks: timed.0, divergence })
+    let answered = (answers == Answers::Derived).then(|| TimingScript { finished: stop.is_none(), releases: check.releases, frame_ends: check.frame_ends, ..io.answered });
+    Ok(Replayed { tasks: timed.0, divergence, answered })
 }

@@ -81,6 +81,12 @@ pub struct TimingScript {
 }
 
 impl TimingScript {
+    /// This script's header (how its frames were due, its plant's actuation, the generator's
+    /// loss) with empty logs.
+    pub fn clone_header(&self) -> Self {
+        Self { nominal: self.nominal, actuation_delay_ns: self.actuation_delay_ns, disturbance_lost_at: self.disturbance_lost_at, finished: self.finished, ..Self::default() }
+    }
+
     /// Why this script cannot replay its run exactly, if it cannot.
     pub fn incomplete(&self) -> Option<String> {
         if self.not_kept > 0 {
@@ -194,6 +200,130 @@ impl TimingScript {
                 Ok(i) => out.frame_ends[i].1 = out.frame_ends[i].1.min(end),
                 Err(i) => out.frame_ends.insert(i, (e.frame, end)),
             }
+        }
+        out
+    }
+}
+
+/// A stretch of a run where its timing was off: frames `from..until` (see
+/// [`TimingScript::episodes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Episode {
+    pub from: u64,
+    pub until: u64,
+}
+
+impl Episode {
+    pub fn len(&self) -> u64 {
+        self.until - self.from
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.until == self.from
+    }
+}
+
+impl TimingScript {
+    /// Frames whose timing was off: a release late, overrun or skipped, the frame's command not
+    /// applied, or its state published later than the actuation delay after its tick.
+    fn off_frames(&self) -> Vec<u64> {
+        let Some(n) = self.nominal else { return Vec::new() };
+        let mut off: Vec<u64> = self.releases.iter().filter(|r| r.flags != 0).map(|r| r.frame).collect();
+        off.extend(self.late_commands());
+        off.extend(self.states.iter().filter(|s| s.published_ns > n.epoch_ns + s.cycle * n.minor_ns + self.actuation_delay_ns).map(|s| s.cycle));
+        off.sort_unstable();
+        off.dedup();
+        off
+    }
+
+    /// The run's late timing as episodes: its off frames, those within `gap` frames of each
+    /// other in one episode.
+    pub fn episodes(&self, gap: u64) -> Vec<Episode> {
+        let mut out: Vec<Episode> = Vec::new();
+        for f in self.off_frames() {
+            match out.last_mut() {
+                Some(e) if f <= e.until + gap => e.until = f + 1,
+                _ => out.push(Episode { from: f, until: f + 1 }),
+            }
+        }
+        out
+    }
+
+    /// Every frame of `ticks` on time: released at its nominal instant (sensor release: its
+    /// state's typical stamp), each task starting and taking its typical time, each state
+    /// published its typical time after its tick, every command in time. What the episodes of a
+    /// run are placed on in a worst-case search.
+    pub fn on_time(&self, ticks: u64, frames: &[&[TaskId]]) -> Self {
+        let Some(n) = self.nominal else { return self.clone() };
+        let tasks = self.releases.iter().map(|r| r.task + 1).max().unwrap_or(0);
+        let t = self.typical(tasks);
+        let sensor = n.offset_ns == 0;
+        let mut out = Self { finished: true, ..self.clone_header() };
+        let mut counts = vec![0u64; tasks];
+        let mut deadline = vec![0u64; tasks];
+        for r in self.releases.iter().rev() {
+            deadline[r.task] = r.deadline_ns - r.release_ns;
+        }
+        for frame in 0..ticks {
+            let tick = n.epoch_ns + frame * n.minor_ns;
+            let release_ns = if sensor { tick + t.publish_ns } else { n.of(frame) };
+            let mut at = release_ns;
+            for &task in frames[(frame as usize) % frames.len()] {
+                let (latency, response) = t.of(task);
+                let start_ns = at.max(release_ns + latency);
+                let deadline_ns = release_ns + deadline[task];
+                out.releases.push(ReleaseRecord { task, frame, release: counts[task], release_ns, start_ns, end_ns: start_ns + response, deadline_ns, flags: 0 });
+                counts[task] += 1;
+                at = start_ns + response;
+            }
+            out.frame_ends.push((frame, at + t.frame_tail_ns));
+        }
+        for cycle in 0..=ticks {
+            out.states.push(ScriptState { cycle, published_ns: n.epoch_ns + cycle * n.minor_ns + t.publish_ns, applied_command_cycle: cycle.checked_sub(1).unwrap_or(NO_CYCLE), late_disturbances: 0 });
+        }
+        out
+    }
+
+    /// `self` (an [`TimingScript::on_time`] script) with each of `source`'s episodes moved to
+    /// start at the frame placed beside it: the
+    /// episode's releases, frame ends and state stamps, shifted in time by the frames moved.
+    pub fn with_placed(&self, source: &Self, placed: &[(Episode, u64)]) -> Self {
+        let Some(n) = self.nominal else { return self.clone() };
+        let ticks = self.states.len().saturating_sub(1) as u64;
+        // For each frame of the result, the source frame it takes (or its own).
+        let mut from = vec![None; ticks as usize + 1];
+        for &(e, at) in placed {
+            for i in 0..e.len().min(ticks.saturating_sub(at)) {
+                from[(at + i) as usize] = Some(e.from + i);
+            }
+        }
+        let shift = |t: u64, src: u64, dst: u64| (t + dst * n.minor_ns).wrapping_sub(src * n.minor_ns);
+        let mut out = Self { releases: Vec::with_capacity(self.releases.len()), frame_ends: Vec::with_capacity(self.frame_ends.len()), states: Vec::with_capacity(self.states.len()), ..self.clone_header() };
+        out.finished = true;
+        let end_of = |s: &Self, frame: u64| s.frame_ends.binary_search_by_key(&frame, |&(f, _)| f).ok().map(|i| s.frame_ends[i].1);
+        for frame in 0..ticks {
+            match from[frame as usize] {
+                Some(src) => {
+                    for r in &source.releases[source.frame_range(src)] {
+                        let moved = |t: u64| if t == 0 { 0 } else { shift(t, src, frame) };
+                        out.releases.push(ReleaseRecord { frame, release_ns: moved(r.release_ns), start_ns: moved(r.start_ns), end_ns: moved(r.end_ns), deadline_ns: moved(r.deadline_ns), ..*r });
+                    }
+                    if let Some(end) = end_of(source, src) {
+                        out.frame_ends.push((frame, shift(end, src, frame)));
+                    }
+                }
+                None => {
+                    out.releases.extend_from_slice(&self.releases[self.frame_range(frame)]);
+                    out.frame_ends.extend(end_of(self, frame).map(|end| (frame, end)));
+                }
+            }
+        }
+        for (cycle, own) in self.states.iter().enumerate() {
+            let s = from.get(cycle).copied().flatten().and_then(|src| source.state(src).map(|s| (src, s)));
+            out.states.push(match s {
+                Some((src, s)) => ScriptState { cycle: own.cycle, published_ns: shift(s.published_ns, src, own.cycle), ..*own },
+                None => *own,
+            });
         }
         out
     }

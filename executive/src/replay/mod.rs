@@ -8,6 +8,7 @@
 pub mod by_cause;
 pub mod cost;
 pub mod script_file;
+pub mod worst;
 
 use crate::config::Config;
 use crate::plan::Plan;
@@ -74,7 +75,7 @@ impl Run {
         let replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
         let failsafe = replayed.tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = replayed.tasks.into_parts();
-        Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: replayed.divergence }
+        Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: replayed.divergence, answered: replayed.answered }
     }
 
     /// The same flight with ideal timing: `sim`'s, with the run's data faults.
@@ -84,7 +85,7 @@ impl Run {
         let tasks = flight::simulate_with(&plan.flight, &BuiltIn, sinks, self.faults.clone(), &mut ()).expect("the run's own schedule was valid");
         let failsafe = tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = tasks.into_parts();
-        Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: None }
+        Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: None, answered: None }
     }
 }
 
@@ -103,6 +104,8 @@ pub struct Flown {
     pub trace: Trace,
     pub failsafe: Option<Trip>,
     pub divergence: Option<Divergence>,
+    /// Derived answers: the script of what the flight did (see [`flight::replay::Replayed`]).
+    pub answered: Option<TimingScript>,
 }
 
 /// Where the replay and the run part.

@@ -123,26 +123,43 @@ impl TraceWriter {
 }
 
 pub fn write_trace_json(path: &Path, d: &DispatchOutcome) -> std::io::Result<TimelineCounts> {
-    let releases: &[ReleaseRecord] = d.releases_log.entries();
-    let states: &[StateSeen] = d.states_log.entries();
-    let first_ns = releases.iter().map(|r| r.release_ns).chain(states.iter().map(|s| s.published_ns)).filter(|&t| t > 0).min().unwrap_or(0);
     let plant_pid = d.joined.iter().find(|j| j.role == Role::Plant as u32).map_or(0, |j| j.pid);
-    let mut t = TraceWriter { w: std::io::BufWriter::new(std::fs::File::create(path)?), first: true, first_ns, executive_pid: std::process::id(), plant_pid };
-    let mut counts = TimelineCounts { releases_not_kept: d.releases_log.dropped, states_not_kept: d.states_log.dropped, ..Default::default() };
-    write!(t.w, "{{\"displayTimeUnit\":\"ns\",\"traceEvents\":[")?;
-    t.names()?;
-    let attitude_of_frame = t.releases(releases, d.table.tasks(), &mut counts)?;
-    t.states(states, &attitude_of_frame, &mut counts)?;
-    for late in d.causes.iter().flat_map(|c| &c.each) {
-        counts.causes += 1;
-        t.event(serde_json::json!({
-            "ph": "i", "s": "t", "name": format!("late: {}", late.cause), "cat": "cause", "ts": t.us(late.release_ns), "pid": t.executive_pid, "tid": DISPATCHER_TID,
-            "args": {"task": late.task, "frame": late.frame, "late_us": late.late_us, "cause": late.cause, "evidence": late.evidence},
-        }))?;
+    let timeline = Timeline { releases: d.releases_log.entries(), states: d.states_log.entries(), tasks: d.table.tasks(), late: d.causes.as_ref().map_or(&[], |c| &c.each), pids: (std::process::id(), plant_pid) };
+    timeline.write(path, (d.releases_log.dropped, d.states_log.dropped))
+}
+
+/// What a trace shows: the releases, the states, the late releases' causes, and the pids of the
+/// executive and the plant.
+#[derive(Debug)]
+pub struct Timeline<'a> {
+    pub releases: &'a [ReleaseRecord],
+    pub states: &'a [StateSeen],
+    pub tasks: &'a [scheduling::TaskSpec],
+    pub late: &'a [super::causes::LateRelease],
+    pub pids: (u32, u32),
+}
+
+impl Timeline<'_> {
+    /// Writes the trace to `path`; `not_kept` are the releases and states the logs could not keep.
+    pub fn write(&self, path: &Path, not_kept: (u64, u64)) -> std::io::Result<TimelineCounts> {
+        let first_ns = self.releases.iter().map(|r| r.release_ns).chain(self.states.iter().map(|s| s.published_ns)).filter(|&t| t > 0).min().unwrap_or(0);
+        let mut t = TraceWriter { w: std::io::BufWriter::new(std::fs::File::create(path)?), first: true, first_ns, executive_pid: self.pids.0, plant_pid: self.pids.1 };
+        let mut counts = TimelineCounts { releases_not_kept: not_kept.0, states_not_kept: not_kept.1, ..Default::default() };
+        write!(t.w, "{{\"displayTimeUnit\":\"ns\",\"traceEvents\":[")?;
+        t.names()?;
+        let attitude_of_frame = t.releases(self.releases, self.tasks, &mut counts)?;
+        t.states(self.states, &attitude_of_frame, &mut counts)?;
+        for late in self.late {
+            counts.causes += 1;
+            t.event(serde_json::json!({
+                "ph": "i", "s": "t", "name": format!("late: {}", late.cause), "cat": "cause", "ts": t.us(late.release_ns), "pid": t.executive_pid, "tid": DISPATCHER_TID,
+                "args": {"task": late.task, "frame": late.frame, "late_us": late.late_us, "cause": late.cause, "evidence": late.evidence},
+            }))?;
+        }
+        write!(t.w, "],\"otherData\":")?;
+        serde_json::to_writer(&mut t.w, &counts).map_err(std::io::Error::other)?;
+        writeln!(t.w, "}}")?;
+        t.w.flush()?;
+        Ok(counts)
     }
-    write!(t.w, "],\"otherData\":")?;
-    serde_json::to_writer(&mut t.w, &counts).map_err(std::io::Error::other)?;
-    writeln!(t.w, "}}")?;
-    t.w.flush()?;
-    Ok(counts)
 }
