@@ -49,12 +49,13 @@ pub struct Divergence {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ScriptEnded;
 
-/// A command as the plant's side of the replay holds it: the first one sent for its state.
+/// A command as the plant's side of the replay holds it.
 #[derive(Debug, Clone, Copy)]
 struct Sent {
     cycle: u64,
     rotor_speeds: [f64; 4],
-    /// When it went (the end of the release that sent it); `u64::MAX` until that release ends.
+    /// When it went: recorded, as the run logged it; derived, the end of the release that sent
+    /// it (`u64::MAX` until that release ends).
     sent_ns: u64,
 }
 
@@ -79,6 +80,7 @@ pub struct ScriptedIo<'s> {
     unrecorded: VecDeque<StateSample>,
     sent: VecDeque<Sent>,
     reads: usize,
+    commands_sent: usize,
     frames_ended: usize,
     /// Each frame's releases in the script (a range of `script.releases`), and its end.
     by_frame: Vec<(u32, u32)>,
@@ -126,6 +128,7 @@ impl<'s> ScriptedIo<'s> {
             unrecorded: VecDeque::with_capacity(64),
             sent: VecDeque::with_capacity(8),
             reads: 0,
+            commands_sent: 0,
             frames_ended: 0,
             by_frame,
             frame_end,
@@ -154,21 +157,26 @@ impl<'s> ScriptedIo<'s> {
         self.script.state(cycle).map(|s| s.published_ns).or_else(|| self.script.nominal.map(|n| n.epoch_ns + cycle * self.tick_ns))
     }
 
-    /// The command the plant applies over the step from `j` (see the module header).
+    /// The command the plant applies over the step from `j`. As the run's plant does: at its
+    /// instant (state j's stamp plus the actuation delay) it takes the newest command sent, and
+    /// applies it if it is for state j and came by then. (A frame that ran late can send two
+    /// commands for one state, both in time: the second, computed on the same state again,
+    /// is the one applied.) Recorded answers say whether it applied one, and the sends' instants
+    /// which; derived, the instants decide both. In lockstep every command sent is in time.
     fn command_for(&mut self, j: u64) -> Option<[f64; 4]> {
-        let first = self.sent.iter().find(|c| c.cycle == j).copied();
+        let instant = self.script.nominal.and_then(|_| self.published_at(j)).map(|p| p + self.script.actuation_delay_ns);
+        let by_then = |c: &&Sent| instant.is_none_or(|t| c.sent_ns <= t);
+        let newest = self.sent.iter().rev().find(by_then).filter(|c| c.cycle == j).or_else(|| instant.map_or_else(|| self.sent.iter().rev().find(|c| c.cycle == j), |_| None)).copied();
         match self.answers {
             Answers::Recorded => {
                 let applied = self.script.state(j + 1).is_some_and(|s| s.applied_command_cycle == j);
-                if applied && first.is_none() {
+                let command = newest.or_else(|| self.sent.iter().rev().find(|c| c.cycle == j).copied());
+                if applied && command.is_none() {
                     self.diverge(j, format!("the run's plant applied command {j}, which the replay did not send"));
                 }
-                first.filter(|_| applied).map(|c| c.rotor_speeds)
+                command.filter(|_| applied).map(|c| c.rotor_speeds)
             }
-            Answers::Derived => {
-                let by = self.script.nominal.and_then(|_| self.published_at(j)).map(|p| p + self.script.actuation_delay_ns);
-                first.filter(|c| by.is_none_or(|by| c.sent_ns <= by)).map(|c| c.rotor_speeds)
-            }
+            Answers::Derived => newest.map(|c| c.rotor_speeds),
         }
     }
 
@@ -254,9 +262,11 @@ impl<'s> ScriptedIo<'s> {
     /// After a release: now is its end, and what it sent went then.
     fn end_release(&mut self, end_ns: u64) {
         self.time = end_ns;
-        for c in self.sent.iter_mut().filter(|c| c.sent_ns == u64::MAX) {
-            c.sent_ns = end_ns;
-            self.answered.commands.push((c.cycle, end_ns));
+        if self.answers == Answers::Derived {
+            for c in self.sent.iter_mut().filter(|c| c.sent_ns == u64::MAX) {
+                c.sent_ns = end_ns;
+                self.answered.commands.push((c.cycle, end_ns));
+            }
         }
     }
 
@@ -332,12 +342,13 @@ impl FlightIo for ScriptedIo<'_> {
     }
 
     fn send_command(&mut self, command: &CommandSample) -> bool {
-        if !self.sent.iter().any(|c| c.cycle == command.cycle) {
-            if self.sent.len() == self.sent.capacity() {
-                self.sent.pop_front();
-            }
-            self.sent.push_back(Sent { cycle: command.cycle, rotor_speeds: command.rotor_speeds, sent_ns: u64::MAX });
-        }
+        let sent_ns = match self.answers {
+            Answers::Recorded => self.script.commands.get(self.commands_sent).map_or(u64::MAX, |&(_, at)| at),
+            Answers::Derived => u64::MAX,
+        };
+        self.commands_sent += 1;
+        // Kept until the plant steps past their state (a stalled plant leaves many for one state).
+        self.sent.push_back(Sent { cycle: command.cycle, rotor_speeds: command.rotor_speeds, sent_ns });
         true
     }
 

@@ -1,0 +1,79 @@
+//! What the timing cost: a run's timing script, replayed in virtual time, gives the run's own
+//! trajectory bit for bit (lockstep with faults on data and on processes, and real time with
+//! whatever lateness this machine gives it); its cost splits by cause exactly; and the worst
+//! placement of its timing is written as a run that replays to it. One at a time (see
+//! [`system_tests::exclusive`]).
+
+use serde_json::Value;
+use system_tests::*;
+
+/// `executive run ARGS --out DIR --json`, then `executive replay DIR --json`.
+fn run_and_replay(name: &str, args: &[&str]) -> (Value, Value, std::path::PathBuf) {
+    let dir = temp_dir(name);
+    let out = dir.to_str().unwrap();
+    let mut all = vec!["run", "--json", "--run", name, "--out", out];
+    all.extend_from_slice(args);
+    let ran = executive(&all);
+    let report: Value = serde_json::from_slice(&ran.stdout).unwrap_or_else(|_| panic!("{name}: no report: {}", stderr(&ran)));
+    let replayed = executive(&["replay", out, "--json"]);
+    assert!(replayed.status.success(), "{name}: replay failed: {}", failure(&replayed));
+    (report, json(&replayed), dir)
+}
+
+fn assert_replays(name: &str, run: &Value, replay: &Value) {
+    assert_eq!(replay["trajectory_digest"]["run"], run["trajectory_digest"], "{name}: the script carries the run's digest");
+    assert_eq!(replay["digest_matches"], true, "{name}: the replay is the run, bit for bit; first difference: {}", replay["first_difference"]);
+    assert_eq!(replay["first_difference"], Value::Null, "{name}");
+    assert_eq!(replay["incomplete"], Value::Null, "{name}");
+    assert_eq!(replay["failsafe"]["cause"], run["failsafe"]["cause"], "{name}: the failsafe trips as it did");
+}
+
+#[test]
+fn lockstep_runs_with_faults_on_data_and_processes_replay_bit_for_bit() {
+    let _machine = exclusive();
+    let config = config_file("replay-lockstep", "[lockstep]\nhand_off_timeout_ms = 300\n[disturbance]\nenabled = true\n");
+    // Commands dropped for 20 ms (held by the ESCs), then for good (the ESCs time out); the plant
+    // frozen for less than the hand-off timeout (the flight waits); the disturbance generator
+    // frozen past it (declared lost at its hand-off, flown on without it).
+    for fault in ["drop-commands@0.5:0.02", "drop-commands@1", "freeze-plant@1:0.1", "freeze-disturbance@1:1"] {
+        let name = run_name(&format!("rl-{}", fault.split('@').next().unwrap()));
+        let (run, replay, _) = run_and_replay(&name, &["--mode", "lockstep", "--duration", "2", "--config", &config, "--fault", fault]);
+        assert_replays(fault, &run, &replay);
+        assert_eq!(replay["by_cause"], Value::Null, "{fault}: lockstep has no causes");
+        if fault.starts_with("drop") {
+            assert!(replay["script"]["late_commands"].as_u64().unwrap() >= 20, "{fault}: the dropped commands are the plant's held ones: {}", replay["script"]);
+            assert!(num(&replay["cost"]["delta"]["ise_m2s"]["3d"]).abs() > 0.0, "{fault}: and they cost something");
+        }
+    }
+}
+
+#[test]
+fn a_real_time_run_replays_bit_for_bit_and_its_cost_splits_exactly_by_cause() {
+    let _machine = exclusive();
+    let name = run_name("rr");
+    let (run, replay, dir) = run_and_replay(&name, &["--scenario", "helix", "--duration", "3"]);
+    assert_replays("real time", &run, &replay);
+    let s = &replay["script"];
+    assert_eq!(s["releases"], 3000 + 600, "{s}");
+    let b = &replay["by_cause"];
+    let parts: f64 = b["causes"].as_array().unwrap().iter().map(|c| num(&c["delta_rmse_m"])).sum::<f64>() + num(&b["unexplained_m"]) + num(&b["interaction_m"]);
+    assert!((parts - num(&b["total_m"])).abs() <= 1e-12, "the parts sum to the total: {b}");
+    let bytes = std::fs::metadata(dir.join("timing-script.bin")).unwrap().len();
+    let trace = std::fs::metadata(dir.join("trace.csv")).unwrap().len();
+    assert!(bytes * 2 < trace, "the script ({bytes} B) is well under trace.csv ({trace} B)");
+
+    // The worst placement of its timing: written as a run, which replays to it.
+    let worst = dir.join("worst");
+    let searched = executive(&["replay", dir.to_str().unwrap(), "--worst", "16", "--worst-out", worst.to_str().unwrap(), "--json"]);
+    if !searched.status.success() {
+        // A run whose timing was never off has nothing to place; say so, and what it said.
+        assert!(stderr(&searched).contains("nothing to place"), "{}", failure(&searched));
+        return;
+    }
+    let w = json(&searched);
+    assert_eq!(w["replays_bit_for_bit"], true, "{w}");
+    assert!(num(&w["worst"]["rmse_m"]["3d"]) >= num(&w["measured"]["rmse_m"]["3d"]) || w["worst_failsafe"] != Value::Null, "the worst is no better than the run's own placement: {w}");
+    let again = json(&executive(&["replay", worst.to_str().unwrap(), "--json"]));
+    assert_eq!(again["digest_matches"], true, "{again}");
+    assert_eq!(again["cost"]["measured"], w["worst"], "the worst replays to the cost it reported");
+}
