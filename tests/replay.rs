@@ -42,7 +42,8 @@ fn lockstep_runs_with_faults_on_data_and_processes_replay_bit_for_bit() {
         assert_eq!(replay["by_cause"], Value::Null, "{fault}: lockstep has no causes");
         if fault.starts_with("drop") {
             assert!(replay["script"]["late_commands"].as_u64().unwrap() >= 20, "{fault}: the dropped commands are the plant's held ones: {}", replay["script"]);
-            assert!(num(&replay["cost"]["delta"]["ise_m2s"]["3d"]).abs() > 0.0, "{fault}: and they cost something");
+            // A fault on the data is the flight's, not its timing's: the ideal flight has it too.
+            assert_eq!(replay["trajectory_digest"]["ideal"], replay["trajectory_digest"]["replayed"], "{fault}: lockstep timing costs nothing");
         }
     }
 }

@@ -54,8 +54,10 @@ pub struct TimingScript {
     pub nominal: Option<Nominal>,
     /// Scheduled actuation: how long after a state's stamp its command must have been sent.
     pub actuation_delay_ns: u64,
-    /// The cycle the disturbance generator was declared lost at, if it was.
+    /// The cycle the disturbance generator was declared lost at, if it was; and the plant, if
+    /// the run ended with it lost (the failsafe's trip after the flight, not in it).
     pub disturbance_lost_at: Option<u64>,
+    pub plant_lost_at: Option<u64>,
     /// Whether the run came to its final release (frame `ticks`, which delivers the last state).
     pub finished: bool,
     /// Every release, skipped ones included, in dispatch order.
@@ -84,7 +86,7 @@ impl TimingScript {
     /// This script's header (how its frames were due, its plant's actuation, the generator's
     /// loss) with empty logs.
     pub fn clone_header(&self) -> Self {
-        Self { nominal: self.nominal, actuation_delay_ns: self.actuation_delay_ns, disturbance_lost_at: self.disturbance_lost_at, finished: self.finished, ..Self::default() }
+        Self { nominal: self.nominal, actuation_delay_ns: self.actuation_delay_ns, disturbance_lost_at: self.disturbance_lost_at, plant_lost_at: self.plant_lost_at, finished: self.finished, ..Self::default() }
     }
 
     /// Why this script cannot replay its run exactly, if it cannot.

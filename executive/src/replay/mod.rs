@@ -72,7 +72,11 @@ impl Run {
     pub fn fly(&self, script: &TimingScript, answers: Answers) -> Flown {
         let plan = &self.plan;
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), Trace::for_plan(&plan.flight)));
-        let replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
+        let mut replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
+        if let Some(cycle) = script.plant_lost_at {
+            // As the run did, once its flight was over.
+            replayed.tasks.failsafe.raise(flight::failsafe::Cause::ParticipantLost, cycle);
+        }
         let failsafe = replayed.tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = replayed.tasks.into_parts();
         Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: replayed.divergence, answered: replayed.answered }

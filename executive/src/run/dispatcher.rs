@@ -324,7 +324,11 @@ impl Flying {
         let script = job.timeline.then(|| {
             let logged = super::script::Logged { releases: &self.sinks.releases, frame_ends: &self.sinks.frame_ends, answers: &self.io.answers, states: &states_log, causes: flown.causes.as_ref() };
             let epoch = flown.epoch_ns.filter(|_| job.mode == Mode::Realtime);
-            super::script::script_of(&job.plan, &self.table, epoch, &logged, flown.stop.is_none(), disturbance_lost.map(|(c, _)| c), states_unrecorded)
+            let plant_lost = match flown.stop {
+                Some(Stop::ParticipantLost { participant: Role::Plant, cycle, .. }) => Some(cycle),
+                _ => None,
+            };
+            super::script::script_of(&job.plan, &self.table, epoch, &logged, flown.stop.is_none(), (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
         });
         stats.send_failures += self.io.copy_send_failures;
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());

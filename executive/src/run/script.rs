@@ -21,7 +21,8 @@ pub struct Logged<'a> {
 }
 
 /// The script of a run of `plan` on `table`: real time from `epoch_ns` (`None`: lockstep).
-pub fn script_of(plan: &Plan, table: &ScheduleTable, epoch_ns: Option<u64>, logged: &Logged<'_>, finished: bool, disturbance_lost_at: Option<u64>, states_unrecorded: u64) -> TimingScript {
+/// `lost` are the cycles the disturbance generator and the plant were lost at, if they were.
+pub fn script_of(plan: &Plan, table: &ScheduleTable, epoch_ns: Option<u64>, logged: &Logged<'_>, finished: bool, lost: (Option<u64>, Option<u64>), states_unrecorded: u64) -> TimingScript {
     let minor_ns = u64::from(table.minor_us()) * 1000;
     let offset_ns = match plan.realtime.release {
         ReleasePlan::Time { offset_ns } => offset_ns,
@@ -31,7 +32,8 @@ pub fn script_of(plan: &Plan, table: &ScheduleTable, epoch_ns: Option<u64>, logg
     TimingScript {
         nominal: epoch_ns.map(|epoch_ns| Nominal { epoch_ns, minor_ns, offset_ns }),
         actuation_delay_ns: (plan.flight.vehicle.actuation_delay_s * 1e9).round() as u64,
-        disturbance_lost_at,
+        disturbance_lost_at: lost.0,
+        plant_lost_at: lost.1,
         finished,
         releases: logged.releases.entries().to_vec(),
         frame_ends: logged.frame_ends.entries().to_vec(),
