@@ -254,18 +254,15 @@ impl TimingScript {
     /// Every frame of `ticks` on time: released at its nominal instant (sensor release: its
     /// state's typical stamp), each task starting and taking its typical time, each state
     /// published its typical time after its tick, every command in time. What the episodes of a
-    /// run are placed on in a worst-case search.
-    pub fn on_time(&self, ticks: u64, frames: &[&[TaskId]]) -> Self {
+    /// run are placed on in a worst-case search. `frames` are the tasks due in each frame of the
+    /// major cycle, `deadlines_ns` each task's relative deadline.
+    pub fn on_time(&self, ticks: u64, frames: &[&[TaskId]], deadlines_ns: &[u64]) -> Self {
         let Some(n) = self.nominal else { return self.clone() };
-        let tasks = self.releases.iter().map(|r| r.task + 1).max().unwrap_or(0);
+        let tasks = deadlines_ns.len();
         let t = self.typical(tasks);
         let sensor = n.offset_ns == 0;
         let mut out = Self { finished: true, ..self.clone_header() };
         let mut counts = vec![0u64; tasks];
-        let mut deadline = vec![0u64; tasks];
-        for r in self.releases.iter().rev() {
-            deadline[r.task] = r.deadline_ns - r.release_ns;
-        }
         for frame in 0..ticks {
             let tick = n.epoch_ns + frame * n.minor_ns;
             let release_ns = if sensor { tick + t.publish_ns } else { n.of(frame) };
@@ -273,7 +270,7 @@ impl TimingScript {
             for &task in frames[(frame as usize) % frames.len()] {
                 let (latency, response) = t.of(task);
                 let start_ns = at.max(release_ns + latency);
-                let deadline_ns = release_ns + deadline[task];
+                let deadline_ns = release_ns + deadlines_ns[task];
                 out.releases.push(ReleaseRecord { task, frame, release: counts[task], release_ns, start_ns, end_ns: start_ns + response, deadline_ns, flags: 0 });
                 counts[task] += 1;
                 at = start_ns + response;

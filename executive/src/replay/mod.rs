@@ -268,3 +268,6 @@ pub fn summary(r: &ReplayReport) -> String {
     let _ = writeln!(out, "  replayed in {:.2} s", r.replay_s);
     out
 }
+
+#[cfg(test)]
+mod tests;

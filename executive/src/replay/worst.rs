@@ -153,7 +153,8 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     if episodes.is_empty() {
         return Err(format!("{}: the run's timing was never off (no late, overrun or skipped release, no late command or state): nothing to place", run.dir.display()));
     }
-    let search = Search { run, source, baseline: source.on_time(ticks, &frames), episodes, ticks };
+    let deadlines: Vec<u64> = table.tasks().iter().map(|t| u64::from(t.deadline_us) * 1000).collect();
+    let search = Search { run, source, baseline: source.on_time(ticks, &frames, &deadlines), episodes, ticks };
     let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     let mut stream = Stream(seed);
     let randoms = (evaluations * 3 / 4).max(1);
