@@ -5,7 +5,11 @@
 //! so a report written by an older build still compares; a figure one report lacks (a `sim`
 //! report has no timing) shows as "-". Beside the microseconds, the attitude and
 //! position tasks' weakly-hard profiles (misses in a row, and in any 10, 100, 1000 releases). Real-time reports' cause
-//! tables are set side by side too. With `--out`, the attitude task's release latency histograms of the two run folders
+//! tables are set side by side too. A run folder with a timing script is replayed
+//! ([`crate::replay`]): what its timing cost the flight (3D RMSE, ISE, effort over ideal timing)
+//! stands beside the microseconds, so a change to a bench is judged by what it does to the
+//! flight; and its margins, where `executive margin --from` wrote them (`margin.json`). With
+//! `--out`, the attitude task's release latency histograms of the two run folders
 //! (`histogram.txt`) are drawn over each other.
 
 use serde::Serialize;
@@ -28,7 +32,37 @@ impl Side {
         if report.get("trajectory_digest").is_none() || report.get("metrics").is_none() {
             return Err(format!("{label}: {} is not a report of `executive run` or `sim` (no trajectory_digest or metrics)", report_path.display()));
         }
-        Ok(Self { report_path, report })
+        let mut side = Self { report_path, report };
+        if path.is_dir() {
+            side.add_flight_cost(label, path);
+        }
+        Ok(side)
+    }
+
+    /// The run folder's replay (`timing_cost`) and margins (`margins`, from `margin.json`), into
+    /// the report, where the folder has them.
+    fn add_flight_cost(&mut self, label: &str, dir: &Path) {
+        if dir.join(crate::replay::SCRIPT_FILE).is_file() {
+            match crate::replay::replay_run(dir, |_| {}) {
+                Ok(r) => self.report["timing_cost"] = serde_json::to_value(r).expect("the replay serialises"),
+                Err(e) => realtime::diag!("compare: {label}: not replayed: {e}"),
+            }
+        }
+        if let Ok(text) = std::fs::read_to_string(dir.join("margin.json")) {
+            match serde_json::from_str::<Value>(&text) {
+                Ok(m) => self.report["margins"] = m,
+                Err(e) => realtime::diag!("compare: {label}: margin.json is not JSON: {e}"),
+            }
+        }
+    }
+
+    /// Whether its replay gave the run's trajectory: "bit for bit", "NOT", or "-" (not replayed).
+    fn replayed(&self) -> &'static str {
+        match self.report["timing_cost"]["digest_matches"].as_bool() {
+            Some(true) => "bit for bit",
+            Some(false) => "NOT bit for bit",
+            None => "-",
+        }
     }
 
     /// One line on what was run: mode, release, scenario, controller, duration.
@@ -61,6 +95,9 @@ pub struct Comparison {
     pub b_run: String,
     /// Whether the two flew the same trajectory, bit for bit.
     pub same_trajectory: bool,
+    /// Whether each run's replay gave its trajectory bit for bit ("-": not replayed).
+    pub a_replayed: &'static str,
+    pub b_replayed: &'static str,
     pub figures: Vec<Row>,
     /// The late releases of each likeliest cause (real-time reports with the cause sampler).
     pub causes: Vec<Row>,
@@ -97,6 +134,20 @@ fn figures() -> Vec<(String, Vec<&'static str>)> {
         ("frames run late", vec!["timing", "frames_run_late"]),
         ("sensor spin (ms/s)", vec!["timing", "sensor_spin_ms_per_s"]),
         ("late commands", vec!["actuation", "late_commands"]),
+    ] {
+        list.push((what.to_owned(), path));
+    }
+    for (what, figure) in [("3D RMSE", "rmse_m"), ("steady 3D RMSE", "rmse_steady_m"), ("max error 3D", "max_err_m")] {
+        list.push((format!("timing cost: {what} over ideal (m)"), vec!["timing_cost", "cost", "delta", figure, "3d"]));
+    }
+    list.push(("timing cost: ISE 3D over ideal (m²·s)".to_owned(), vec!["timing_cost", "cost", "delta", "ise_m2s", "3d"]));
+    list.push(("timing cost: rotor effort over ideal (rad/s)".to_owned(), vec!["timing_cost", "cost", "delta", "effort_rad_s"]));
+    for (what, path) in [
+        ("delay margin, measured (ms)", vec!["margins", "delay_margin_ms", "measured"]),
+        ("delay margin, linearised (ms)", vec!["margins", "delay_margin_ms", "linearised"]),
+        ("burst margin, hold (frames)", vec!["margins", "burst", "hold", "margin_frames"]),
+        ("burst margin, zero (frames)", vec!["margins", "burst", "zero", "margin_frames"]),
+        ("jitter margin (x measured latency)", vec!["margins", "jitter_margin", "factor"]),
     ] {
         list.push((what.to_owned(), path));
     }
@@ -193,6 +244,8 @@ pub fn compare(a: &Side, b: &Side) -> Comparison {
         a_run: a.describe(),
         b_run: b.describe(),
         same_trajectory: a.report["trajectory_digest"] == b.report["trajectory_digest"],
+        a_replayed: a.replayed(),
+        b_replayed: b.replayed(),
         figures,
         causes: causes(&a.report, &b.report),
         tails: tails(&a.report, &b.report),
@@ -201,9 +254,18 @@ pub fn compare(a: &Side, b: &Side) -> Comparison {
 
 /// The comparison as a table.
 pub fn table(c: &Comparison) -> String {
-    let number = |v: Option<f64>| v.map_or("-".to_owned(), |v| if v.fract() == 0.0 && v.abs() < 1e12 { format!("{v:.0}") } else { format!("{v:.3}") });
+    let number = |v: Option<f64>| {
+        v.map_or("-".to_owned(), |v| match v {
+            _ if v.fract() == 0.0 && v.abs() < 1e12 => format!("{v:.0}"),
+            _ if v.abs() < 0.01 => format!("{v:.2e}"),
+            _ => format!("{v:.3}"),
+        })
+    };
     let mut out = format!("A: {} ({})\nB: {} ({})\n", c.a, c.a_run, c.b, c.b_run);
     out += &format!("trajectory: {}\n", if c.same_trajectory { "the same, bit for bit" } else { "different" });
+    if (c.a_replayed, c.b_replayed) != ("-", "-") {
+        out += &format!("replayed on its timing script: A {}, B {}\n", c.a_replayed, c.b_replayed);
+    }
     out += &format!("{:<44} {:>12} {:>12} {:>8}\n", "figure", "A", "B", "B/A");
     let rows = |out: &mut String, rows: &[Row]| {
         for r in rows {
@@ -299,5 +361,24 @@ mod tests {
         assert!(table(&c).contains("how often it will miss"));
         let sim = side(json!({"trajectory_digest": "x", "metrics": {}}));
         assert_eq!(compare(&side(report(1e-3)), &sim).tails[0].b, None, "a report without a fit shows -");
+    }
+
+    #[test]
+    fn what_the_timing_cost_and_the_margins_stand_beside_the_microseconds() {
+        let report = |delta: f64, matches: bool, jitter: f64| {
+            json!({"trajectory_digest": "x", "metrics": {},
+                "timing_cost": {"digest_matches": matches, "cost": {"delta": {"rmse_m": {"3d": delta}, "effort_rad_s": 2.0}}},
+                "margins": {"delay_margin_ms": {"measured": 34.5, "linearised": 94.0}, "jitter_margin": {"factor": jitter}}})
+        };
+        let c = compare(&side(report(1e-4, true, 8.0)), &side(report(4e-4, false, 2.0)));
+        let row = |name: &str| c.figures.iter().find(|r| r.figure == name).unwrap_or_else(|| panic!("no {name}")).clone();
+        assert_eq!(row("timing cost: 3D RMSE over ideal (m)").ratio, Some(4.0));
+        assert_eq!(row("jitter margin (x measured latency)").ratio, Some(0.25));
+        assert_eq!(row("delay margin, linearised (ms)").b, Some(94.0));
+        let t = table(&c);
+        assert!(t.contains("replayed on its timing script: A bit for bit, B NOT bit for bit"), "{t}");
+        assert!(t.contains("1.00e-4"), "small costs keep their digits: {t}");
+        let sim = side(json!({"trajectory_digest": "x", "metrics": {}}));
+        assert!(!table(&compare(&sim, &sim)).contains("replayed"), "reports without a replay say nothing of one");
     }
 }
