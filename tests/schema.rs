@@ -1,5 +1,6 @@
 //! The JSON reports against `docs/report-schema.md`, both ways: the real binary's output for
-//! `sim`, `run` (lockstep and real time), `baseline`, `doctor` and `compare` is flattened into
+//! `sim`, `run` (lockstep and real time), `baseline`, `doctor`, `compare` and `replay` (and
+//! `replay --worst`) is flattened into
 //! field paths, and every path that comes out must be documented there with a type its value
 //! has, and every documented path must come out (unless the page marks it optional, or it sits
 //! below an absent key, a null, or an empty array or map). A field added to a report's types, or
@@ -236,6 +237,16 @@ fn every_report_is_documented_field_by_field_in_report_schema_md() {
     assert_matches("doctor", "doctor --json", &json(&doctor));
     assert_matches("compare", "compare of two sim folders", &report_of(&["compare", setpoint_out, helix_out, "--json"]));
     assert_matches("compare", "compare of a real-time run and a sim", &report_of(&["compare", realtime_out, setpoint_out, "--json"]));
+    assert_matches("replay", "replay of the real-time run", &report_of(&["replay", realtime_out, "--json"]));
+    let lockstep = dir.join("lockstep");
+    report_of(&["run", "--mode", "lockstep", "--duration", "0.5", "--json", "--out", lockstep.to_str().expect("a UTF-8 path")]);
+    assert_matches("replay", "replay of a lockstep run", &report_of(&["replay", lockstep.to_str().expect("a UTF-8 path"), "--json"]));
+    // The worst placement needs some late timing; a run whose timing was never off has none.
+    let worst = executive(&["replay", realtime_out, "--worst", "4", "--json"]);
+    match worst.status.success() {
+        true => assert_matches("worst", "replay --worst 4", &json(&worst)),
+        false => assert!(system_tests::stderr(&worst).contains("nothing to place"), "replay --worst: {}", failure(&worst)),
+    }
 }
 
 #[test]

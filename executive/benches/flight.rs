@@ -1,5 +1,7 @@
-//! Benchmarks of the flight core: one controller step, one plant step, a whole 30 s helix.
-//! Target on the two-core dev VM: the 30 s helix in under 15 ms (2000× real time).
+//! Benchmarks of the flight core: one controller step, one plant step, a whole 30 s helix, and
+//! the replay of a 30 s run on its timing script.
+//! Targets on the two-core dev VM: the 30 s helix in under 15 ms (2000× real time); its replay
+//! at most twice the in-process flight's time.
 
 use controllers::{AttitudeSetpoint, Reference, Vec3};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -57,5 +59,29 @@ fn whole_runs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, controllers, plant, whole_runs);
+/// A 30 s real-time run's replay, against the in-process flight of the same plan with the same
+/// sinks (the cost meter, the digest). The script is what a derived replay of on-time timing
+/// did: every frame, release, read and state of a 30 s run.
+fn replays(c: &mut Criterion) {
+    use executive::replay::{Run, script_file::ScriptFile};
+    use flight::replay::Answers;
+    use flight::script::{Nominal, TimingScript};
+    let plan = helix_plan(false);
+    let table = plan.schedule(&flight::tasks::BuiltIn).unwrap();
+    let frames: Vec<&[usize]> = (0..u64::from(table.major_us() / table.minor_us())).map(|f| table.frame(f)).collect();
+    let deadlines: Vec<u64> = table.tasks().iter().map(|t| u64::from(t.deadline_us) * 1000).collect();
+    let header = TimingScript { nominal: Some(Nominal { epoch_ns: 1_000_000_000, minor_ns: 1_000_000, offset_ns: 0 }), actuation_delay_ns: 200_000, ..TimingScript::default() };
+    let script = header.on_time(plan.ticks(), &frames, &deadlines);
+    let file = ScriptFile { mode: "realtime".into(), trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: deadlines.iter().map(|d| d / 1000).collect(), script };
+    let run = Run { dir: std::path::PathBuf::new(), plan, file, faults: Default::default() };
+    let recorded = run.fly(run.script(), Answers::Derived).answered.unwrap();
+    let mut g = c.benchmark_group("replay of a 30 s helix");
+    g.sample_size(20);
+    g.bench_function("in-process flight (the reference)", |b| b.iter(|| run.ideal()));
+    g.bench_function("replay, recorded answers", |b| b.iter(|| run.fly(black_box(&recorded), Answers::Recorded)));
+    g.bench_function("replay, derived answers", |b| b.iter(|| run.fly(black_box(&recorded), Answers::Derived)));
+    g.finish();
+}
+
+criterion_group!(benches, controllers, plant, whole_runs, replays);
 criterion_main!(benches);
