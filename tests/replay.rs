@@ -26,6 +26,7 @@ fn assert_replays(name: &str, run: &Value, replay: &Value) {
     assert_eq!(replay["first_difference"], Value::Null, "{name}");
     assert_eq!(replay["incomplete"], Value::Null, "{name}");
     assert_eq!(replay["failsafe"]["cause"], run["failsafe"]["cause"], "{name}: the failsafe trips as it did");
+    assert_eq!(run["cycle_allocations"]["heap"], 0, "{name}: the script's logs fill without allocating");
 }
 
 #[test]
@@ -45,6 +46,17 @@ fn lockstep_runs_with_faults_on_data_and_processes_replay_bit_for_bit() {
             // A fault on the data is the flight's, not its timing's: the ideal flight has it too.
             assert_eq!(replay["trajectory_digest"]["ideal"], replay["trajectory_digest"]["replayed"], "{fault}: lockstep timing costs nothing");
         }
+    }
+}
+
+#[test]
+fn a_run_on_sensors_and_the_estimator_replays_bit_for_bit() {
+    let _machine = exclusive();
+    let config = config_file("replay-sensors", "[sensors]\nenabled = true\nseed = 5\n[estimator]\nkind = \"complementary\"\n");
+    for mode in ["lockstep", "realtime"] {
+        let name = run_name(&format!("rs-{mode}"));
+        let (run, replay, _) = run_and_replay(&name, &["--mode", mode, "--scenario", "helix", "--disturbance", "--duration", "2", "--config", &config]);
+        assert_replays(mode, &run, &replay);
     }
 }
 
