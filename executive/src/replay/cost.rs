@@ -65,9 +65,9 @@ struct Window {
 impl Window {
     fn add(&mut self, e: [f64; 3]) {
         self.n += 1;
-        for i in 0..3 {
-            self.sq[i] += e[i] * e[i];
-            self.max[i] = self.max[i].max(e[i].abs());
+        for ((sq, max), e) in self.sq.iter_mut().zip(&mut self.max).zip(e) {
+            *sq += e * e;
+            *max = max.max(e.abs());
         }
         self.max[3] = self.max[3].max((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
     }
