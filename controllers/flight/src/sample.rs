@@ -57,6 +57,15 @@ impl<S: FlightSink + ?Sized> FlightSink for &mut S {
     }
 }
 
+/// A sink that may be left out (`None`: it sees nothing).
+impl<S: FlightSink> FlightSink for Option<S> {
+    fn record(&mut self, sample: &Sample<'_>) {
+        if let Some(s) = self {
+            s.record(sample);
+        }
+    }
+}
+
 /// A sink that keeps nothing.
 impl FlightSink for () {
     fn record(&mut self, _: &Sample<'_>) {}

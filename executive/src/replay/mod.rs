@@ -71,7 +71,9 @@ impl Run {
     /// Flies the run again on `script` with `answers`.
     pub fn fly(&self, script: &TimingScript, answers: Answers) -> Flown {
         let plan = &self.plan;
-        let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), Trace::for_plan(&plan.flight)));
+        // The trace is for the first difference from the run's own: the exact replay's only.
+        let trace = (answers == Answers::Recorded).then(|| Trace::for_plan(&plan.flight));
+        let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), trace));
         let mut replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
         if let Some(cycle) = script.plant_lost_at {
             // As the run did, once its flight was over.
@@ -85,7 +87,7 @@ impl Run {
     /// The same flight with ideal timing: `sim`'s, with the run's data faults.
     pub fn ideal(&self) -> Flown {
         let plan = &self.plan;
-        let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), Trace::default()));
+        let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), None));
         let tasks = flight::simulate_with(&plan.flight, &BuiltIn, sinks, self.faults.clone(), &mut ()).expect("the run's own schedule was valid");
         let failsafe = tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = tasks.into_parts();
@@ -105,7 +107,8 @@ pub struct Trip {
 pub struct Flown {
     pub digest: String,
     pub cost: Cost,
-    pub trace: Trace,
+    /// The exact replay's trace (its position task's rows), to find where it parts from the run's.
+    pub trace: Option<Trace>,
     pub failsafe: Option<Trip>,
     pub divergence: Option<Divergence>,
     /// Derived answers: the script of what the flight did (see [`flight::replay::Replayed`]).
@@ -210,7 +213,7 @@ pub fn replay_run(dir: &Path, mut progress: impl FnMut(&str)) -> Result<ReplayRe
     let digest_matches = measured.digest == run.file.trajectory_digest;
     let first_difference = match &measured.divergence {
         Some(d) => Some(Difference { cycle: d.cycle, what: d.what.clone() }),
-        None if !digest_matches => first_trace_difference(dir, &measured.trace, run.plan.tick_s())
+        None if !digest_matches => measured.trace.as_ref().and_then(|t| first_trace_difference(dir, t, run.plan.tick_s()))
             .or(Some(Difference { cycle: run.plan.ticks(), what: "the trajectories part, but not within the trace's rows: after its last row, or between rows it does not hold".into() })),
         None => None,
     };

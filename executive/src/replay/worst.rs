@@ -22,22 +22,14 @@ use std::path::Path;
 /// Episodes within this many frames of each other are one.
 const EPISODE_GAP: u64 = 2;
 
-/// SplitMix64: a seeded stream, the same on every machine.
+/// The search's seeded stream: the same placements from the same seed on every machine.
 #[derive(Debug, Clone)]
-struct Stream(u64);
+struct Stream(plant::Xoshiro256StarStar);
 
 impl Stream {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `0..n` (n ≥ 1).
+    /// Uniform in `0..n` (n ≥ 1; the modulo's bias is below 1e-14 for the frames of a run).
     fn below(&mut self, n: u64) -> u64 {
-        self.next() % n.max(1)
+        self.0.next_u64() % n.max(1)
     }
 }
 
@@ -156,7 +148,7 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     let deadlines: Vec<u64> = table.tasks().iter().map(|t| u64::from(t.deadline_us) * 1000).collect();
     let search = Search { run, source, baseline: source.on_time(ticks, &frames, &deadlines), episodes, ticks };
     let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
-    let mut stream = Stream(seed);
+    let mut stream = Stream(plant::Xoshiro256StarStar::seed_from_u64(seed));
     let randoms = (evaluations * 3 / 4).max(1);
     progress(&format!("{} episodes ({} frames) placed {randoms} times at random, on {threads} threads", search.episodes.len(), search.episodes.iter().map(Episode::len).sum::<u64>()));
     let candidates: Vec<Placement> = (0..randoms).map(|_| search.random(&mut stream)).collect();
