@@ -124,6 +124,14 @@ pub struct MarginArgs {
     /// flight's (a failsafe trip or divergence fails it too).
     #[arg(long, default_value_t = crate::margin::RMSE_RATIO_BOUND)]
     pub rmse_ratio: f64,
+    /// A real-time run's folder (`executive run --out DIR`): its plan is the one measured, and
+    /// its jitter margin is found too (the factor its measured lateness can be scaled by);
+    /// margin.json is written there.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub from: Option<PathBuf>,
+    /// The jitter margin's resolution, relative to the factor.
+    #[arg(long, default_value_t = 0.01)]
+    pub jitter_resolution: f64,
 }
 
 #[derive(Debug, Args)]
@@ -510,7 +518,35 @@ fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliEr
     if !(args.rmse_ratio.is_finite() && args.rmse_ratio > 1.0) {
         return Err(CliError::Input(format!("--rmse-ratio {}: must be a number above 1", args.rmse_ratio)));
     }
-    let plan = plan_of(&args.flight)?;
+    if !(args.jitter_resolution.is_finite() && args.jitter_resolution >= 1e-4 && args.jitter_resolution <= 1.0) {
+        return Err(CliError::Input(format!("--jitter-resolution {}: must be between 0.0001 and 1", args.jitter_resolution)));
+    }
+    let run = match &args.from {
+        Some(dir) => {
+            let f = &args.flight;
+            let clash: Vec<&str> = [(f.config.is_some(), "--config"), (f.scenario.is_some(), "--scenario"), (f.controller.is_some(), "--controller"), (f.disturbance, "--disturbance"), (f.seed.is_some(), "--seed"), (f.duration.is_some(), "--duration")]
+                .into_iter()
+                .filter_map(|(given, name)| given.then_some(name))
+                .collect();
+            if !clash.is_empty() {
+                return Err(CliError::Input(format!("--from {} takes the run's own plan (its config.toml): {} cannot be given with it", dir.display(), clash.join(", "))));
+            }
+            let run = crate::replay::Run::load(dir).map_err(|e| CliError::Input(e.to_string()))?;
+            if run.script().nominal.is_none() {
+                return Err(CliError::Input(format!("--from {}: {}", dir.display(), crate::margin::jitter::JitterError::Lockstep)));
+            }
+            Some(run)
+        }
+        None => None,
+    };
+    let owned;
+    let plan = match &run {
+        Some(r) => &r.plan,
+        None => {
+            owned = plan_of(&args.flight)?;
+            &owned
+        }
+    };
     let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     let settings = MarginSettings {
         rmse_ratio_bound: args.rmse_ratio,
@@ -518,13 +554,19 @@ fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliEr
         max_delay_ns: 1_000_000_000,
         max_burst_frames: plan.ticks() / 2,
         search: PhaseSearch { phases: args.phases, finest: 1, threads },
+        jitter_resolution: args.jitter_resolution,
+        max_jitter_factor: 1024.0,
     };
-    let report = margins(&plan, custom, &settings, &|step| realtime::diag!("margin: {step}")).map_err(|e| match e {
+    let report = margins(plan, custom, run.as_ref(), &settings, &|step| realtime::diag!("margin: {step}")).map_err(|e| match e {
         MarginError::Schedule(_) => CliError::Input(e.to_string()),
         _ => CliError::Failed(e.to_string()),
     })?;
+    let json = serde_json::to_string(&report).expect("report serialises");
+    if let Some(dir) = &args.from {
+        write_file(&dir.join("margin.json"), &format!("{json}\n"))?;
+    }
     if args.json {
-        println!("{}", serde_json::to_string(&report).expect("report serialises"));
+        println!("{json}");
     } else {
         print!("{}", summary(&report));
     }

@@ -10,11 +10,19 @@
 //!   phase, the ESCs holding the last command or the rotors given the hover speed
 //!   ([`burst_margin`]).
 //!
+//! With a real-time run's folder (`--from`), a fourth, on that run's plan:
+//!
+//! * the jitter margin: the largest factor by which the run's measured lateness can be scaled
+//!   before the flight fails, its timing script scaled and replayed ([`jitter`]).
+//!
 //! "Fails" is one bound for all ([`Judge`]): the 3D RMSE over t ≥ `steady_from_s` at least
 //! doubled, a failsafe trip, or divergence. Every flight is in-process and in virtual time, so a
 //! margin is the same on every machine. See docs/margin.md.
 
+pub mod jitter;
+
 use crate::plan::Plan;
+use crate::replay::Run;
 use controllers::{AxisGains, Derivative, ErrorStats};
 use flight::faults::{DataFault, DataFaults};
 use flight::sample::{FlightSink, Sample};
@@ -147,6 +155,8 @@ pub enum MarginError {
     IdealFails(Failure),
     #[error("the steady window (t ≥ {0} s) holds no sample: lengthen the flight")]
     NoSteadyWindow(f64),
+    #[error("jitter margin: {0}")]
+    Jitter(#[from] jitter::JitterError),
 }
 
 impl std::fmt::Debug for Judge<'_> {
@@ -269,7 +279,7 @@ pub struct DelaySearch {
 
 /// The measured delay margin to `resolution_ns`, bracketed from 1 ms; `None`: up to `max_ns`
 /// nothing fails.
-pub fn measured_delay_margin(judge: &Judge<'_>, resolution_ns: u64, max_ns: u64, progress: &dyn Fn(&str)) -> Option<DelaySearch> {
+pub fn measured_delay_margin(judge: &Judge<'_>, resolution_ns: u64, max_ns: u64, progress: &(dyn Fn(&str) + Sync)) -> Option<DelaySearch> {
     let mut flights = 0;
     let mut fails = |ns: u64| {
         flights += 1;
@@ -345,7 +355,7 @@ pub struct BurstSearch {
 }
 
 /// The burst margin of `kind`; `None`: a burst of `max_frames` passes everywhere tried.
-pub fn burst_margin(judge: &Judge<'_>, kind: BurstKind, search: PhaseSearch, max_frames: u64, progress: &dyn Fn(&str)) -> Option<BurstSearch> {
+pub fn burst_margin(judge: &Judge<'_>, kind: BurstKind, search: PhaseSearch, max_frames: u64, progress: &(dyn Fn(&str) + Sync)) -> Option<BurstSearch> {
     let mut flights = 0;
     let worst_at = |frames: u64, flights: &mut u32| {
         let (cycle, f) = worst_phase(judge, kind, frames, search, flights);
@@ -503,6 +513,8 @@ pub struct MarginReport {
     pub measured_delay: Option<DelaySearch>,
     pub linearised: Linearised,
     pub burst: Bursts,
+    /// With `--from RUN_DIR` (`null` without).
+    pub jitter_margin: Option<jitter::JitterMargin>,
     pub delay_resolution_ms: f64,
     pub phases: u64,
     pub flights: u32,
@@ -517,18 +529,27 @@ pub struct MarginSettings {
     pub max_delay_ns: u64,
     pub max_burst_frames: u64,
     pub search: PhaseSearch,
+    /// The jitter margin's relative resolution, and the largest factor it tries.
+    pub jitter_resolution: f64,
+    pub max_jitter_factor: f64,
 }
 
-/// Every margin of `plan`.
-pub fn margins(plan: &Plan, custom: &dyn Customisation, settings: &MarginSettings, progress: &dyn Fn(&str)) -> Result<MarginReport, MarginError> {
+/// Every margin of `plan`; with `from` (a run of `plan`), its jitter margin too.
+pub fn margins(plan: &Plan, custom: &dyn Customisation, from: Option<&Run>, settings: &MarginSettings, progress: &(dyn Fn(&str) + Sync)) -> Result<MarginReport, MarginError> {
     let started = std::time::Instant::now();
     let judge = Judge::with_bound(plan, custom, settings.rmse_ratio_bound)?;
     progress(&format!("ideal flight: 3D RMSE {:.4} m over t ≥ {} s", judge.ideal_rmse_m, plan.flight.scenario.steady_from_s));
-    let measured = measured_delay_margin(&judge, settings.delay_resolution_ns, settings.max_delay_ns, progress);
+    // The delay and the jitter searches are sequential: each on a core of its own.
+    let (measured, jitter) = std::thread::scope(|scope| {
+        let jitter = from.map(|run| scope.spawn(move || jitter::jitter_margin(run, settings.rmse_ratio_bound, settings.jitter_resolution, settings.max_jitter_factor, progress)));
+        let measured = measured_delay_margin(&judge, settings.delay_resolution_ns, settings.max_delay_ns, progress);
+        (measured, jitter.map(|h| h.join().expect("the jitter search panicked")))
+    });
+    let jitter = jitter.transpose()?;
     let linear = linearised(plan);
     let burst = |kind| burst_margin(&judge, kind, settings.search, settings.max_burst_frames, progress);
     let burst = Bursts { hold: burst(BurstKind::Hold), zero: burst(BurstKind::Zero) };
-    let flights = 1 + measured.map_or(0, |m| m.flights) + [burst.hold, burst.zero].iter().flatten().map(|b| b.flights).sum::<u32>();
+    let flights = 1 + measured.map_or(0, |m| m.flights) + [burst.hold, burst.zero].iter().flatten().map(|b| b.flights).sum::<u32>() + jitter.as_ref().map_or(0, |j| j.flights);
     let f = &plan.flight;
     Ok(MarginReport {
         scenario: plan.choices.scenario.name(),
@@ -546,6 +567,7 @@ pub fn margins(plan: &Plan, custom: &dyn Customisation, settings: &MarginSetting
         measured_delay: measured,
         linearised: linear,
         burst,
+        jitter_margin: jitter,
         delay_resolution_ms: settings.delay_resolution_ns as f64 / 1e6,
         phases: settings.search.phases,
         flights,
@@ -593,6 +615,9 @@ pub fn summary(r: &MarginReport) -> String {
             b.worst_ratio_at_margin,
             b.worst_ratio_phase_cycle
         );
+    }
+    if let Some(j) = &r.jitter_margin {
+        out.push_str(&jitter::summary(j));
     }
     let _ = writeln!(out, "  {} flights in {:.1} s ({} phases on the coarse grid, delay to {:.3} ms)", r.flights, r.elapsed_s, r.phases, r.delay_resolution_ms);
     out
