@@ -152,7 +152,8 @@ fn judge(f: &Replayed, ideal: f64, bound: f64) -> (f64, f64, Option<Failure>) {
         Some(Failure::Diverged { cycle: None, why: "non-finite state" })
     } else {
         // A NaN ratio fails too.
-        (!(ratio < bound)).then_some(Failure::RmseDoubled { ratio })
+        let within = ratio < bound;
+        (!within).then_some(Failure::RmseDoubled { ratio })
     };
     (rmse, ratio, failure)
 }
@@ -251,4 +252,133 @@ pub fn summary(j: &JitterMargin) -> String {
     let _ = writeln!(out, "    as measured    ×1: RMSE ×{:.3} against ideal timing ({:.4} m), {verdict}; {same}", j.at_measured_ratio, j.ideal_rmse_m);
     let _ = writeln!(out, "    search         {} replays in {:.1} s, to {} % of the factor", j.flights, j.elapsed_s, j.resolution * 100.0);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Config, ScenarioKind};
+    use crate::plan::Plan;
+    use crate::replay::script_file::ScriptFile;
+    use flight::faults::DataFaults;
+    use flight::io::NO_CYCLE;
+    use flight::script::{Nominal, ScriptState};
+    use flight::tasks::BuiltIn;
+    use scheduling::ReleaseRecord;
+
+    const US: u64 = 1000;
+    const EPOCH: u64 = 1_000_000_000;
+    /// Attitude-only frames released 300 µs late (the rest 20 µs late).
+    const LATE: [u64; 6] = [1001, 2003, 3007, 4001, 5003, 6001];
+
+    /// A real-time run of a 7 s helix, as its script would have it had every frame been released
+    /// 20 µs after its tick (300 µs on [`LATE`]), each task started 5 µs after it could start and
+    /// ended 20 µs after its start, each frame ended 5 µs after its last release, and each state
+    /// published 10 µs after its tick.
+    fn run() -> Run {
+        let mut c = Config::default();
+        c.scenario.kind = ScenarioKind::Helix;
+        c.scenario.duration_s = 7.0;
+        let plan = Plan::new(c).unwrap();
+        let table = plan.schedule(&BuiltIn).unwrap();
+        let minor = u64::from(table.minor_us()) * US;
+        let nominal = Nominal { epoch_ns: EPOCH, minor_ns: minor, offset_ns: 0 };
+        let mut script = TimingScript { nominal: Some(nominal), actuation_delay_ns: (plan.flight.vehicle.actuation_delay_s * 1e9).round() as u64, finished: true, ..TimingScript::default() };
+        let mut count = vec![0; table.tasks().len()];
+        for frame in 0..=plan.ticks() {
+            let release_ns = nominal.of(frame) + if LATE.contains(&frame) { 300 * US } else { 20 * US };
+            let mut at = release_ns;
+            for &task in table.frame(frame) {
+                let start_ns = at + 5 * US;
+                at = start_ns + 20 * US;
+                let deadline_ns = release_ns + u64::from(table.tasks()[task].deadline_us) * US;
+                script.releases.push(ReleaseRecord { task, frame, release: count[task], release_ns, start_ns, end_ns: at, deadline_ns, flags: 0 });
+                count[task] += 1;
+            }
+            script.frame_ends.push((frame, at + 5 * US));
+            script.states.push(ScriptState { cycle: frame, published_ns: EPOCH + frame * minor + 10 * US, applied_command_cycle: frame.checked_sub(1).unwrap_or(NO_CYCLE), late_disturbances: 0 });
+        }
+        let deadlines_us = table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect();
+        let file = ScriptFile { mode: "realtime".into(), trajectory_digest: String::new(), faults: Vec::new(), deadlines_us, script };
+        Run { dir: "(in-process)".into(), plan, file, faults: DataFaults::default() }
+    }
+
+    /// The commands the plant did not apply (held the previous) when `script` is flown on derived
+    /// answers.
+    fn late_commands(run: &Run, script: &TimingScript) -> usize {
+        let p = &run.plan;
+        let replayed = flight::replay::replay(&p.flight, &BuiltIn, (), DataFaults::default(), script, Answers::Derived, p.realtime.overrun_policy).unwrap();
+        let (_, stats, _, _) = replayed.tasks.into_parts();
+        // Every state after the first came by a step, which applied a command or held one.
+        assert_eq!(stats.states, p.ticks() + 1);
+        (p.ticks() - stats.sensor_to_actuator.count()) as usize
+    }
+
+    #[test]
+    fn scaling_moves_each_lateness_and_keeps_the_responses_and_tails() {
+        let run = run();
+        let s = run.script();
+        assert_eq!(&scaled(s, 1.0), s, "×1 is the script itself");
+        let twice = scaled(s, 2.0);
+        let n = s.nominal.unwrap();
+        for (a, b) in s.releases.iter().zip(&twice.releases) {
+            let due = n.of(a.frame);
+            assert_eq!(b.release_ns - due, 2 * (a.release_ns - due), "{a:?}");
+            assert_eq!(b.end_ns - b.start_ns, a.end_ns - a.start_ns, "the response is kept: {a:?}");
+            assert_eq!(b.deadline_ns - b.release_ns, a.deadline_ns - a.release_ns);
+        }
+        // The first task of a frame starts 10 µs after its release, each next 10 µs after the
+        // one before it ended (its wait, not the one before it's response, doubled).
+        for frame in [0, 1, 1001] {
+            let rs: Vec<_> = twice.releases.iter().filter(|r| r.frame == frame).collect();
+            assert_eq!(rs[0].start_ns, rs[0].release_ns + 10 * US);
+            for w in rs.windows(2) {
+                assert_eq!(w[1].start_ns, w[0].end_ns + 10 * US, "frame {frame}");
+            }
+            let &(_, end) = twice.frame_ends.iter().find(|e| e.0 == frame).unwrap();
+            assert_eq!(end, rs.last().unwrap().end_ns + 5 * US, "the frame's tail is kept");
+        }
+        assert!(twice.states.iter().all(|st| st.published_ns == EPOCH + st.cycle * n.minor_ns + 20 * US));
+        // Past the next frame's release, a late frame overruns.
+        let r = twice.releases.iter().find(|r| r.frame == LATE[0]).unwrap();
+        assert_eq!(r.flags, 0, "ends at 645 µs: no overrun");
+        let r = scaled(s, 4.0).releases.into_iter().find(|r| r.frame == LATE[0]).unwrap();
+        assert_eq!(r.flags, flags::OVERRUN, "ends at 1.26 ms, after frame {}'s release", LATE[0] + 1);
+    }
+
+    #[test]
+    fn commands_come_late_once_the_scaled_lateness_passes_the_actuation_delay() {
+        let run = run();
+        let s = run.script();
+        // A command counts if its release ended by its state's publication plus 200 µs. On a
+        // late frame ×α it ends at 305α + 20 µs after the tick, its state published at 10α: in
+        // time up to α = 0.61. The other frames end at 25α + 20, and 30α + 40 behind the
+        // position task (one frame in five), against 10α + 200: in time up to α = 12 and 8.
+        assert_eq!(late_commands(&run, &scaled(s, 0.5)), 0);
+        assert_eq!(late_commands(&run, &scaled(s, 0.6)), 0);
+        assert_eq!(late_commands(&run, &scaled(s, 0.65)), LATE.len());
+        assert_eq!(late_commands(&run, s), LATE.len());
+        assert_eq!(late_commands(&run, &scaled(s, 2.0)), LATE.len());
+        // ×7.9 a late frame ends 2.43 ms after its tick: the dispatcher skips the next frame
+        // (past its deadline) and runs the one after it late: three commands missed for each.
+        assert_eq!(late_commands(&run, &scaled(s, 7.9)), 3 * LATE.len());
+        assert!(late_commands(&run, &scaled(s, 8.5)) > 1000);
+        let cost = |alpha| run.fly(&scaled(s, alpha), Answers::Derived).cost;
+        assert_eq!(cost(0.5), cost(0.6), "the same commands, applied at the same instants");
+        assert_ne!(cost(0.6), cost(1.0));
+    }
+
+    #[test]
+    fn the_jitter_margin_passes_and_one_resolution_above_it_fails() {
+        let run = run();
+        let m = jitter_margin(&run, 2.0, 0.01, 1024.0, &|_| ()).unwrap();
+        let (factor, failed) = (m.factor.unwrap(), m.failed_at_factor.unwrap());
+        assert!(factor >= 1.0 && failed > factor && failed <= factor * 1.01, "{m:?}");
+        assert!(m.at_measured_failure.is_none() && m.at_measured_ratio < 2.0, "{m:?}");
+        let ideal = run.ideal().cost.rmse_steady_m.unwrap().norm;
+        let verdict = |alpha: f64| judge(&run.fly(&scaled(run.script(), alpha), Answers::Derived), ideal, 2.0).2;
+        assert_eq!(verdict(factor), None, "{m:?}");
+        assert!(verdict(factor * 1.01).is_some(), "{m:?}");
+        assert_eq!(verdict(failed), m.bound, "{m:?}");
+    }
 }
