@@ -220,13 +220,27 @@ impl<'a> Judge<'a> {
         (rmse_3d(&sink.steady), failure)
     }
 
-    /// `ps` flown on up to `threads` threads, in order.
+    /// `ps` flown on up to `threads` threads, in order. Each thread takes the next flight not yet
+    /// taken, so a thread whose flights end early (a failsafe trip stops one) does not idle.
     fn flights(&self, ps: &[Perturbation], threads: usize) -> Vec<Flown> {
-        let chunk = ps.len().div_ceil(threads.max(1)).max(1);
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let next = AtomicUsize::new(0);
+        let work = || {
+            let mut done = Vec::new();
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(p) = ps.get(i) else { return done };
+                done.push((i, self.flight(*p)));
+            }
+        };
+        let mut out: Vec<Option<Flown>> = vec![None; ps.len()];
         std::thread::scope(|scope| {
-            let handles: Vec<_> = ps.chunks(chunk).map(|c| scope.spawn(move || c.iter().map(|p| self.flight(*p)).collect::<Vec<_>>())).collect();
-            handles.into_iter().flat_map(|h| h.join().expect("a margin flight panicked")).collect()
-        })
+            let handles: Vec<_> = (0..threads.clamp(1, ps.len().max(1))).map(|_| scope.spawn(work)).collect();
+            for (i, f) in handles.into_iter().flat_map(|h| h.join().expect("a margin flight panicked")) {
+                out[i] = Some(f);
+            }
+        });
+        out.into_iter().map(|f| f.expect("every flight was taken")).collect()
     }
 }
 
@@ -306,35 +320,73 @@ pub struct PhaseSearch {
     pub threads: usize,
 }
 
-/// The worst start cycle for a burst of `frames` of `kind`, and its flight.
-fn worst_phase(judge: &Judge<'_>, kind: BurstKind, frames: u64, search: PhaseSearch, flights: &mut u32) -> (u64, Flown) {
-    let last = judge.plan.ticks().saturating_sub(frames);
-    let step = (last / search.phases.max(1)).max(1);
-    let mut best: Option<(u64, Flown)> = None;
-    let mut visit = |from: &[u64], best: &mut Option<(u64, Flown)>| {
-        let ps: Vec<Perturbation> = from.iter().map(|&c| Perturbation::Burst { kind, from: c, frames }).collect();
-        *flights += ps.len() as u32;
-        for (&c, f) in from.iter().zip(judge.flights(&ps, search.threads)) {
-            // Ties go to the earliest phase, so the search is the same whatever the threads.
-            if best.as_ref().is_none_or(|(bc, b)| f.badness() > b.badness() || (f.badness() == b.badness() && c < *bc)) {
-                *best = Some((c, f));
-            }
+/// One kind's burst flights, each flown once: by (start cycle, frames).
+struct Bursts1<'j, 'a> {
+    judge: &'j Judge<'a>,
+    kind: BurstKind,
+    search: PhaseSearch,
+    flown: std::collections::HashMap<(u64, u64), Flown>,
+    /// The full searches done: by frames, the worst phase and its flight.
+    worst: std::collections::HashMap<u64, (u64, Flown)>,
+    flights: u32,
+}
+
+impl Bursts1<'_, '_> {
+    /// Bursts of `frames` from each of `from`, flown where not flown already.
+    fn fly(&mut self, from: &[u64], frames: u64) -> Vec<Flown> {
+        let new: Vec<u64> = from.iter().copied().filter(|&c| !self.flown.contains_key(&(c, frames))).collect();
+        let ps: Vec<Perturbation> = new.iter().map(|&c| Perturbation::Burst { kind: self.kind, from: c, frames }).collect();
+        self.flights += ps.len() as u32;
+        for (c, f) in new.into_iter().zip(self.judge.flights(&ps, self.search.threads)) {
+            self.flown.insert((c, frames), f);
         }
-    };
-    visit(&(0..=last).step_by(step as usize).collect::<Vec<_>>(), &mut best);
-    // Each finer grid a tenth of the last, over one step of it either side of the worst so far.
-    let mut span = step;
-    while span > search.finest {
-        let (centre, f) = best.expect("at least one phase was flown");
-        if !f.passes() {
-            break;
-        }
-        let fine = (span / 10).max(1);
-        let around: Vec<u64> = (centre.saturating_sub(span)..=(centre + span).min(last)).step_by(fine as usize).filter(|&c| c != centre).collect();
-        visit(&around, &mut best);
-        span = fine;
+        from.iter().map(|c| self.flown[&(*c, frames)]).collect()
     }
-    best.expect("at least one phase was flown")
+
+    /// The worst start cycle for a burst of `frames`, and its flight. The `hints` (phases where
+    /// a longer burst failed, or a shorter one did worst) are flown first: the first of them that
+    /// fails ends the search. Else the grid: coarse, and refined down to `finest` cycles where
+    /// `refine` (else the coarse grid only, with the hints).
+    fn worst_phase(&mut self, frames: u64, hints: &[u64], refine: bool) -> (u64, Flown) {
+        if let Some(w) = self.worst.get(&frames) {
+            return *w;
+        }
+        let last = self.judge.plan.ticks().saturating_sub(frames);
+        let hints: Vec<u64> = hints.iter().copied().filter(|&c| c <= last).collect();
+        if let Some((&c, &f)) = hints.iter().zip(&self.fly(&hints, frames)).find(|(_, f)| !f.passes()) {
+            return (c, f);
+        }
+        let step = (last / self.search.phases.max(1)).max(1);
+        let mut best: Option<(u64, Flown)> = None;
+        let visit = |this: &mut Self, from: &[u64], best: &mut Option<(u64, Flown)>| {
+            for (&c, f) in from.iter().zip(this.fly(from, frames)) {
+                // Ties go to the earliest phase, so the search is the same whatever the threads.
+                if best.as_ref().is_none_or(|(bc, b)| f.badness() > b.badness() || (f.badness() == b.badness() && c < *bc)) {
+                    *best = Some((c, f));
+                }
+            }
+        };
+        let mut grid: Vec<u64> = (0..=last).step_by(step as usize).collect();
+        grid.extend(hints.iter().filter(|c| *c % step != 0));
+        visit(self, &grid, &mut best);
+        // Each finer grid a tenth of the last, over one step of it either side of the worst so far.
+        let mut span = step;
+        while refine && span > self.search.finest {
+            let (centre, f) = best.expect("at least one phase was flown");
+            if !f.passes() {
+                break;
+            }
+            let fine = (span / 10).max(1);
+            let around: Vec<u64> = (centre.saturating_sub(span)..=(centre + span).min(last)).step_by(fine as usize).filter(|&c| c != centre).collect();
+            visit(self, &around, &mut best);
+            span = fine;
+        }
+        let w = best.expect("at least one phase was flown");
+        if refine {
+            self.worst.insert(frames, w);
+        }
+        w
+    }
 }
 
 /// The burst margin of one kind.
@@ -344,7 +396,7 @@ pub struct BurstSearch {
     /// The longest burst that passed at every phase tried (frames, ms).
     pub margin_frames: u64,
     pub margin_ms: f64,
-    /// Where a burst one frame longer failed (the worst phase: cycle, s), and how.
+    /// Where a burst one frame longer failed (cycle, s), and how.
     pub worst_phase_cycle: u64,
     pub worst_phase_s: f64,
     pub ended_by: Failure,
@@ -355,30 +407,69 @@ pub struct BurstSearch {
 }
 
 /// The burst margin of `kind`; `None`: a burst of `max_frames` passes everywhere tried.
+///
+/// The length is bracketed by doubling, each length on the coarse grid only (with the hints);
+/// the bracket is then bisected with the full search, refined to `search.finest`, for every
+/// length that passes; a length fails as soon as one phase fails it, the phases where the
+/// nearest longer burst failed and the nearest shorter one did worst tried first. Where the
+/// bracket's lower end, which the doubling passed on the coarse grid only, fails the full
+/// search, the bisection goes on below it.
 pub fn burst_margin(judge: &Judge<'_>, kind: BurstKind, search: PhaseSearch, max_frames: u64, progress: &(dyn Fn(&str) + Sync)) -> Option<BurstSearch> {
-    let mut flights = 0;
-    let worst_at = |frames: u64, flights: &mut u32| {
-        let (cycle, f) = worst_phase(judge, kind, frames, search, flights);
-        progress(&format!("{} burst of {frames} frames: worst at cycle {cycle}: {}", kind.name(), verdict(&f)));
-        (cycle, f)
-    };
-    let mut failed_at = None;
-    let edge = first_failure(1, 1, max_frames, |frames| {
-        let (cycle, f) = worst_at(frames, &mut flights);
-        failed_at = f.failure.map(|_| cycle).or(failed_at);
+    let mut b = Bursts1 { judge, kind, search, flown: Default::default(), worst: Default::default(), flights: 0 };
+    // Lengths known to fail (with where), and the worst phase of lengths known to pass.
+    let mut failed: std::collections::BTreeMap<u64, (u64, Failure)> = Default::default();
+    let mut passed: std::collections::BTreeMap<u64, u64> = Default::default();
+    let mut judge_length = |b: &mut Bursts1<'_, '_>, frames: u64, refine: bool| {
+        let hints: Vec<u64> = failed.range(frames + 1..).next().map(|(_, &(c, _))| c).into_iter().chain(passed.range(..frames).next_back().map(|(_, &c)| c)).collect();
+        let (cycle, f) = b.worst_phase(frames, &hints, refine);
+        let grid = if refine { "" } else { " (coarse grid)" };
+        progress(&format!("{} burst of {frames} frames{grid}: worst at cycle {cycle}: {}", kind.name(), verdict(&f)));
+        match f.failure {
+            Some(x) => {
+                failed.insert(frames, (cycle, x));
+            }
+            None => {
+                passed.insert(frames, cycle);
+            }
+        }
         f.failure
-    })?;
-    let (mut margin, phase, mut ended_by) = (edge.passes, failed_at.expect("the edge failed somewhere"), edge.failure);
+    };
+    // Doubling on the coarse grid, then bisection with the full search.
+    let (mut lo, mut hi) = (0, 1);
+    loop {
+        if judge_length(&mut b, hi, false).is_some() {
+            break;
+        }
+        if hi >= max_frames {
+            return None;
+        }
+        (lo, hi) = (hi, (hi * 2).min(max_frames));
+    }
+    loop {
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if judge_length(&mut b, mid, true).is_some() { hi = mid } else { lo = mid }
+        }
+        if lo == 0 || judge_length(&mut b, lo, true).is_none() {
+            break;
+        }
+        (lo, hi) = (0, lo);
+    }
+    let (mut margin, (phase, mut ended_by)) = (lo, failed[&hi]);
     // The margin must pass at the very phase the next length failed at, which its own grid may
     // have missed; where it does not, that phase ends a shorter burst.
-    loop {
-        flights += 1;
-        match judge.flight(Perturbation::Burst { kind, from: phase, frames: margin }).failure {
-            Some(f) if margin > 0 => (margin, ended_by) = (margin - 1, f),
-            _ => break,
+    while margin > 0 {
+        match b.fly(&[phase], margin)[0].failure {
+            Some(f) => (margin, ended_by) = (margin - 1, f),
+            None => break,
         }
     }
-    let (ratio_phase, at_margin) = if margin == 0 { (phase, judge.flight(Perturbation::None)) } else { worst_at(margin, &mut flights) };
+    let (ratio_phase, at_margin) = if margin == 0 {
+        b.flights += 1;
+        (phase, judge.flight(Perturbation::None))
+    } else {
+        b.worst_phase(margin, &[phase], true)
+    };
     let tick_ms = judge.plan.tick_s() * 1e3;
     Some(BurstSearch {
         kind,
@@ -389,7 +480,7 @@ pub fn burst_margin(judge: &Judge<'_>, kind: BurstKind, search: PhaseSearch, max
         ended_by,
         worst_ratio_at_margin: at_margin.ratio,
         worst_ratio_phase_cycle: ratio_phase,
-        flights,
+        flights: b.flights,
     })
 }
 
