@@ -321,7 +321,7 @@ pub struct PhaseSearch {
 }
 
 /// One kind's burst flights, each flown once: by (start cycle, frames).
-struct Bursts1<'j, 'a> {
+struct BurstFlights<'j, 'a> {
     judge: &'j Judge<'a>,
     kind: BurstKind,
     search: PhaseSearch,
@@ -331,7 +331,7 @@ struct Bursts1<'j, 'a> {
     flights: u32,
 }
 
-impl Bursts1<'_, '_> {
+impl BurstFlights<'_, '_> {
     /// Bursts of `frames` from each of `from`, flown where not flown already.
     fn fly(&mut self, from: &[u64], frames: u64) -> Vec<Flown> {
         let new: Vec<u64> = from.iter().copied().filter(|&c| !self.flown.contains_key(&(c, frames))).collect();
@@ -415,11 +415,11 @@ pub struct BurstSearch {
 /// bracket's lower end, which the doubling passed on the coarse grid only, fails the full
 /// search, the bisection goes on below it.
 pub fn burst_margin(judge: &Judge<'_>, kind: BurstKind, search: PhaseSearch, max_frames: u64, progress: &(dyn Fn(&str) + Sync)) -> Option<BurstSearch> {
-    let mut b = Bursts1 { judge, kind, search, flown: Default::default(), worst: Default::default(), flights: 0 };
+    let mut b = BurstFlights { judge, kind, search, flown: Default::default(), worst: Default::default(), flights: 0 };
     // Lengths known to fail (with where), and the worst phase of lengths known to pass.
     let mut failed: std::collections::BTreeMap<u64, (u64, Failure)> = Default::default();
     let mut passed: std::collections::BTreeMap<u64, u64> = Default::default();
-    let mut judge_length = |b: &mut Bursts1<'_, '_>, frames: u64, refine: bool| {
+    let mut judge_length = |b: &mut BurstFlights<'_, '_>, frames: u64, refine: bool| {
         let hints: Vec<u64> = failed.range(frames + 1..).next().map(|(_, &(c, _))| c).into_iter().chain(passed.range(..frames).next_back().map(|(_, &c)| c)).collect();
         let (cycle, f) = b.worst_phase(frames, &hints, refine);
         let grid = if refine { "" } else { " (coarse grid)" };
@@ -841,6 +841,21 @@ mod tests {
         assert_eq!(burst(b.margin_frames + 1).failure, Some(b.ended_by), "{b:?}");
         // Holding past the ESCs' timeout cuts the rotors: the hold's margin is at most it.
         assert!(b.margin_frames <= sut.flight.vehicle.command_timeout_ticks, "{b:?}");
+    }
+
+    #[test]
+    fn the_refined_burst_search_is_the_same_on_one_thread_and_its_margin_passes_its_own_worst_phase() {
+        let sut = plan(ScenarioKind::Setpoint, 6.0);
+        let judge = Judge::new(&sut, &BuiltIn).unwrap();
+        let search = |threads| PhaseSearch { phases: 4, finest: 100, threads };
+        let b = burst_margin(&judge, BurstKind::Zero, search(2), 3000, &|_| ()).expect("a long enough zero burst fails");
+        let mut one = burst_margin(&judge, BurstKind::Zero, search(1), 3000, &|_| ()).unwrap();
+        one.flights = b.flights;
+        assert_eq!(one, b, "the phases and their ties do not depend on the threads");
+        let burst = |from, frames| judge.flight(Perturbation::Burst { kind: BurstKind::Zero, from, frames });
+        assert!(burst(b.worst_ratio_phase_cycle, b.margin_frames).passes(), "{b:?}");
+        assert_eq!(burst(b.worst_ratio_phase_cycle, b.margin_frames).ratio, b.worst_ratio_at_margin);
+        assert_eq!(burst(b.worst_phase_cycle, b.margin_frames + 1).failure, Some(b.ended_by), "{b:?}");
     }
 }
 
