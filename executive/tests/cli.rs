@@ -291,6 +291,9 @@ fn margin_refuses_bad_settings_before_flying_anything() {
         (&["margin", "--rmse-ratio", "1"][..], "--rmse-ratio 1: must be a number above 1"),
         (&["margin", "--resolution-ms", "0"][..], "--resolution-ms 0: must be between 0.001 and 100 ms"),
         (&["margin", "--duration", "0"][..], "`scenario.duration_s`"),
+        (&["margin", "--jitter-resolution", "0"][..], "--jitter-resolution 0: must be between 0.0001 and 1"),
+        (&["margin", "--from", "/nonexistent", "--scenario", "helix", "--seed", "3"][..], "--scenario, --seed cannot be given with it"),
+        (&["margin", "--from", "/nonexistent"][..], "no config.toml: not the folder of a run"),
     ] {
         let o = executive(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
