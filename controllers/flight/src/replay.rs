@@ -135,13 +135,8 @@ impl<'s> ScriptedIo<'s> {
             typical: script.typical(tasks),
             disturbance_lost: None,
             divergence: None,
-            answered: TimingScript { releases: Vec::new(), states: Vec::new(), causes: Vec::new(), late: Vec::new(), ..script.clone_header() },
+            answered: script.clone_header(),
         }
-    }
-
-    /// The first place the replay could not follow its script, if there was one.
-    pub fn divergence(&self) -> Option<&Divergence> {
-        self.divergence.as_ref()
     }
 
     #[cold]
