@@ -69,8 +69,10 @@ fn a_real_time_run_replays_bit_for_bit_and_its_cost_splits_exactly_by_cause() {
     let s = &replay["script"];
     assert_eq!(s["releases"], 3000 + 600, "{s}");
     let b = &replay["by_cause"];
-    let parts: f64 = b["causes"].as_array().unwrap().iter().map(|c| num(&c["delta_rmse_m"])).sum::<f64>() + num(&b["unexplained_m"]) + num(&b["interaction_m"]);
-    assert!((parts - num(&b["total_m"])).abs() <= 1e-12, "the parts sum to the total: {b}");
+    let ideal = num(&replay["cost"]["ideal"]["rmse_m"]["3d"]);
+    assert_eq!(num(&b["total_m"]), num(&b["derived_rmse_m"]) - ideal, "what is split is the derived flight's cost over the ideal one: {b}");
+    let events: u64 = b["causes"].as_array().unwrap().iter().map(|c| c["events"].as_u64().unwrap()).sum();
+    assert_eq!(events, s["late_releases_explained"].as_u64().unwrap(), "every explained late release is in one cause's part");
     let bytes = std::fs::metadata(dir.join("timing-script.bin")).unwrap().len();
     let trace = std::fs::metadata(dir.join("trace.csv")).unwrap().len();
     assert!(bytes * 2 < trace, "the script ({bytes} B) is well under trace.csv ({trace} B)");

@@ -70,7 +70,7 @@ fn replays(c: &mut Criterion) {
     let table = plan.schedule(&flight::tasks::BuiltIn).unwrap();
     let frames: Vec<&[usize]> = (0..u64::from(table.major_us() / table.minor_us())).map(|f| table.frame(f)).collect();
     let deadlines: Vec<u64> = table.tasks().iter().map(|t| u64::from(t.deadline_us) * 1000).collect();
-    let header = TimingScript { nominal: Some(Nominal { epoch_ns: 1_000_000_000, minor_ns: 1_000_000, offset_ns: 0 }), actuation_delay_ns: 200_000, ..TimingScript::default() };
+    let header = TimingScript { nominal: Some(Nominal { epoch_ns: 1_000_000_000, minor_ns: 1_000_000, offset_ns: 0, by_state: true }), actuation_delay_ns: 200_000, ..TimingScript::default() };
     let script = header.on_time(plan.ticks(), &frames, &deadlines);
     let file = ScriptFile { mode: "realtime".into(), trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: deadlines.iter().map(|d| d / 1000).collect(), script };
     let run = Run { dir: std::path::PathBuf::new(), plan, file, faults: Default::default() };

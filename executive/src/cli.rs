@@ -235,10 +235,10 @@ pub struct RunReplayArgs {
     #[arg(long, value_name = "N")]
     pub worst: Option<u64>,
     /// Seed of the worst-case search.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, requires = "worst")]
     pub seed: u64,
     /// Where the worst timing goes (default: RUN_DIR/worst).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", requires = "worst")]
     pub worst_out: Option<PathBuf>,
 }
 

@@ -102,8 +102,10 @@ pub trait StateSource {
 pub trait FlightIo: StateSource {
     /// Why the world can end the run (a participant lost, a signal); never, in-process.
     type Stop;
-    /// The oldest state not recorded yet, taken: the monitor records every state once.
-    fn take_unrecorded_state(&mut self) -> Option<StateSample>;
+    /// The oldest state not recorded yet, taken, if its cycle is `up_to` or earlier: the monitor
+    /// records every state once, after the frame that flew on it (a state that came early, the
+    /// plant already stepped on by the command just sent, waits for its own frame).
+    fn take_unrecorded_state(&mut self, up_to: u64) -> Option<StateSample>;
     /// The next disturbance draw not seen yet, taken.
     fn take_disturbance(&mut self) -> Option<DisturbanceSample>;
     /// Publishes the position task's output (for telemetry: the attitude task gets it from the

@@ -81,7 +81,7 @@ impl<S: FlightSink> Monitor<S> {
             self.disturbance = [self.disturbance[1], d];
         }
         let mut got_new = false;
-        while let Some(m) = io.take_unrecorded_state() {
+        while let Some(m) = io.take_unrecorded_state(frame) {
             self.states_seen.push(StateSeen { cycle: m.cycle, published_ns: m.published_ns, applied_command_cycle: m.applied_command_cycle, late_disturbances: m.late_disturbances });
             got_new = true;
             stats.note_state(&m);

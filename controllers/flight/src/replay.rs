@@ -87,6 +87,8 @@ pub struct ScriptedIo<'s> {
     frame_end: Vec<Option<u64>>,
     typical: Typical,
     disturbance_lost: Option<u64>,
+    /// The frame whose bookkeeping ended the run, if the run ended there.
+    stopped_after: Option<u64>,
     divergence: Option<Divergence>,
     /// Derived answers: what this replay answered, as a run's logs would have it.
     answered: TimingScript,
@@ -134,6 +136,7 @@ impl<'s> ScriptedIo<'s> {
             frame_end,
             typical: script.typical(tasks),
             disturbance_lost: None,
+            stopped_after: script.stopped_after_frame(),
             divergence: None,
             answered: script.clone_header(),
         }
@@ -149,7 +152,7 @@ impl<'s> ScriptedIo<'s> {
     /// When the plant published state `cycle`: as the script says, else at its tick (lockstep,
     /// past the script: never).
     fn published_at(&self, cycle: u64) -> Option<u64> {
-        self.script.state(cycle).map(|s| s.published_ns).or_else(|| self.script.nominal.map(|n| n.epoch_ns + cycle * self.tick_ns))
+        self.script.state(cycle).map(|s| s.published_ns).or_else(|| self.script.nominal.map(|n| n.tick(cycle)))
     }
 
     /// The command the plant applies over the step from `j`. As the run's plant does: at its
@@ -236,7 +239,7 @@ impl<'s> ScriptedIo<'s> {
     fn release_of(&self, frame: u64) -> u64 {
         let &(from, len) = &self.by_frame[frame.min(self.by_frame.len() as u64 - 1) as usize];
         let run = self.script.releases[from as usize..(from + len) as usize].iter().find(|r| r.frame == frame && r.flags & flags::SKIPPED == 0);
-        run.map(|r| r.release_ns).or_else(|| self.script.nominal.map(|n| n.of(frame))).unwrap_or(self.time)
+        run.map(|r| r.release_ns).or_else(|| self.script.nominal.map(|n| self.typical.release_at(&n, frame))).unwrap_or(self.time)
     }
 
     /// Before `task`'s release in `frame`: now moves to its start. Returns its end.
@@ -306,7 +309,7 @@ impl StateSource for ScriptedIo<'_> {
 impl FlightIo for ScriptedIo<'_> {
     type Stop = ScriptEnded;
 
-    fn take_unrecorded_state(&mut self) -> Option<StateSample> {
+    fn take_unrecorded_state(&mut self, up_to: u64) -> Option<StateSample> {
         let limit = match self.answers {
             Answers::Recorded => match self.script.drained.get(self.frames_ended).copied() {
                 Some(NO_CYCLE) => return None,
@@ -321,7 +324,7 @@ impl FlightIo for ScriptedIo<'_> {
             },
             Answers::Derived => {
                 self.step_through(self.time);
-                u64::MAX
+                up_to
             }
         };
         self.unrecorded.front().filter(|s| s.cycle <= limit)?;
@@ -353,6 +356,9 @@ impl FlightIo for ScriptedIo<'_> {
 
     fn end_frame(&mut self, frame: u64) -> Result<(), ScriptEnded> {
         self.frames_ended += 1;
+        if self.stopped_after == Some(frame) {
+            return Err(ScriptEnded);
+        }
         let drained = self.answered.states.len().checked_sub(self.unrecorded.len() + 1).map_or(NO_CYCLE, |i| self.answered.states[i].cycle);
         self.answered.drained.push(drained);
         if self.script.disturbance_lost_at.is_some_and(|at| frame >= at) {
@@ -369,8 +375,9 @@ impl FlightIo for ScriptedIo<'_> {
 /// The replay's clock: each frame at the run's instant (see the module header).
 #[derive(Debug, Clone, Copy)]
 pub struct ScriptedClock {
-    /// The last frame to release: the run's last, or its final release.
-    last: u64,
+    /// The last frame to release: the run's last, or its final release (`None`: the run
+    /// stopped before its first frame).
+    last: Option<u64>,
     nominal: Option<crate::script::Nominal>,
 }
 
@@ -378,7 +385,7 @@ impl<'s> Clock<ScriptedIo<'s>> for ScriptedClock {
     type Stop = ScriptEnded;
 
     fn release(&mut self, frame: u64, io: &mut ScriptedIo<'s>) -> Result<u64, ScriptEnded> {
-        if frame > self.last {
+        if self.last.is_none_or(|last| frame > last) {
             return Err(ScriptEnded);
         }
         io.frame = frame;
@@ -468,7 +475,7 @@ pub fn replay<S: FlightSink>(plan: &FlightPlan, custom: &dyn Customisation, sink
     let table = tasks.table()?;
     let mut dispatcher = Dispatcher::new(&table, policy);
     let mut io = ScriptedIo::new(plan, script, answers, table.tasks().len());
-    let last = if script.finished { plan.ticks } else { script.last_frame().unwrap_or(0) };
+    let last = if script.finished { Some(plan.ticks) } else { script.last_frame() };
     let mut clock = ScriptedClock { last, nominal: script.nominal };
     let mut check = ScheduleCheck { script: &script.releases, next: 0, parted: None, releases: Vec::with_capacity(script.releases.len()), frame_ends: Vec::with_capacity(script.frame_ends.len()) };
     let mut timed = Timed(tasks);

@@ -13,17 +13,25 @@ use crate::io::NO_CYCLE;
 use scheduling::{ReleaseRecord, TaskId, dispatch::flags};
 
 /// How the run's frames were due: the nominal release of frame n is `epoch + n·minor + offset`
-/// (real time), or none (lockstep: a frame is never late, nothing is skipped).
+/// (real time), or none (lockstep: a frame is never late, nothing is skipped). `by_state`: the
+/// frames were released by their states arriving (sensor release), not by the clock.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Nominal {
     pub epoch_ns: u64,
     pub minor_ns: u64,
     pub offset_ns: u64,
+    pub by_state: bool,
 }
 
 impl Nominal {
+    /// When frame `frame` is due.
     pub fn of(&self, frame: u64) -> u64 {
-        self.epoch_ns + frame * self.minor_ns + self.offset_ns
+        self.tick(frame) + self.offset_ns
+    }
+
+    /// The plant's tick `cycle`.
+    pub fn tick(&self, cycle: u64) -> u64 {
+        self.epoch_ns + cycle * self.minor_ns
     }
 }
 
@@ -58,7 +66,8 @@ pub struct TimingScript {
     /// the run ended with it lost (the failsafe's trip after the flight, not in it).
     pub disturbance_lost_at: Option<u64>,
     pub plant_lost_at: Option<u64>,
-    /// Whether the run came to its final release (frame `ticks`, which delivers the last state).
+    /// Whether the run came to its final release (frame `ticks`, which delivers the last state;
+    /// the run may have ended in its bookkeeping).
     pub finished: bool,
     /// Every release, skipped ones included, in dispatch order.
     pub releases: Vec<ReleaseRecord>,
@@ -118,6 +127,14 @@ impl TimingScript {
         self.frame_ends.last().map(|&(f, _)| f)
     }
 
+    /// The frame whose bookkeeping ended the run, where the run ended there: its last frame,
+    /// if the final release did not come and no release was skipped after it (a run that went
+    /// on to skip frames ended at a later release instead, which the replay's clock refuses).
+    pub fn stopped_after_frame(&self) -> Option<u64> {
+        let last = self.last_frame().filter(|_| !self.finished)?;
+        (!self.releases.iter().rev().take_while(|r| r.frame > last).any(|r| r.flags & flags::SKIPPED != 0)).then_some(last)
+    }
+
     /// The cycles whose command the plant did not apply (held the previous instead).
     pub fn late_commands(&self) -> impl Iterator<Item = u64> + '_ {
         self.states.iter().filter(|s| s.cycle > 0 && s.applied_command_cycle == NO_CYCLE).map(|s| s.cycle - 1)
@@ -147,6 +164,24 @@ impl Typical {
     pub fn of(&self, task: TaskId) -> (u64, u64) {
         (self.latency_ns.get(task).copied().unwrap_or(0), self.response_ns.get(task).copied().unwrap_or(0))
     }
+
+    /// When frame `frame` is released on time: at its nominal instant, or (sensor release) when
+    /// its state typically comes.
+    pub fn release_at(&self, n: &Nominal, frame: u64) -> u64 {
+        if n.by_state { n.tick(frame) + self.publish_ns } else { n.of(frame) }
+    }
+}
+
+impl From<&crate::monitor::StateSeen> for ScriptState {
+    fn from(s: &crate::monitor::StateSeen) -> Self {
+        Self { cycle: s.cycle, published_ns: s.published_ns, applied_command_cycle: s.applied_command_cycle, late_disturbances: s.late_disturbances }
+    }
+}
+
+impl From<&ScriptState> for crate::monitor::StateSeen {
+    fn from(s: &ScriptState) -> Self {
+        Self { cycle: s.cycle, published_ns: s.published_ns, applied_command_cycle: s.applied_command_cycle, late_disturbances: s.late_disturbances }
+    }
 }
 
 impl TimingScript {
@@ -155,7 +190,7 @@ impl TimingScript {
         let on_time = |r: &&ReleaseRecord| r.flags & (flags::SKIPPED | flags::DEADLINE_MISS) == 0 && r.end_ns >= r.start_ns && r.start_ns >= r.release_ns;
         let per_task = |f: &dyn Fn(&ReleaseRecord) -> u64| (0..tasks).map(|t| median(self.releases.iter().filter(on_time).filter(|r| r.task == t).map(f).collect())).collect();
         let tails = self.frame_ends.iter().filter_map(|&(frame, now)| Some(now.saturating_sub(self.last_end(frame)?))).collect();
-        let publish = self.nominal.map_or(0, |n| median(self.states.iter().map(|s| s.published_ns.saturating_sub(n.epoch_ns + s.cycle * n.minor_ns)).collect()));
+        let publish = self.nominal.map_or(0, |n| median(self.states.iter().map(|s| s.published_ns.saturating_sub(n.tick(s.cycle))).collect()));
         Typical { latency_ns: per_task(&|r| r.start_ns - r.release_ns), response_ns: per_task(&|r| r.end_ns - r.start_ns), frame_tail_ns: median(tails), publish_ns: publish }
     }
 
@@ -185,7 +220,7 @@ impl TimingScript {
             let Some(r) = out.releases[range].iter_mut().find(|r| r.task == e.task) else { continue };
             let (latency, response) = typical.of(e.task);
             if r.flags & flags::SKIPPED != 0 {
-                r.release_ns = nominal.of(e.frame);
+                r.release_ns = typical.release_at(&nominal, e.frame);
                 (r.start_ns, r.end_ns) = (r.release_ns + latency, r.release_ns + latency + response);
             } else {
                 let on_time = r.release_ns + latency;
@@ -195,7 +230,7 @@ impl TimingScript {
             r.flags = 0;
             // On time on the plant's side too: a state published late is published at its tick.
             if let Some(s) = out.states.iter_mut().find(|s| s.cycle == e.frame) {
-                s.published_ns = s.published_ns.min(nominal.epoch_ns + e.frame * nominal.minor_ns + typical.publish_ns);
+                s.published_ns = s.published_ns.min(nominal.tick(e.frame) + typical.publish_ns);
             }
             let end = out.last_end(e.frame).unwrap_or(0) + typical.frame_tail_ns;
             match out.frame_ends.binary_search_by_key(&e.frame, |&(f, _)| f) {
@@ -232,7 +267,7 @@ impl TimingScript {
         let Some(n) = self.nominal else { return Vec::new() };
         let mut off: Vec<u64> = self.releases.iter().filter(|r| r.flags != 0).map(|r| r.frame).collect();
         off.extend(self.late_commands());
-        off.extend(self.states.iter().filter(|s| s.published_ns > n.epoch_ns + s.cycle * n.minor_ns + self.actuation_delay_ns).map(|s| s.cycle));
+        off.extend(self.states.iter().filter(|s| s.published_ns > n.tick(s.cycle) + self.actuation_delay_ns).map(|s| s.cycle));
         off.sort_unstable();
         off.dedup();
         off
@@ -260,12 +295,11 @@ impl TimingScript {
         let Some(n) = self.nominal else { return self.clone() };
         let tasks = deadlines_ns.len();
         let t = self.typical(tasks);
-        let sensor = n.offset_ns == 0;
-        let mut out = Self { finished: true, ..self.clone_header() };
+        // Synthetic: the run's end (a plant lost) is not this flight's.
+        let mut out = Self { finished: true, plant_lost_at: None, ..self.clone_header() };
         let mut counts = vec![0u64; tasks];
         for frame in 0..ticks {
-            let tick = n.epoch_ns + frame * n.minor_ns;
-            let release_ns = if sensor { tick + t.publish_ns } else { n.of(frame) };
+            let release_ns = t.release_at(&n, frame);
             let mut at = release_ns;
             for &task in frames[(frame as usize) % frames.len()] {
                 let (latency, response) = t.of(task);
@@ -278,7 +312,7 @@ impl TimingScript {
             out.frame_ends.push((frame, at + t.frame_tail_ns));
         }
         for cycle in 0..=ticks {
-            out.states.push(ScriptState { cycle, published_ns: n.epoch_ns + cycle * n.minor_ns + t.publish_ns, applied_command_cycle: cycle.checked_sub(1).unwrap_or(NO_CYCLE), late_disturbances: 0 });
+            out.states.push(ScriptState { cycle, published_ns: n.tick(cycle) + t.publish_ns, applied_command_cycle: cycle.checked_sub(1).unwrap_or(NO_CYCLE), late_disturbances: 0 });
         }
         out
     }
@@ -296,7 +330,8 @@ impl TimingScript {
                 from[(at + i) as usize] = Some(e.from + i);
             }
         }
-        let shift = |t: u64, src: u64, dst: u64| (t + dst * n.minor_ns).wrapping_sub(src * n.minor_ns);
+        // Instants of frame `src` moved to frame `dst` (never before the epoch: dst, src ≥ 0).
+        let shift = |t: u64, src: u64, dst: u64| t + dst * n.minor_ns - src * n.minor_ns;
         let mut out = Self { releases: Vec::with_capacity(self.releases.len()), frame_ends: Vec::with_capacity(self.frame_ends.len()), states: Vec::with_capacity(self.states.len()), ..self.clone_header() };
         out.finished = true;
         let end_of = |s: &Self, frame: u64| s.frame_ends.binary_search_by_key(&frame, |&(f, _)| f).ok().map(|i| s.frame_ends[i].1);

@@ -199,7 +199,7 @@ impl FlightIo for SimIo {
     type Stop = Infallible;
 
     #[inline]
-    fn take_unrecorded_state(&mut self) -> Option<StateSample> {
+    fn take_unrecorded_state(&mut self, _up_to: u64) -> Option<StateSample> {
         std::mem::take(&mut self.unrecorded).then_some(self.state).flatten()
     }
 

@@ -401,7 +401,7 @@ impl<S: FlightSink> FlightTasks<S> {
             m.rotor_speeds = [f64::NAN; 4];
         }
         let mut rotor_speeds = self.failsafe.command(frame, mix.map(|m| m.rotor_speeds));
-        if self.faults.active(DataFault::HoverCommands, frame) {
+        if self.faults.active(DataFault::HoverCommands, frame) && self.failsafe.acting().is_none() {
             rotor_speeds = [self.hover; 4];
         }
         let saturated = mix.is_some_and(|m| m.saturated);

@@ -85,7 +85,7 @@ pub fn scaled(script: &TimingScript, alpha: f64) -> TimingScript {
         i = j;
     }
     for s in &mut out.states {
-        let tick = nominal.epoch_ns + s.cycle * nominal.minor_ns;
+        let tick = nominal.tick(s.cycle);
         if s.published_ns > tick {
             s.published_ns = tick + scale(s.published_ns - tick, alpha);
         }
@@ -282,7 +282,7 @@ mod tests {
         let plan = Plan::new(c).unwrap();
         let table = plan.schedule(&BuiltIn).unwrap();
         let minor = u64::from(table.minor_us()) * US;
-        let nominal = Nominal { epoch_ns: EPOCH, minor_ns: minor, offset_ns: 0 };
+        let nominal = Nominal { epoch_ns: EPOCH, minor_ns: minor, offset_ns: 0, by_state: true };
         let mut script = TimingScript { nominal: Some(nominal), actuation_delay_ns: (plan.flight.vehicle.actuation_delay_s * 1e9).round() as u64, finished: true, ..TimingScript::default() };
         let mut count = vec![0; table.tasks().len()];
         for frame in 0..=plan.ticks() {

@@ -60,6 +60,14 @@ impl Run {
         if plan.flight.vehicle.actuation_delay_s <= 0.0 {
             return Err(bad(format!("{}: the run used latest actuation (the newest command at each tick, whenever it came): only scheduled actuation can be replayed", config_path.display())));
         }
+        let built_in = plan.schedule(&BuiltIn).map_err(|e| bad(format!("{}: {e}", config_path.display())))?.tasks().len();
+        if file.deadlines_us.len() != built_in {
+            return Err(bad(format!(
+                "{}: the run flew {} tasks, the built-in flight has {built_in}: a run with a user's own tasks is replayed by that user's program, not by `executive`",
+                script_path.display(),
+                file.deadlines_us.len()
+            )));
+        }
         let faults = data_faults(&file.faults);
         Ok(Self { dir: dir.to_owned(), plan, file, faults })
     }
@@ -75,8 +83,8 @@ impl Run {
         let trace = (answers == Answers::Recorded).then(|| Trace::for_plan(&plan.flight));
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), trace));
         let mut replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
-        if let Some(cycle) = script.plant_lost_at {
-            // As the run did, once its flight was over.
+        if let Some(cycle) = script.plant_lost_at.filter(|_| answers == Answers::Recorded) {
+            // As the run did, once its flight was over (a what-if on derived answers did not end so).
             replayed.tasks.failsafe.raise(flight::failsafe::Cause::ParticipantLost, cycle);
         }
         let failsafe = replayed.tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });

@@ -2,7 +2,7 @@
 //! a magic line, a JSON header (the run's mode, digest, faults, how its frames were due, the
 //! causes' names), then each log as a table, column by column, each value the zigzag LEB128 of
 //! its difference from the row before. Instants, cycles and frames all move by small steps, so
-//! a 30 s run takes a few hundred kilobytes where its `trace.csv` takes megabytes.
+//! a 30 s run's script is about a third of its `trace.csv`.
 
 use crate::run::faults::Fault;
 use flight::script::{LateEvent, Nominal, ScriptState, TimingScript};
@@ -30,8 +30,8 @@ struct Header {
     mode: String,
     trajectory_digest: String,
     faults: Vec<Fault>,
-    /// `[epoch_ns, minor_ns, offset_ns]`, or null (lockstep).
-    nominal: Option<[u64; 3]>,
+    /// `[epoch_ns, minor_ns, offset_ns, by_state]` (by_state 1: sensor release), or null (lockstep).
+    nominal: Option<[u64; 4]>,
     actuation_delay_ns: u64,
     disturbance_lost_at: Option<u64>,
     plant_lost_at: Option<u64>,
@@ -124,7 +124,7 @@ impl ScriptFile {
             mode: self.mode.clone(),
             trajectory_digest: self.trajectory_digest.clone(),
             faults: self.faults.clone(),
-            nominal: s.nominal.map(|n| [n.epoch_ns, n.minor_ns, n.offset_ns]),
+            nominal: s.nominal.map(|n| [n.epoch_ns, n.minor_ns, n.offset_ns, u64::from(n.by_state)]),
             actuation_delay_ns: s.actuation_delay_ns,
             disturbance_lost_at: s.disturbance_lost_at,
             plant_lost_at: s.plant_lost_at,
@@ -178,7 +178,7 @@ impl ScriptFile {
             return Err(format!("{} bytes follow its last table", body.len() - r.at));
         }
         let script = TimingScript {
-            nominal: h.nominal.map(|[epoch_ns, minor_ns, offset_ns]| Nominal { epoch_ns, minor_ns, offset_ns }),
+            nominal: h.nominal.map(|[epoch_ns, minor_ns, offset_ns, by_state]| Nominal { epoch_ns, minor_ns, offset_ns, by_state: by_state != 0 }),
             actuation_delay_ns: h.actuation_delay_ns,
             disturbance_lost_at: h.disturbance_lost_at,
             plant_lost_at: h.plant_lost_at,
@@ -214,7 +214,7 @@ mod tests {
     #[test]
     fn a_script_comes_back_as_it_was_written() {
         let script = TimingScript {
-            nominal: Some(Nominal { epoch_ns: 1_000_000_000, minor_ns: 1_000_000, offset_ns: 0 }),
+            nominal: Some(Nominal { epoch_ns: 1_000_000_000, minor_ns: 1_000_000, offset_ns: 0, by_state: true }),
             actuation_delay_ns: 200_000,
             disturbance_lost_at: Some(7),
             plant_lost_at: None,

@@ -26,7 +26,7 @@ fn run_with(late: &[u64], overrun: Option<u64>, faults: DataFaults) -> Run {
     let plan = plan();
     let table = plan.schedule(&BuiltIn).unwrap();
     let frames: Vec<&[usize]> = (0..u64::from(table.major_us() / table.minor_us())).map(|f| table.frame(f)).collect();
-    let header = TimingScript { nominal: Some(Nominal { epoch_ns: EPOCH, minor_ns: MS, offset_ns: 0 }), actuation_delay_ns: 200_000, ..TimingScript::default() };
+    let header = TimingScript { nominal: Some(Nominal { epoch_ns: EPOCH, minor_ns: MS, offset_ns: 0, by_state: true }), actuation_delay_ns: 200_000, ..TimingScript::default() };
     let mut script = header.on_time(plan.ticks(), &frames, &[500_000, 500_000]);
     for r in script.releases.iter_mut().filter(|r| r.task == flight::ATTITUDE_TASK && late.contains(&r.frame)) {
         (r.start_ns, r.end_ns) = (r.release_ns + 290_000, r.release_ns + 300_000);
@@ -90,6 +90,5 @@ fn putting_every_late_release_on_time_gives_the_ideal_flight() {
     assert!(b.total_m != 0.0, "the late commands cost something: {b:?}");
     assert_eq!(b.causes[0].events, 3);
     assert_eq!(b.unexplained_m, 0.0, "with them on time the flight is the ideal one: {b:?}");
-    assert_eq!(b.causes[0].delta_rmse_m, b.total_m, "one cause explains it all");
-    assert_eq!(b.interaction_m, 0.0);
+    assert_eq!(b.causes[0].delta_rmse_m, b.total_m, "one cause explains it all, with nothing left to interact");
 }

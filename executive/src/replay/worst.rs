@@ -2,8 +2,9 @@
 //! The run's late timing, cut into episodes ([`TimingScript::episodes`]: its late, overrun and
 //! skipped releases, late commands and late states, with their instants), is placed again over
 //! an otherwise on-time flight ([`TimingScript::with_placed`]): the same episodes, the same
-//! lengths and latencies, at other frames. N placements are flown (three quarters at random
-//! starts, then hill-climbing from the worst by moving one episode at a time), on every core, on
+//! lengths and latencies, at other frames. N placements are flown (the run's own, then to three
+//! quarters of N at random starts, then hill-climbing from the worst by moving one episode at a
+//! time), on every core, on
 //! answers derived from the instants; the worst is the one that trips the failsafe, or else
 //! raises the 3D RMSE most. It is written as a run folder of its own (its timing script, flown
 //! on recorded answers, gives the cost reported bit for bit; its `trace.json` opens in
@@ -151,7 +152,9 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     let mut stream = Stream(plant::Xoshiro256StarStar::seed_from_u64(seed));
     let randoms = (evaluations * 3 / 4).max(1);
     progress(&format!("{} episodes ({} frames) placed {randoms} times at random, on {threads} threads", search.episodes.len(), search.episodes.iter().map(Episode::len).sum::<u64>()));
-    let candidates: Vec<Placement> = (0..randoms).map(|_| search.random(&mut stream)).collect();
+    // The run's own placement among them: the worst is never better than what did happen.
+    let own: Placement = search.episodes.iter().map(|e| e.from).collect();
+    let candidates: Vec<Placement> = std::iter::once(own).chain((1..randoms).map(|_| search.random(&mut stream))).collect();
     let (mut bad, mut at) = search.worst_of(candidates, threads);
     let mut flown = randoms;
     progress(&format!("hill-climbing from the worst ({}{:.4} m) for {} more", if bad.0 { "failsafe, " } else { "" }, bad.1, evaluations.saturating_sub(flown)));
@@ -193,7 +196,7 @@ fn write_out(run: &Run, out: &Path, script: &TimingScript, digest: &str, table: 
     std::fs::copy(run.dir.join("config.toml"), out.join("config.toml"))?;
     let file = ScriptFile { mode: format!("{} (worst placement)", run.file.mode), trajectory_digest: digest.to_owned(), faults: run.file.faults.clone(), deadlines_us: run.file.deadlines_us.clone(), script: script.clone() };
     std::fs::write(out.join(SCRIPT_FILE), file.to_bytes())?;
-    let states: Vec<StateSeen> = script.states.iter().map(|s| StateSeen { cycle: s.cycle, published_ns: s.published_ns, applied_command_cycle: s.applied_command_cycle, late_disturbances: s.late_disturbances }).collect();
+    let states: Vec<StateSeen> = script.states.iter().map(StateSeen::from).collect();
     Timeline { releases: &script.releases, states: &states, tasks: table.tasks(), late: &[], pids: (1, 2) }.write(&out.join("trace.json"), (0, 0))?;
     Ok(())
 }

@@ -213,8 +213,8 @@ impl Flying {
         };
         let targets = FaultTargets { plant: admitted[0], disturbance: admitted[1], bridge: job.bridge_pid };
         let ticks = plan.ticks();
-        let expected_releases: u64 = table.tasks().iter().map(|t| ticks * u64::from(table.minor_us()) / u64::from(t.period_us)).sum();
-        let kept = if job.timeline { (expected_releases as usize).min(TIMELINE_RELEASES) } else { 0 };
+        let expected_releases: usize = (0..ticks).map(|f| table.frame(f).len()).sum();
+        let kept = if job.timeline { expected_releases.min(TIMELINE_RELEASES) } else { 0 };
         // The states the final release finds may run a few past the last tick: room for a queue's worth.
         let frames_kept = if job.timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) + bus::Topic::PlantState.queue_depth() } else { 0 };
         tasks.keep_states(frames_kept);
@@ -328,7 +328,9 @@ impl Flying {
                 Some(Stop::ParticipantLost { participant: Role::Plant, cycle, .. }) => Some(cycle),
                 _ => None,
             };
-            super::script::script_of(&job.plan, &self.table, epoch, &logged, flown.stop.is_none(), (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
+            // The final release ran where the monitor ended one frame more than the dispatcher ran.
+            let finished = self.io.answers.drained.entries().len() == self.sinks.frame_ends.entries().len() + 1;
+            super::script::script_of(&job.plan, &self.table, epoch, &logged, finished, (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
         });
         stats.send_failures += self.io.copy_send_failures;
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());

@@ -133,12 +133,12 @@ impl StateInbox {
         found
     }
 
-    /// The oldest state the monitor has not taken yet, taken.
+    /// The oldest state the monitor has not taken yet, taken, if its cycle is `up_to` or earlier.
     #[inline]
-    pub fn take_unread(&mut self) -> Option<PlantStateMsg> {
+    pub fn take_unread(&mut self, up_to: u64) -> Option<PlantStateMsg> {
         self.released = false;
         self.poll();
-        if self.len == 0 {
+        if self.len == 0 || self.ring[self.head].cycle > up_to {
             return None;
         }
         let m = self.ring[self.head];
@@ -319,8 +319,8 @@ impl FlightIo for RunIo {
     type Stop = Stop;
 
     #[inline]
-    fn take_unrecorded_state(&mut self) -> Option<StateSample> {
-        let m = self.ports.states.take_unread()?;
+    fn take_unrecorded_state(&mut self, up_to: u64) -> Option<StateSample> {
+        let m = self.ports.states.take_unread(up_to)?;
         self.last_new_state_ns = now_ns();
         self.answers.last_taken = m.cycle;
         Some(state_sample(&m))

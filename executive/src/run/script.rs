@@ -24,13 +24,13 @@ pub struct Logged<'a> {
 /// `lost` are the cycles the disturbance generator and the plant were lost at, if they were.
 pub fn script_of(plan: &Plan, table: &ScheduleTable, epoch_ns: Option<u64>, logged: &Logged<'_>, finished: bool, lost: (Option<u64>, Option<u64>), states_unrecorded: u64) -> TimingScript {
     let minor_ns = u64::from(table.minor_us()) * 1000;
-    let offset_ns = match plan.realtime.release {
-        ReleasePlan::Time { offset_ns } => offset_ns,
-        ReleasePlan::Sensor { .. } => 0,
+    let (offset_ns, by_state) = match plan.realtime.release {
+        ReleasePlan::Time { offset_ns } => (offset_ns, false),
+        ReleasePlan::Sensor { .. } => (0, true),
     };
     let (causes, late) = logged.causes.map_or_else(Default::default, |c| late_events(c, table));
     TimingScript {
-        nominal: epoch_ns.map(|epoch_ns| Nominal { epoch_ns, minor_ns, offset_ns }),
+        nominal: epoch_ns.map(|epoch_ns| Nominal { epoch_ns, minor_ns, offset_ns, by_state }),
         actuation_delay_ns: (plan.flight.vehicle.actuation_delay_s * 1e9).round() as u64,
         disturbance_lost_at: lost.0,
         plant_lost_at: lost.1,
@@ -40,12 +40,7 @@ pub fn script_of(plan: &Plan, table: &ScheduleTable, epoch_ns: Option<u64>, logg
         reads: logged.answers.reads.entries().to_vec(),
         drained: logged.answers.drained.entries().to_vec(),
         commands: logged.answers.commands.entries().to_vec(),
-        states: logged
-            .states
-            .entries()
-            .iter()
-            .map(|s| ScriptState { cycle: s.cycle, published_ns: s.published_ns, applied_command_cycle: s.applied_command_cycle, late_disturbances: s.late_disturbances })
-            .collect(),
+        states: logged.states.entries().iter().map(ScriptState::from).collect(),
         causes,
         late,
         not_kept: logged.releases.dropped + logged.frame_ends.dropped + logged.answers.not_kept() + logged.states.dropped,
