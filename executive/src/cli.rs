@@ -522,7 +522,7 @@ fn run_run_replay(args: RunReplayArgs) -> Result<i32, CliError> {
         }
         return Ok(0);
     }
-    let report = crate::replay::replay_run(&args.run_dir, |step| realtime::diag!("replay: {step} ...")).map_err(|e| CliError::Input(e.to_string()))?;
+    let report = crate::replay::replay_run(&args.run_dir, true, |step| realtime::diag!("replay: {step} ...")).map_err(|e| CliError::Input(e.to_string()))?;
     if args.json {
         println!("{}", serde_json::to_string(&report).expect("report serialises"));
     } else {
@@ -571,7 +571,7 @@ fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliEr
             &owned
         }
     };
-    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let threads = crate::parallel::cores();
     let settings = MarginSettings {
         rmse_ratio_bound: args.rmse_ratio,
         delay_resolution_ns: (args.resolution_ms * 1e6).round() as u64,

@@ -43,7 +43,8 @@ impl Side {
     /// the report, where the folder has them.
     fn add_flight_cost(&mut self, label: &str, dir: &Path) {
         if dir.join(crate::replay::SCRIPT_FILE).is_file() {
-            match crate::replay::replay_run(dir, |_| {}) {
+            // Only the cost and the verdict show here: no cost by cause.
+            match crate::replay::replay_run(dir, false, |_| {}) {
                 Ok(r) => self.report["timing_cost"] = serde_json::to_value(r).expect("the replay serialises"),
                 Err(e) => realtime::diag!("compare: {label}: not replayed: {e}"),
             }

@@ -14,6 +14,7 @@ pub mod compare;
 pub mod config;
 pub mod doctor;
 pub mod jitter;
+pub mod parallel;
 pub mod margin;
 pub mod plan;
 pub mod plots;

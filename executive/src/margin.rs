@@ -106,6 +106,15 @@ pub struct Flown {
 }
 
 impl Flown {
+    /// A flight of steady 3D RMSE `rmse_m` against the ideal flight's `ideal_rmse_m`: it fails
+    /// with `failure`, or else where the ratio is not below `bound` (a NaN ratio, no steady error
+    /// to compare, fails too).
+    pub fn judged(rmse_m: f64, ideal_rmse_m: f64, bound: f64, failure: Option<Failure>) -> Self {
+        let ratio = rmse_m / ideal_rmse_m;
+        let within = ratio < bound;
+        Self { rmse_m, ratio, failure: failure.or_else(|| (!within).then_some(Failure::RmseDoubled { ratio })) }
+    }
+
     pub fn passes(&self) -> bool {
         self.failure.is_none()
     }
@@ -190,11 +199,7 @@ impl<'a> Judge<'a> {
     /// The flight under `p`, judged.
     pub fn flight(&self, p: Perturbation) -> Flown {
         let (rmse_m, failure) = self.fly(p);
-        let ratio = rmse_m / self.ideal_rmse_m;
-        // A NaN ratio (no steady error to compare) fails too.
-        let within = ratio < self.rmse_ratio_bound;
-        let failure = failure.or_else(|| (!within).then_some(Failure::RmseDoubled { ratio }));
-        Flown { rmse_m, ratio, failure }
+        Flown::judged(rmse_m, self.ideal_rmse_m, self.rmse_ratio_bound, failure)
     }
 
     /// The RMSE of the flight under `p`, and the failure other than the RMSE's, if any.
@@ -220,27 +225,9 @@ impl<'a> Judge<'a> {
         (rmse_3d(&sink.steady), failure)
     }
 
-    /// `ps` flown on up to `threads` threads, in order. Each thread takes the next flight not yet
-    /// taken, so a thread whose flights end early (a failsafe trip stops one) does not idle.
+    /// `ps` flown on up to `threads` threads, in order.
     fn flights(&self, ps: &[Perturbation], threads: usize) -> Vec<Flown> {
-        use std::sync::atomic::{AtomicUsize, Ordering};
-        let next = AtomicUsize::new(0);
-        let work = || {
-            let mut done = Vec::new();
-            loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(p) = ps.get(i) else { return done };
-                done.push((i, self.flight(*p)));
-            }
-        };
-        let mut out: Vec<Option<Flown>> = vec![None; ps.len()];
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..threads.clamp(1, ps.len().max(1))).map(|_| scope.spawn(work)).collect();
-            for (i, f) in handles.into_iter().flat_map(|h| h.join().expect("a margin flight panicked")) {
-                out[i] = Some(f);
-            }
-        });
-        out.into_iter().map(|f| f.expect("every flight was taken")).collect()
+        crate::parallel::map(ps, threads, |p| self.flight(*p))
     }
 }
 

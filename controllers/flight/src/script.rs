@@ -229,7 +229,8 @@ impl TimingScript {
             }
             r.flags = 0;
             // On time on the plant's side too: a state published late is published at its tick.
-            if let Some(s) = out.states.iter_mut().find(|s| s.cycle == e.frame) {
+            if let Ok(i) = out.states.binary_search_by_key(&e.frame, |s| s.cycle) {
+                let s = &mut out.states[i];
                 s.published_ns = s.published_ns.min(nominal.tick(e.frame) + typical.publish_ns);
             }
             let end = out.last_end(e.frame).unwrap_or(0) + typical.frame_tail_ns;

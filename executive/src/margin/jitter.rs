@@ -143,7 +143,6 @@ pub enum JitterError {
 /// The verdict on a replayed flight against the ideal steady RMSE `ideal` and the bound.
 fn judge(f: &Replayed, ideal: f64, bound: f64) -> (f64, f64, Option<Failure>) {
     let rmse = f.cost.rmse_steady_m.map_or(f64::NAN, |a| a.norm);
-    let ratio = rmse / ideal;
     let failure = if let Some(d) = &f.divergence {
         Some(Failure::Diverged { cycle: Some(d.cycle), why: "the replay could not follow its script" })
     } else if let Some(t) = f.failsafe {
@@ -151,11 +150,10 @@ fn judge(f: &Replayed, ideal: f64, bound: f64) -> (f64, f64, Option<Failure>) {
     } else if !rmse.is_finite() {
         Some(Failure::Diverged { cycle: None, why: "non-finite state" })
     } else {
-        // A NaN ratio fails too.
-        let within = ratio < bound;
-        (!within).then_some(Failure::RmseDoubled { ratio })
+        None
     };
-    (rmse, ratio, failure)
+    let judged = super::Flown::judged(rmse, ideal, bound, failure);
+    (judged.rmse_m, judged.ratio, judged.failure)
 }
 
 /// The jitter margin of `run`: α bracketed by doubling from 1 (up to `max_factor`), then

@@ -52,22 +52,12 @@ fn rmse(c: &Cost) -> f64 {
     c.rmse_m.norm
 }
 
-/// Flies every script of `scripts` on derived answers, in parallel on every core; their costs in order.
-pub fn fly_all(run: &Run, scripts: &[TimingScript]) -> Vec<(Cost, String)> {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut out = vec![None; scripts.len()];
-    std::thread::scope(|s| {
-        let chunk = scripts.len().div_ceil(cores).max(1);
-        for (scripts, out) in scripts.chunks(chunk).zip(out.chunks_mut(chunk)) {
-            s.spawn(move || {
-                for (script, slot) in scripts.iter().zip(out) {
-                    let flown = run.fly(script, Answers::Derived);
-                    *slot = Some((flown.cost, flown.digest));
-                }
-            });
-        }
-    });
-    out.into_iter().map(|c| c.expect("every flight was flown")).collect()
+/// Flies every script of `scripts` on derived answers, on every core; their costs and digests in order.
+fn fly_all(run: &Run, scripts: &[TimingScript]) -> Vec<(Cost, String)> {
+    crate::parallel::map(scripts, crate::parallel::cores(), |script| {
+        let flown = run.fly(script, Answers::Derived);
+        (flown.cost, flown.digest)
+    })
 }
 
 /// The cost by cause of `run`, against the ideal flight's `ideal`.

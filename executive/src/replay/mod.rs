@@ -210,8 +210,9 @@ fn first_trace_difference(dir: &Path, trace: &Trace, tick_s: f64) -> Option<Diff
     None
 }
 
-/// Replays the run in `dir` and reports (see the module header); `progress` hears each step.
-pub fn replay_run(dir: &Path, mut progress: impl FnMut(&str)) -> Result<ReplayReport, ReplayRunError> {
+/// Replays the run in `dir` and reports (see the module header), the cost by cause where
+/// `by_cause` asks for it (a dozen more flights); `progress` hears each step.
+pub fn replay_run(dir: &Path, by_cause: bool, mut progress: impl FnMut(&str)) -> Result<ReplayReport, ReplayRunError> {
     let started = std::time::Instant::now();
     let run = Run::load(dir)?;
     let bytes = std::fs::metadata(dir.join(SCRIPT_FILE)).map_or(0, |m| m.len());
@@ -225,7 +226,7 @@ pub fn replay_run(dir: &Path, mut progress: impl FnMut(&str)) -> Result<ReplayRe
             .or(Some(Difference { cycle: run.plan.ticks(), what: "the trajectories part, but not within the trace's rows: after its last row, or between rows it does not hold".into() })),
         None => None,
     };
-    let by_cause = (run.script().nominal.is_some()).then(|| {
+    let by_cause = (by_cause && run.script().nominal.is_some()).then(|| {
         progress("replaying each cause's late releases on time");
         by_cause::by_cause(&run, &ideal.cost)
     });

@@ -89,13 +89,10 @@ impl Search<'_> {
         out
     }
 
-    /// Flies `candidates` on every core; the worst of them.
+    /// Flies `candidates` on `threads` threads; the worst of them.
     fn worst_of(&self, candidates: Vec<Placement>, threads: usize) -> (Badness, Placement) {
-        let chunk = candidates.len().div_ceil(threads).max(1);
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = candidates.chunks(chunk).map(|c| scope.spawn(move || c.iter().map(|p| (self.badness(p), p.clone())).collect::<Vec<_>>())).collect();
-            handles.into_iter().flat_map(|h| h.join().expect("a search thread panicked")).max_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal)).expect("at least one candidate")
-        })
+        let badness = crate::parallel::map(&candidates, threads, |p| self.badness(p));
+        badness.into_iter().zip(candidates).max_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal)).expect("at least one candidate")
     }
 }
 
@@ -148,7 +145,7 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     }
     let deadlines: Vec<u64> = table.tasks().iter().map(|t| u64::from(t.deadline_us) * 1000).collect();
     let search = Search { run, source, baseline: source.on_time(ticks, &frames, &deadlines), episodes, ticks };
-    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let threads = crate::parallel::cores();
     let mut stream = Stream(plant::Xoshiro256StarStar::seed_from_u64(seed));
     let randoms = (evaluations * 3 / 4).max(1);
     progress(&format!("{} episodes ({} frames) placed {randoms} times at random, on {threads} threads", search.episodes.len(), search.episodes.iter().map(Episode::len).sum::<u64>()));
