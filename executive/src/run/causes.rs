@@ -17,7 +17,7 @@
 //! `/proc/stat` counts steal in 10 ms ticks, so a host's stall of a few milliseconds rarely
 //! shows as steal; it shows as such a stall.
 
-use super::sampler::{Sample, Sampled, ThreadSample};
+use super::sampler::{Ran, Sample, Sampled, ThreadSample};
 use scheduling::bounded_log::BoundedLog;
 use scheduling::dispatch::{ReleaseRecord, TimingSink, flags};
 use serde::Serialize;
@@ -101,8 +101,9 @@ struct Evidence {
     steal: u64,
     faults: u64,
     cpu: usize,
-    /// The thread seen running most on its CPU meanwhile, summed over the scans.
-    top: Option<(String, u32, u64)>,
+    /// The thread seen running most on its CPU meanwhile, summed over the scans; one that can
+    /// preempt the watched thread before any that cannot.
+    top: Option<Ran>,
     /// Everything else that ran on its CPU in the scans covering the span, and the span they
     /// cover (ns); `None` where no scans cover it.
     others: Option<(u64, u64)>,
@@ -116,20 +117,23 @@ impl Evidence {
         let a = samples.partition_point(|s| s.t_ns <= from_ns).checked_sub(1)?;
         let b = Some(samples.partition_point(|s| s.t_ns < to_ns)).filter(|&b| b < samples.len() && b > a)?;
         let (sa, sb): (&ThreadSample, &ThreadSample) = (samples[a].threads.get(w)?, samples[b].threads.get(w)?);
-        let mut top: HashMap<u32, (&str, u64)> = HashMap::new();
-        for s in samples[a + 1..].iter().take(b - a + 2).filter_map(|s| s.threads[w].scan.as_ref()) {
-            if let Some((name, tid, ns)) = &s.top {
-                top.entry(*tid).or_insert((name.as_str(), 0)).1 += ns;
-            }
-        }
+        // The scans that cover the span: those after sample a, to the first one taken at or
+        // after its end, however much later that came (over budget, a long wait's scan may come
+        // 100 ms on). The thread seen running most in them is the one named.
         // What else ran on the CPU from sample a to b: the threads read every sample, plus
-        // whatever the scans covering the span found that those reads did not (a thread new to
-        // the CPU), which may have run anywhere in the scans' span.
+        // whatever the covering scans found that those reads did not (a thread new to the CPU),
+        // which may have run anywhere in the scans' span.
         let near = |from: usize, to: usize| samples[from..=to].iter().map(|s| s.threads[w].near_ns).sum::<u64>();
+        let mut top: HashMap<u32, Ran> = HashMap::new();
         let mut others = None;
         let (mut scanned, mut since) = (0u64, u64::MAX);
         for (i, s) in samples.iter().enumerate().skip(a + 1) {
             if let Some(scan) = &s.threads[w].scan {
+                if let Some(ran) = &scan.top {
+                    let seen = top.entry(ran.tid).or_insert(Ran { ns: 0, ..ran.clone() });
+                    seen.ns += ran.ns;
+                    seen.preempts |= ran.preempts;
+                }
                 scanned += scan.others_ns;
                 since = since.min(scan.since_ns);
                 if s.t_ns >= to_ns {
@@ -152,7 +156,9 @@ impl Evidence {
             steal: sb.steal.saturating_sub(sa.steal),
             faults: sb.faults.saturating_sub(sa.faults),
             cpu,
-            top: top.into_iter().map(|(tid, (name, ns))| (name.to_owned(), tid, ns)).max_by_key(|r| r.2),
+            // A thread below the watched one's priority that ran longer over a long scan before
+            // or after cannot have held it off.
+            top: top.into_values().max_by_key(|r| (r.preempts, r.ns)),
             others,
             probe_late_ns: samples[a + 1..=b].iter().filter(|s| s.probe_cpu == cpu).map(|s| s.probe_late_ns).max().unwrap_or(0),
         })
@@ -170,8 +176,8 @@ impl Evidence {
             self.steal,
             self.faults
         );
-        if let Some((n, t, ns)) = &self.top {
-            text += &format!(", {n} (tid {t}) ran {:.0} µs", *ns as f64 / 1000.0);
+        if let Some(r) = &self.top {
+            text += &format!(", {} (tid {}) ran {:.0} µs", r.name, r.tid, r.ns as f64 / 1000.0);
         }
         if let Some((ns, span)) = self.others {
             text += &format!(", all other threads at most {:.0} µs in the {:.0} ms around it", ns as f64 / 1000.0, span as f64 / 1e6);
@@ -189,7 +195,7 @@ impl Evidence {
                 // A stolen CPU counts as run-queue wait too; the sampler asleep past its wake-up
                 // on that CPU ran nothing meanwhile, whatever the scans around it saw.
                 _ if self.probe_late_ns * 2 >= self.waited_ns.max(late_ns / 2) => stall.into(),
-                Some((name, _, ns)) if self.held_off || ns * 2 >= self.waited_ns => format!("preempted by {name}"),
+                Some(r) if self.held_off || r.ns * 2 >= self.waited_ns => format!("preempted by {}", r.name),
                 _ if self.steal > 0 => "steal".into(),
                 _ if stalled => stall.into(),
                 _ => "preempted".into(),
@@ -299,6 +305,10 @@ mod tests {
     use super::*;
     use crate::run::sampler::{CpuScan, Watched};
 
+    fn ran(name: &str, tid: u32, ns: u64) -> Ran {
+        Ran { name: name.into(), tid, ns, preempts: false }
+    }
+
     const MS: u64 = 1_000_000;
     const VM: Release = Release { sensor_ticks: None, stall: "host stall" };
 
@@ -338,7 +348,7 @@ mod tests {
             if (10..=12).contains(&i) {
                 s.threads[0].run_ns = 10 * 100_000;
                 s.threads[0].held_off = true;
-                s.threads[0].scan = Some(CpuScan { since_ns: 36 * MS, top: Some(("hog-test".into(), 99, 4 * MS)), others_ns: 4 * MS });
+                s.threads[0].scan = Some(CpuScan { since_ns: 36 * MS, top: Some(ran("hog-test", 99, 4 * MS)), others_ns: 4 * MS });
             }
         });
         assert_eq!(causes_of(&[late(0, 10, 39 * MS, 49 * MS)], &s, VM), ["preempted by hog-test"]);
@@ -349,12 +359,47 @@ mod tests {
                 s.threads[0].wait_ns = 8 * MS;
             }
             if (10..=12).contains(&i) {
-                s.threads[0].scan = Some(CpuScan { since_ns: 36 * MS, top: Some(("sampler".into(), 98, 4 * MS)), others_ns: 4 * MS });
+                s.threads[0].scan = Some(CpuScan { since_ns: 36 * MS, top: Some(ran("sampler", 98, 4 * MS)), others_ns: 4 * MS });
                 s.probe_cpu = 1;
                 s.probe_late_ns = 8 * MS;
             }
         });
         assert_eq!(causes_of(&[late(0, 10, 39 * MS, 49 * MS)], &away, VM), ["host stall"]);
+    }
+
+    #[test]
+    fn a_long_wait_is_named_by_the_scan_after_it_however_late_it_came() {
+        // Over budget: the dispatcher held off from 40 to 90 ms by a real-time hog, no scan
+        // during it, and the one owed to it put off to 148 ms, 14 samples after the wait's end.
+        let held = |hog_scan: Option<(usize, u64)>| {
+            sampled(move |i, s| {
+                if (10..=22).contains(&i) {
+                    s.threads[0].run_ns = 10 * 100_000;
+                    s.threads[0].held_off = true;
+                }
+                if i >= 23 {
+                    s.threads[0].wait_ns = 50 * MS;
+                }
+                if let Some((_, since_ns)) = hog_scan.filter(|(at, _)| *at == i) {
+                    s.threads[0].scan = Some(CpuScan { since_ns, top: Some(Ran { preempts: true, ..ran("hog-test", 99, 47 * MS) }), others_ns: 48 * MS });
+                }
+                // A scan 4 ms into the wait found only a CPU hog below the dispatcher's priority,
+                // which ran longer over the 44 ms it covers than the real-time hog in all.
+                if i == 11 && hog_scan.is_some_and(|(_, since)| since > 0) {
+                    s.threads[0].scan = Some(CpuScan { since_ns: 0, top: Some(ran("stress-ng-cpu", 7, 100 * MS)), others_ns: 100 * MS });
+                }
+            })
+        };
+        let late_ones = [late(0, 41, 41 * MS, 90 * MS), late(0, 60, 60 * MS, 90 * MS + 20_000)];
+        let causes = |s: &Sampled| attribute(&late_ones, &["attitude", "position"], s, VM, None);
+        let c = causes(&held(Some((37, 0))));
+        assert_eq!(c.each.iter().map(|r| r.cause.as_str()).collect::<Vec<_>>(), ["preempted by hog-test"; 2]);
+        assert!(c.each[0].evidence.contains("hog-test (tid 99) ran 47000 µs"), "{}", c.each[0].evidence);
+        let c = causes(&held(Some((37, 44 * MS))));
+        assert_eq!(c.each.iter().map(|r| r.cause.as_str()).collect::<Vec<_>>(), ["preempted by hog-test"; 2], "the one that can preempt it, over scans too");
+        // Where the scan after it saw no hog (the baseline's, at 200 ms: 50 µs of other threads),
+        // none is named.
+        assert_eq!(causes(&held(None)).each[0].cause, "host stall");
     }
 
     #[test]

@@ -16,10 +16,13 @@
 //! the machine, and the threads near a watched one are read every sample. On a busy VM (many
 //! threads, long run-queue waits that trigger scans, slow `/proc`) that reached 182 ms of CPU a
 //! second. So the sampler keeps to a budget ([`BUDGET_MS_PER_S`] of its own CPU time a second,
-//! measured from its schedstat): over it, it skips scans (counted; a wait of a millisecond or more
-//! still gets one, at most every 100 ms) and reads no near threads, and it lengthens its period
-//! until it is under again. Late releases in those stretches keep the
-//! evidence of the plain samples, or are unexplained.
+//! measured from its schedstat): over it, it skips scans (counted) and reads no near threads, and
+//! it lengthens its period until it is under again. Late releases in those stretches keep the
+//! evidence of the plain samples, or are unexplained, with one exception ([`ScanPolicy`]): a
+//! wait of milliseconds (a watched thread held off its CPU while sampled, or a millisecond of
+//! run-queue wait between two samples) is owed a scan whatever the budget, taken at once or, if
+//! a forced scan was taken less than 100 ms before, at the first sample after; so the budget
+//! costs precision on short waits, never the name of what took the CPU on long ones.
 
 use realtime::time::now_ns;
 use std::collections::HashMap;
@@ -35,7 +38,8 @@ pub const BUDGET_MS_PER_S: f64 = 45.0;
 /// A run-queue wait this long between two samples triggers a scan for the thread that ran.
 const WAIT_TRIGGER_NS: u64 = 100_000;
 const BASELINE_SCAN_NS: u64 = 200_000_000;
-/// Over budget, a run-queue wait this long still triggers a scan, at most once per spacing.
+/// Over budget, a run-queue wait this long is still owed a scan; forced scans keep this spacing,
+/// which bounds what they cost (ten a second).
 const LONG_WAIT_NS: u64 = 1_000_000;
 const FORCED_SCAN_SPACING_NS: u64 = 100_000_000;
 
@@ -70,13 +74,24 @@ pub struct ThreadSample {
     pub near_ns: u64,
 }
 
+/// A thread that ran on a CPU between two scans.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ran {
+    pub name: String,
+    pub tid: u32,
+    /// Its run time meanwhile (ns).
+    pub ns: u64,
+    /// It can preempt the watched thread: both real-time, it of the same priority or above.
+    pub preempts: bool,
+}
+
 /// What other threads ran on a CPU between two scans.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CpuScan {
     /// When the scan before was taken.
     pub since_ns: u64,
-    /// The one that ran most: its name, tid and run time (ns).
-    pub top: Option<(String, u32, u64)>,
+    /// The one that ran most, or most of those that can preempt the watched thread.
+    pub top: Option<Ran>,
     /// All of them together (ns).
     pub others_ns: u64,
 }
@@ -129,6 +144,57 @@ impl Budget {
         }
         self.period = if within { PERIOD } else { (self.period * 2).min(LONGEST_PERIOD) };
         within
+    }
+}
+
+/// What the sampler does about a scan at one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ScanDecision {
+    /// Nothing asked for one.
+    None,
+    /// Within budget, asked for.
+    Scan,
+    /// Over budget, for a long wait it owed one.
+    Forced,
+    /// Asked for, or owed and put off, over budget.
+    Skipped,
+}
+
+/// When to scan: asked for within budget; over budget only for a long wait, which is owed a scan
+/// until one is taken.
+///
+/// A long wait is seen twice: while it lasts, as a watched thread held off its CPU (runnable,
+/// and it has not run since the sample before), and once it is over, as run-queue wait: the
+/// kernel adds a wait to `schedstat` only when the thread gets its CPU back. Scanning at the
+/// first reads the thread that holds the CPU while it still runs; the second is a scan after
+/// the wait, which the evidence of every release in it reads ([`super::causes`]). Both are owed
+/// whatever the budget; only forced scans count against their spacing.
+#[derive(Debug, Default)]
+struct ScanPolicy {
+    owed: bool,
+    last_forced_ns: Option<u64>,
+}
+
+impl ScanPolicy {
+    /// At `t_ns`: whether a scan is `wanted` (a short wait, a baseline due), a `long_wait` was
+    /// seen since the sample before, and the sampler is `within_budget`.
+    fn decide(&mut self, t_ns: u64, wanted: bool, long_wait: bool, within_budget: bool) -> ScanDecision {
+        self.owed |= long_wait;
+        let spaced = self.last_forced_ns.is_none_or(|at| t_ns.saturating_sub(at) >= FORCED_SCAN_SPACING_NS);
+        let decision = if (wanted || self.owed) && within_budget {
+            ScanDecision::Scan
+        } else if self.owed && spaced {
+            self.last_forced_ns = Some(t_ns);
+            ScanDecision::Forced
+        } else if wanted || self.owed {
+            ScanDecision::Skipped
+        } else {
+            ScanDecision::None
+        };
+        if matches!(decision, ScanDecision::Scan | ScanDecision::Forced) {
+            self.owed = false;
+        }
+        decision
     }
 }
 
@@ -219,10 +285,8 @@ fn ran_between<'a>(before: &HashMap<u32, Scanned>, now: &'a HashMap<u32, Scanned
 /// (a CPU hog of lower priority may have run longer over the scans' window, before and after).
 fn scanned(before: &HashMap<u32, Scanned>, now: &HashMap<u32, Scanned>, tid: u32, cpu: usize, since_ns: u64) -> CpuScan {
     let own = now.get(&tid).map_or(0, |s| s.rt_priority);
-    let ran: Vec<(String, u32, u64, bool)> =
-        ran_between(before, now, tid, cpu).map(|(t, s, ns)| (s.comm.clone(), t, ns, own > 0 && s.rt_priority >= own)).collect();
-    let could_preempt = ran.iter().any(|r| r.3);
-    let top = ran.iter().filter(|r| r.3 || !could_preempt).max_by_key(|r| r.2).map(|r| (r.0.clone(), r.1, r.2));
+    let ran: Vec<(&Scanned, u32, u64, bool)> = ran_between(before, now, tid, cpu).map(|(t, s, ns)| (s, t, ns, own > 0 && s.rt_priority >= own)).collect();
+    let top = ran.iter().max_by_key(|r| (r.3, r.2)).map(|&(s, tid, ns, preempts)| Ran { name: s.comm.clone(), tid, ns, preempts });
     CpuScan { since_ns, others_ns: ran.iter().map(|r| r.2).sum(), top }
 }
 
@@ -325,8 +389,11 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
         let field = |i: usize| schedstat.split_whitespace().nth(i).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
         (last_cpu(&fields), field(0), field(1))
     };
-    let (_, cpu_at_start, mut own_wait) = own();
-    let mut budget = Budget::new(started, cpu_at_start);
+    let (_, _, mut own_wait) = own();
+    // From no CPU time: the first scan counts against the first window, as it counts in the
+    // figure the report gives (all of the sampler's CPU over its span).
+    let mut budget = Budget::new(started, 0);
+    let mut policy = ScanPolicy::default();
     let (mut scans_skipped, mut stretched_periods) = (0, 0);
     let mut asleep_at = now_ns();
     let mut period = PERIOD;
@@ -357,15 +424,11 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
                 }
             }
         }
-        // Over budget, a wait long enough to make a release late still gets its scan (at most
-        // one per FORCED_SCAN_SPACING_NS): without it the thread that took the CPU may be gone
-        // before the next scan, and the late releases would be blamed on whoever is left.
         let previous = samples.last().map_or(&[][..], |p| &p.threads[..]);
-        let long_wait = threads.iter().zip(previous).any(|(s, p)| s.wait_ns.saturating_sub(p.wait_ns) >= LONG_WAIT_NS);
-        let scan_anyway = long_wait && t_ns.saturating_sub(last_scan.0) >= FORCED_SCAN_SPACING_NS;
-        if wants_scan && !within_budget && !scan_anyway {
-            scans_skipped += 1;
-        } else if wants_scan {
+        let long_wait = threads.iter().zip(previous).any(|(s, p)| s.held_off || s.wait_ns.saturating_sub(p.wait_ns) >= LONG_WAIT_NS);
+        let decision = policy.decide(t_ns, wants_scan, long_wait, within_budget);
+        scans_skipped += u64::from(decision == ScanDecision::Skipped);
+        if matches!(decision, ScanDecision::Scan | ScanDecision::Forced) {
             let now = scan_threads();
             for (w, s) in watched.iter().zip(&mut threads) {
                 s.scan = Some(scanned(&last_scan.1, &now, w.tid, s.cpu, last_scan.0));
@@ -386,7 +449,7 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
 
 #[cfg(test)]
 mod tests {
-    use super::{Budget, LONGEST_PERIOD, PERIOD, Scanned, scanned};
+    use super::{Budget, LONGEST_PERIOD, PERIOD, ScanDecision, ScanPolicy, Scanned, scanned};
     use std::collections::HashMap;
 
     fn thread(comm: &str, run_ns: u64, rt_priority: u32) -> Scanned {
@@ -397,12 +460,39 @@ mod tests {
     fn a_real_time_thread_is_blamed_on_the_real_time_thread_that_ran_not_the_longer_hog_below_it() {
         let before = HashMap::from([(1, thread("dispatcher", 0, 80)), (2, thread("stress-ng-cpu", 0, 0))]);
         let with_hog = HashMap::from([(1, thread("dispatcher", 10, 80)), (2, thread("stress-ng-cpu", 135_000_000, 0)), (3, thread("hog-test", 50_000_000, 90))]);
-        assert_eq!(scanned(&before, &with_hog, 1, 1, 0).top.map(|t| t.0), Some("hog-test".to_owned()));
+        assert_eq!(scanned(&before, &with_hog, 1, 1, 0).top.map(|t| (t.name, t.preempts)), Some(("hog-test".to_owned(), true)));
         let without = HashMap::from([(1, thread("dispatcher", 10, 80)), (2, thread("stress-ng-cpu", 135_000_000, 0))]);
-        assert_eq!(scanned(&before, &without, 1, 1, 0).top.map(|t| t.0), Some("stress-ng-cpu".to_owned()), "none above it: the one that ran most");
+        assert_eq!(scanned(&before, &without, 1, 1, 0).top.map(|t| (t.name, t.preempts)), Some(("stress-ng-cpu".to_owned(), false)), "none above it: the one that ran most");
     }
 
     const MS: u64 = 1_000_000;
+
+    #[test]
+    fn over_budget_a_long_wait_is_scanned_while_it_lasts_and_after_it_whatever_came_before() {
+        use ScanDecision::{Forced, None, Scan, Skipped};
+        // The samples of a failed run of the hog test (ms from the sampler's start): a baseline
+        // scan within budget 3 ms into the hog's 50 ms burst, then, over budget, the dispatcher
+        // held off at 1278 and 1295 and its 50 ms of run-queue wait credited at 1327, when it ran
+        // again. Before, all three were skipped (the wait not yet credited, then 69 ms after the
+        // baseline scan), and no scan covered the late releases.
+        let mut p = ScanPolicy::default();
+        let mut at = |t_ms: u64, wanted: bool, long_wait: bool, within: bool| p.decide(t_ms * MS, wanted, long_wait, within);
+        assert_eq!(at(1258, true, false, true), Scan, "the baseline, within budget");
+        assert_eq!(at(1269, false, false, false), None);
+        assert_eq!(at(1278, true, true, false), Forced, "held off: the hog is read while it runs");
+        assert_eq!(at(1295, true, true, false), Skipped, "17 ms after the forced scan: owed");
+        assert_eq!(at(1327, false, true, false), Skipped, "the wait credited, 49 ms after: still owed");
+        assert_eq!(at(1360, false, false, false), Skipped, "82 ms after: still owed");
+        assert_eq!(at(1392, false, false, false), Forced, "the scan after the wait, once spaced");
+        assert_eq!(at(1425, false, false, false), None, "paid");
+        // A short wait over budget is skipped and not owed; within budget anything is scanned.
+        assert_eq!(at(1600, true, false, false), Skipped);
+        assert_eq!(at(1604, false, false, false), None);
+        assert_eq!(at(1608, false, true, false), Forced);
+        assert_eq!(at(1612, false, true, false), Skipped);
+        assert_eq!(at(1616, false, false, true), Scan, "within budget, what is owed is scanned at once");
+        assert_eq!(at(1620, false, false, false), None);
+    }
 
     #[test]
     fn over_budget_the_period_doubles_up_to_its_longest_and_comes_back_once_under() {
