@@ -115,6 +115,14 @@ pub fn executive(args: &[&str]) -> Output {
     started(bin("executive")).args(args).output().expect("executive starts")
 }
 
+/// Runs the example program `name` (`executive/examples/NAME.rs`, built beside the binaries by
+/// `cargo test --workspace`) with `args` to completion.
+pub fn example(name: &str, args: &[&str]) -> Output {
+    let path = bin_dir().join("examples").join(name);
+    assert!(path.is_file(), "{} is missing: run `cargo build --workspace --examples` (cargo test --workspace builds it)", path.display());
+    started(path).args(args).output().expect("the example starts")
+}
+
 /// Starts `executive` with `args` in the background, stdout captured.
 pub fn spawn_executive(args: &[&str]) -> Child {
     started(bin("executive"))

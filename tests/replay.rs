@@ -64,10 +64,13 @@ fn a_run_on_sensors_and_the_estimator_replays_bit_for_bit() {
 fn a_real_time_run_replays_bit_for_bit_and_its_cost_splits_exactly_by_cause() {
     let _machine = exclusive();
     let name = run_name("rr");
-    let (run, replay, dir) = run_and_replay(&name, &["--scenario", "helix", "--duration", "3"]);
+    // The plant frozen for 10 ms a second in: late states and releases on any machine, so the
+    // cost split and the worst placement below always have lateness to work on.
+    let (run, replay, dir) = run_and_replay(&name, &["--scenario", "helix", "--duration", "3", "--fault", "freeze-plant@1:0.01"]);
     assert_replays("real time", &run, &replay);
     let s = &replay["script"];
     assert_eq!(s["releases"], 3000 + 600, "{s}");
+    assert!(s["stale_reads"].as_u64().unwrap() >= 5, "the frozen plant's states came late: {s}");
     let b = &replay["by_cause"];
     let ideal = num(&replay["cost"]["ideal"]["rmse_m"]["3d"]);
     // Within a few ulps: serde_json's float parsing may round the last bit either way.
@@ -81,15 +84,62 @@ fn a_real_time_run_replays_bit_for_bit_and_its_cost_splits_exactly_by_cause() {
     // The worst placement of its timing: written as a run, which replays to it.
     let worst = dir.join("worst");
     let searched = executive(&["replay", dir.to_str().unwrap(), "--worst", "16", "--worst-out", worst.to_str().unwrap(), "--json"]);
-    if !searched.status.success() {
-        // A run whose timing was never off has nothing to place; say so, and what it said.
-        assert!(stderr(&searched).contains("nothing to place"), "{}", failure(&searched));
-        return;
-    }
+    assert!(searched.status.success(), "lateness was forced, so there is something to place: {}", failure(&searched));
     let w = json(&searched);
+    assert!(w["episodes"].as_u64().unwrap() >= 1, "{w}");
     assert_eq!(w["replays_bit_for_bit"], true, "{w}");
     assert!(num(&w["worst"]["rmse_m"]["3d"]) >= num(&w["measured"]["rmse_m"]["3d"]) || w["worst_failsafe"] != Value::Null, "the worst is no better than the run's own placement: {w}");
     let again = json(&executive(&["replay", worst.to_str().unwrap(), "--json"]));
     assert_eq!(again["digest_matches"], true, "{again}");
     assert_eq!(again["cost"]["measured"], w["worst"], "the worst replays to the cost it reported");
+}
+
+/// A user's own program (`executive/examples/user_controller.rs`: its own position law and a
+/// third task) flies a real-time run and replays it, searches its worst placement and finds its
+/// margins, with its own tasks and law each time; `executive` refuses its run by that program's
+/// name. Lateness is forced (the plant frozen for 10 ms), so the worst placement always has
+/// episodes to place.
+#[test]
+fn a_users_program_replays_prices_and_margins_its_own_runs() {
+    let _machine = exclusive();
+    let program = "user_controller";
+    let name = run_name("ru");
+    let dir = temp_dir(&name);
+    let out = dir.to_str().unwrap();
+    // The margins judge the steady window: from 1 s in a 3 s flight.
+    let config = config_file("replay-user", &format!("{FAILSAFE_OFF}[scenario]\nsteady_from_s = 1.0\n"));
+    let ran = example(program, &["run", "--json", "--run", &name, "--out", out, "--scenario", "helix", "--duration", "3", "--config", &config, "--fault", "freeze-plant@1:0.01"]);
+    assert!(ran.status.success(), "{}", failure(&ran));
+    let run = json(&ran);
+    let flown_by = &run["flown_by"];
+    assert_eq!((flown_by["program"].as_str(), flown_by["position_law"].as_str()), (Some(program), Some("pd-ff")), "{flown_by}");
+    assert_eq!(flown_by["tasks"], serde_json::json!(["position", "attitude", "health"]), "{flown_by}");
+
+    let replayed = example(program, &["replay", out, "--json"]);
+    assert!(replayed.status.success(), "{}", failure(&replayed));
+    let replay = json(&replayed);
+    assert_replays("a user's program", &run, &replay);
+    assert_eq!(&replay["flown_by"], flown_by, "the script records what flew the run");
+    assert!(replay["script"]["stale_reads"].as_u64().unwrap() >= 5, "the frozen plant's states came late: {}", replay["script"]);
+
+    let searched = example(program, &["replay", out, "--worst", "20", "--json"]);
+    assert!(searched.status.success(), "lateness was forced, so there is something to place: {}", failure(&searched));
+    let w = json(&searched);
+    assert_eq!(&w["flown_by"], flown_by, "{w}");
+    assert_eq!(w["replays_bit_for_bit"], true, "{w}");
+    let again = json(&example(program, &["replay", w["out_dir"].as_str().unwrap(), "--json"]));
+    assert_eq!((again["digest_matches"].as_bool(), &again["flown_by"]), (Some(true), flown_by), "the worst placement replays, by the same program: {again}");
+
+    let margins = example(program, &["margin", "--from", out, "--phases", "4", "--json"]);
+    assert!(margins.status.success(), "{}", failure(&margins));
+    let m = json(&margins);
+    assert_eq!(m["controller"], "pd-ff", "the margins are the user's law's: {m}");
+    assert!(m["jitter_margin"].is_object(), "{m}");
+
+    // The built-in program cannot fly the user's tasks: it says which program can.
+    for args in [&["replay", out][..], &["margin", "--from", out]] {
+        let refused = executive(args);
+        assert_eq!(refused.status.code(), Some(2), "{args:?}: {}", failure(&refused));
+        assert!(stderr(&refused).contains(&format!("replay it with `{program}`")), "{args:?}: {}", stderr(&refused));
+    }
 }

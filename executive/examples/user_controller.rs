@@ -10,25 +10,22 @@
 //!   distance from the reference, the highest rotor speed commanded. Its figures appear in the
 //!   run's report (`task_figures.health`), its timing beside the other tasks' (`timing.health`).
 //!
-//! It is the `executive` with these changes, every subcommand included:
+//! It is the `executive` with these changes, every subcommand included: the last line below,
+//! `executive::program!(UserFlight)`, makes the program. Its runs record that it flew them
+//! (`flown_by` in the report and the timing script), and `replay`, `margin --from` and
+//! `compare` fly them again with its law and tasks; `executive replay` of its run refuses, naming
+//! it.
 //!
 //! ```sh
 //! cargo build --release                      # the plant and disturbance binaries, for `run`
 //! cargo run --release -p executive --example user_controller -- sim --scenario helix
 //! cargo run --release -p executive --example user_controller -- run --mode lockstep --scenario helix
-//! cargo run --release -p executive --example user_controller -- run --scenario helix
+//! cargo run --release -p executive --example user_controller -- run --scenario helix --duration 10 --out /tmp/uc
+//! cargo run --release -p executive --example user_controller -- replay /tmp/uc
+//! cargo run --release -p executive --example user_controller -- margin --from /tmp/uc
 //! ```
 
-use controllers::{Extraction, PositionOutput, RefSample, Vec3};
-use flight::cores::PositionLaw;
-use flight::plan::{FlightPlan, Release};
-use flight::tasks::{Customisation, Signal, Task, TaskContext};
-use plant::PlantState;
-use scheduling::cycle_alloc::CycleAllocator;
-use std::sync::Arc;
-
-#[global_allocator]
-static ALLOCATOR: CycleAllocator = CycleAllocator;
+use executive::prelude::*;
 
 /// PD with feed-forward of the reference's acceleration.
 struct PdFeedForward {
@@ -111,7 +108,4 @@ impl Customisation for UserFlight {
     }
 }
 
-fn main() {
-    CycleAllocator::mark_installed();
-    executive::cli::main_with(Arc::new(UserFlight));
-}
+executive::program!(UserFlight);

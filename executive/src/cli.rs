@@ -4,6 +4,7 @@
 use crate::{
     compare,
     doctor,
+    flown_by::FlownBy,
     config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
     jitter,
     run::{Mode, RunOptions, report::{RunReport, summary as run_summary}, telemetry_children::TelemetryOptions},
@@ -438,7 +439,7 @@ fn run_sim(args: SimArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
 
 fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    plan.schedule(custom.as_ref()).map_err(|e| CliError::Input(e.to_string()))?;
+    let flown_by = FlownBy::of(&plan, custom.as_ref()).map_err(|e| CliError::Input(e.to_string()))?;
     let faults = args
         .faults
         .iter()
@@ -457,12 +458,12 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
         });
     let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some() };
     if !args.json {
-        let law = custom.position_law(&plan.flight).map_or(plan.choices.controller.name(), |l| l.name());
         realtime::diag!(
-            "executive: {} run of {} s ({} / {law}), starting plant and disturbance ...",
+            "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
             args.mode.name(),
             plan.duration_s(),
             plan.choices.scenario.name(),
+            flown_by.position_law,
         );
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));
@@ -470,6 +471,7 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
     let mut outcome = crate::run::run(&plan, custom, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
     let mut report = RunReport::new(&plan, &outcome);
     report.readiness = Some(readiness);
+    report.flown_by = Some(flown_by.clone());
     report.telemetry = outcome.finish_telemetry(&serde_json::to_string(&report).expect("report serialises"));
     let json = serde_json::to_string(&report).expect("report serialises");
     if args.json {
@@ -492,7 +494,7 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
         }
         if let Some(script) = &outcome.dispatch.script {
             let path = dir.join(crate::replay::SCRIPT_FILE);
-            let file = crate::replay::script_file::ScriptFile { mode: args.mode.name().to_owned(), trajectory_digest: report.flight.trajectory_digest.clone(), faults: outcome.dispatch.faults.clone(), deadlines_us: outcome.dispatch.table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect(), script: script.clone() };
+            let file = crate::replay::script_file::ScriptFile { mode: args.mode.name().to_owned(), flown_by, trajectory_digest: report.flight.trajectory_digest.clone(), faults: outcome.dispatch.faults.clone(), deadlines_us: outcome.dispatch.table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect(), script: script.clone() };
             file.write(&path).map_err(|e| CliError::Failed(e.to_string()))?;
         }
         let timeline = dir.join("trace.json");
@@ -507,12 +509,12 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
     Ok(report.exit_code())
 }
 
-fn run_run_replay(args: RunReplayArgs) -> Result<i32, CliError> {
+fn run_run_replay(args: RunReplayArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
     if let Some(n) = args.worst {
         if n == 0 {
             return Err(CliError::Input("--worst 0: search at least one placement".into()));
         }
-        let run = crate::replay::Run::load(&args.run_dir).map_err(|e| CliError::Input(e.to_string()))?;
+        let run = crate::replay::Run::load(&args.run_dir, custom).map_err(|e| CliError::Input(e.to_string()))?;
         let out = args.worst_out.clone().unwrap_or_else(|| args.run_dir.join("worst"));
         let report = crate::replay::worst::worst(&run, n, args.seed, &out, &mut |step| realtime::diag!("replay --worst: {step} ...")).map_err(CliError::Input)?;
         if args.json {
@@ -522,7 +524,7 @@ fn run_run_replay(args: RunReplayArgs) -> Result<i32, CliError> {
         }
         return Ok(0);
     }
-    let report = crate::replay::replay_run(&args.run_dir, true, |step| realtime::diag!("replay: {step} ...")).map_err(|e| CliError::Input(e.to_string()))?;
+    let report = crate::replay::replay_run(&args.run_dir, custom, true, |step| realtime::diag!("replay: {step} ...")).map_err(|e| CliError::Input(e.to_string()))?;
     if args.json {
         println!("{}", serde_json::to_string(&report).expect("report serialises"));
     } else {
@@ -531,7 +533,7 @@ fn run_run_replay(args: RunReplayArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
-fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
+fn run_margin(args: MarginArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
     use crate::margin::{MarginError, MarginSettings, PhaseSearch, margins, summary};
     if !(args.resolution_ms.is_finite() && args.resolution_ms >= 0.001 && args.resolution_ms <= 100.0) {
         return Err(CliError::Input(format!("--resolution-ms {}: must be between 0.001 and 100 ms", args.resolution_ms)));
@@ -555,7 +557,7 @@ fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliEr
             if !clash.is_empty() {
                 return Err(CliError::Input(format!("--from {} takes the run's own plan (its config.toml): {} cannot be given with it", dir.display(), clash.join(", "))));
             }
-            let run = crate::replay::Run::load(dir).map_err(|e| CliError::Input(e.to_string()))?;
+            let run = crate::replay::Run::load(dir, custom.clone()).map_err(|e| CliError::Input(e.to_string()))?;
             if run.script().nominal.is_none() {
                 return Err(CliError::Input(format!("--from {}: {}", dir.display(), crate::margin::jitter::JitterError::Lockstep)));
             }
@@ -581,7 +583,7 @@ fn run_margin(args: MarginArgs, custom: &dyn Customisation) -> Result<i32, CliEr
         jitter_resolution: args.jitter_resolution,
         max_jitter_factor: 1024.0,
     };
-    let report = margins(plan, custom, run.as_ref(), &settings, &|step| realtime::diag!("margin: {step}")).map_err(|e| match e {
+    let report = margins(plan, custom.as_ref(), run.as_ref(), &settings, &|step| realtime::diag!("margin: {step}")).map_err(|e| match e {
         MarginError::Schedule(_) => CliError::Input(e.to_string()),
         _ => CliError::Failed(e.to_string()),
     })?;
@@ -695,9 +697,9 @@ fn run_tail(args: TailArgs) -> Result<i32, CliError> {
     Ok(0)
 }
 
-fn run_compare(args: CompareArgs) -> Result<i32, CliError> {
-    let a = compare::Side::load("A", &args.a).map_err(CliError::Input)?;
-    let b = compare::Side::load("B", &args.b).map_err(CliError::Input)?;
+fn run_compare(args: CompareArgs, custom: &Arc<dyn Customisation>) -> Result<i32, CliError> {
+    let a = compare::Side::load("A", &args.a, custom).map_err(CliError::Input)?;
+    let b = compare::Side::load("B", &args.b, custom).map_err(CliError::Input)?;
     let plot = match &args.out {
         Some(dir) => Some(compare::write_plot(dir, &a, &b).map_err(CliError::Input)?),
         None => None,
@@ -747,10 +749,10 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
         Command::Run(a) => run_run(*a, custom),
         Command::Reproduce(a) => run_reproduce(a),
         Command::Baseline(a) => run_baseline(a),
-        Command::Margin(a) => run_margin(a, custom.as_ref()),
+        Command::Margin(a) => run_margin(a, custom),
         Command::PlantReplay(a) => run_replay(a),
-        Command::Replay(a) => run_run_replay(a),
-        Command::Compare(a) => run_compare(a),
+        Command::Replay(a) => run_run_replay(a, custom),
+        Command::Compare(a) => run_compare(a, &custom),
         Command::Tail(a) => run_tail(a),
         Command::Doctor(a) => run_doctor(a),
         Command::Config(_) => {

@@ -12,9 +12,11 @@
 //! `--out`, the attitude task's release latency histograms of the two run folders
 //! (`histogram.txt`) are drawn over each other.
 
+use flight::tasks::Customisation;
 use serde::Serialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A report to compare, and where it came from.
 #[derive(Debug)]
@@ -24,8 +26,9 @@ pub struct Side {
 }
 
 impl Side {
-    /// Reads `path`: a `report.json`, or a run folder holding one.
-    pub fn load(label: &str, path: &Path) -> Result<Self, String> {
+    /// Reads `path`: a `report.json`, or a run folder holding one (replayed with `custom`'s
+    /// changes to the flight: this program's).
+    pub fn load(label: &str, path: &Path, custom: &Arc<dyn Customisation>) -> Result<Self, String> {
         let report_path = if path.is_dir() { path.join("report.json") } else { path.to_path_buf() };
         let text = std::fs::read_to_string(&report_path).map_err(|e| format!("{label}: cannot read {}: {e}", report_path.display()))?;
         let report: Value = serde_json::from_str(&text).map_err(|e| format!("{label}: {} is not JSON: {e}", report_path.display()))?;
@@ -34,17 +37,17 @@ impl Side {
         }
         let mut side = Self { report_path, report };
         if path.is_dir() {
-            side.add_flight_cost(label, path);
+            side.add_flight_cost(label, path, custom);
         }
         Ok(side)
     }
 
     /// The run folder's replay (`timing_cost`) and margins (`margins`, from `margin.json`), into
     /// the report, where the folder has them.
-    fn add_flight_cost(&mut self, label: &str, dir: &Path) {
+    fn add_flight_cost(&mut self, label: &str, dir: &Path, custom: &Arc<dyn Customisation>) {
         if dir.join(crate::replay::SCRIPT_FILE).is_file() {
             // Only the cost and the verdict show here: no cost by cause.
-            match crate::replay::replay_run(dir, false, |_| {}) {
+            match crate::replay::replay_run(dir, custom.clone(), false, |_| {}) {
                 Ok(r) => self.report["timing_cost"] = serde_json::to_value(r).expect("the replay serialises"),
                 Err(e) => realtime::diag!("compare: {label}: not replayed: {e}"),
             }

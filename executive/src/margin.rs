@@ -631,7 +631,7 @@ pub fn margins(plan: &Plan, custom: &dyn Customisation, from: Option<&Run>, sett
     let f = &plan.flight;
     Ok(MarginReport {
         scenario: plan.choices.scenario.name(),
-        controller: custom.position_law(f).map_or(plan.choices.controller.name(), |l| l.name()),
+        controller: crate::flown_by::position_law_name(plan, custom),
         boundary: plan.choices.boundary.name(),
         derivative: plan.config.attitude.derivative.name(),
         duration_s: plan.duration_s(),

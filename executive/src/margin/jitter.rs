@@ -297,8 +297,9 @@ mod tests {
             script.states.push(ScriptState { cycle: frame, published_ns: EPOCH + frame * minor + 10 * US, applied_command_cycle: frame.checked_sub(1).unwrap_or(NO_CYCLE), late_disturbances: 0 });
         }
         let deadlines_us = table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect();
-        let file = ScriptFile { mode: "realtime".into(), trajectory_digest: String::new(), faults: Vec::new(), deadlines_us, script };
-        Run { dir: "(in-process)".into(), plan, file, faults: DataFaults::default() }
+        let flown_by = crate::flown_by::FlownBy::of(&plan, &BuiltIn).unwrap();
+        let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us, script };
+        Run { dir: "(in-process)".into(), plan, file, faults: DataFaults::default(), custom: std::sync::Arc::new(BuiltIn) }
     }
 
     /// The commands the plant did not apply (held the previous) when `script` is flown on derived

@@ -18,10 +18,12 @@ use flight::faults::DataFaults;
 use flight::replay::{Answers, Divergence, replay};
 use flight::script::TimingScript;
 use flight::sinks::{Trace, TrajectoryDigest};
-use flight::tasks::BuiltIn;
+use crate::flown_by::FlownBy;
+use flight::tasks::Customisation;
 use script_file::ScriptFile;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The name of a run's timing script in its folder.
 pub const SCRIPT_FILE: &str = "timing-script.bin";
@@ -33,18 +35,26 @@ pub enum ReplayRunError {
     Input(String),
 }
 
-/// A run, as its folder holds it.
-#[derive(Debug)]
+/// A run, as its folder holds it, and the changes to the flight (a user's tasks and law) of the
+/// program that flew it.
 pub struct Run {
     pub dir: PathBuf,
     pub plan: Plan,
     pub file: ScriptFile,
     pub faults: DataFaults,
+    pub custom: Arc<dyn Customisation>,
+}
+
+impl std::fmt::Debug for Run {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Run").field("dir", &self.dir).field("flown_by", &self.file.flown_by).finish()
+    }
 }
 
 impl Run {
-    /// Reads `dir`'s configuration and timing script.
-    pub fn load(dir: &Path) -> Result<Self, ReplayRunError> {
+    /// Reads `dir`'s configuration and timing script, to be flown with `custom`'s changes: those
+    /// of the program that flew it, or the run is refused, naming that program.
+    pub fn load(dir: &Path, custom: Arc<dyn Customisation>) -> Result<Self, ReplayRunError> {
         let bad = |e: String| ReplayRunError::Input(e);
         let config_path = dir.join("config.toml");
         if !config_path.is_file() {
@@ -60,16 +70,10 @@ impl Run {
         if plan.flight.vehicle.actuation_delay_s <= 0.0 {
             return Err(bad(format!("{}: the run used latest actuation (the newest command at each tick, whenever it came): only scheduled actuation can be replayed", config_path.display())));
         }
-        let built_in = plan.schedule(&BuiltIn).map_err(|e| bad(format!("{}: {e}", config_path.display())))?.tasks().len();
-        if file.deadlines_us.len() != built_in {
-            return Err(bad(format!(
-                "{}: the run flew {} tasks, the built-in flight has {built_in}: a run with a user's own tasks is replayed by that user's program, not by `executive`",
-                script_path.display(),
-                file.deadlines_us.len()
-            )));
-        }
+        let this = FlownBy::of(&plan, custom.as_ref()).map_err(|e| bad(format!("{}: {e}", config_path.display())))?;
+        this.can_fly(&file.flown_by).map_err(|why| bad(format!("{}: {why}", dir.display())))?;
         let faults = data_faults(&file.faults);
-        Ok(Self { dir: dir.to_owned(), plan, file, faults })
+        Ok(Self { dir: dir.to_owned(), plan, file, faults, custom })
     }
 
     pub fn script(&self) -> &TimingScript {
@@ -82,7 +86,7 @@ impl Run {
         // The trace is for the first difference from the run's own: the exact replay's only.
         let trace = (answers == Answers::Recorded).then(|| Trace::for_plan(&plan.flight));
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), trace));
-        let mut replayed = replay(&plan.flight, &BuiltIn, sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
+        let mut replayed = replay(&plan.flight, self.custom.as_ref(), sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
         if let Some(cycle) = script.plant_lost_at.filter(|_| answers == Answers::Recorded) {
             // As the run did, once its flight was over (a what-if on derived answers did not end so).
             replayed.tasks.failsafe.raise(flight::failsafe::Cause::ParticipantLost, cycle);
@@ -96,7 +100,7 @@ impl Run {
     pub fn ideal(&self) -> Flown {
         let plan = &self.plan;
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), None));
-        let tasks = flight::simulate_with(&plan.flight, &BuiltIn, sinks, self.faults.clone(), &mut ()).expect("the run's own schedule was valid");
+        let tasks = flight::simulate_with(&plan.flight, self.custom.as_ref(), sinks, self.faults.clone(), &mut ()).expect("the run's own schedule was valid");
         let failsafe = tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = tasks.into_parts();
         Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: None, answered: None }
@@ -181,6 +185,7 @@ pub struct Digests {
 pub struct ReplayReport {
     pub run_dir: String,
     pub mode: String,
+    pub flown_by: FlownBy,
     pub digest_matches: bool,
     pub trajectory_digest: Digests,
     /// Where the replay could not follow the script, or its trajectory parts from the run's
@@ -212,9 +217,9 @@ fn first_trace_difference(dir: &Path, trace: &Trace, tick_s: f64) -> Option<Diff
 
 /// Replays the run in `dir` and reports (see the module header), the cost by cause where
 /// `by_cause` asks for it (a dozen more flights); `progress` hears each step.
-pub fn replay_run(dir: &Path, by_cause: bool, mut progress: impl FnMut(&str)) -> Result<ReplayReport, ReplayRunError> {
+pub fn replay_run(dir: &Path, custom: Arc<dyn Customisation>, by_cause: bool, mut progress: impl FnMut(&str)) -> Result<ReplayReport, ReplayRunError> {
     let started = std::time::Instant::now();
-    let run = Run::load(dir)?;
+    let run = Run::load(dir, custom)?;
     let bytes = std::fs::metadata(dir.join(SCRIPT_FILE)).map_or(0, |m| m.len());
     progress("replaying the run on its timing script");
     let measured = run.fly(run.script(), Answers::Recorded);
@@ -233,6 +238,7 @@ pub fn replay_run(dir: &Path, by_cause: bool, mut progress: impl FnMut(&str)) ->
     Ok(ReplayReport {
         run_dir: dir.display().to_string(),
         mode: run.file.mode.clone(),
+        flown_by: run.file.flown_by.clone(),
         digest_matches,
         trajectory_digest: Digests { run: run.file.trajectory_digest.clone(), replayed: measured.digest.clone(), ideal: ideal.digest.clone() },
         first_difference,
@@ -250,7 +256,9 @@ pub fn summary(r: &ReplayReport) -> String {
     use std::fmt::Write;
     let mut out = String::new();
     let s = &r.script;
-    let _ = writeln!(out, "replay of {} ({} run): {} releases, {} deadline misses, {} skipped, {} late commands, {} stale reads, {} late disturbance draws", r.run_dir, r.mode, s.releases, s.deadline_misses, s.skipped, s.late_commands, s.stale_reads, s.late_disturbances);
+    let f = &r.flown_by;
+    let _ = writeln!(out, "replay of {} ({} run of `{}`: tasks {}, position law {}, task set {})", r.run_dir, r.mode, f.program, f.tasks.join(", "), f.position_law, f.task_set);
+    let _ = writeln!(out, "  {} releases, {} deadline misses, {} skipped, {} late commands, {} stale reads, {} late disturbance draws", s.releases, s.deadline_misses, s.skipped, s.late_commands, s.stale_reads, s.late_disturbances);
     let verdict = if r.digest_matches { "the run's, bit for bit".to_owned() } else { format!("NOT the run's ({} vs {})", &r.trajectory_digest.replayed[..12], &r.trajectory_digest.run[..12.min(r.trajectory_digest.run.len())]) };
     let _ = writeln!(out, "  trajectory digest: {verdict}");
     if let Some(d) = &r.first_difference {

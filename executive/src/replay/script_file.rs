@@ -4,18 +4,23 @@
 //! its difference from the row before. Instants, cycles and frames all move by small steps, so
 //! a 30 s run's script is about a third of its `trace.csv`.
 
+use crate::flown_by::FlownBy;
 use crate::run::faults::Fault;
 use flight::script::{LateEvent, Nominal, ScriptState, TimingScript};
 use scheduling::ReleaseRecord;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-const MAGIC: &[u8] = b"quadexec timing script 1\n";
+const MAGIC: &[u8] = b"quadexec timing script 2\n";
+/// The first line of the scripts written before runs recorded what flew them.
+const MAGIC_1: &[u8] = b"quadexec timing script 1\n";
 
 /// A script as its file holds it: with what replaying it needs besides.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScriptFile {
     pub mode: String,
+    /// The program and the task set that flew the run.
+    pub flown_by: FlownBy,
     /// The run's trajectory digest, which an exact replay must give.
     pub trajectory_digest: String,
     pub faults: Vec<Fault>,
@@ -28,6 +33,7 @@ pub struct ScriptFile {
 #[serde(deny_unknown_fields)]
 struct Header {
     mode: String,
+    flown_by: FlownBy,
     trajectory_digest: String,
     faults: Vec<Fault>,
     /// `[epoch_ns, minor_ns, offset_ns, by_state]` (by_state 1: sensor release), or null (lockstep).
@@ -122,6 +128,7 @@ impl ScriptFile {
         let s = &self.script;
         let header = Header {
             mode: self.mode.clone(),
+            flown_by: self.flown_by.clone(),
             trajectory_digest: self.trajectory_digest.clone(),
             faults: self.faults.clone(),
             nominal: s.nominal.map(|n| [n.epoch_ns, n.minor_ns, n.offset_ns, u64::from(n.by_state)]),
@@ -152,6 +159,9 @@ impl ScriptFile {
     }
 
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+        if bytes.starts_with(MAGIC_1) {
+            return Err("it was written before runs recorded the program and task set that flew them: fly the run again to replay it".into());
+        }
         let body = bytes.strip_prefix(MAGIC).ok_or("it does not begin with the timing script's first line")?;
         let mut r = Reader { bytes: body, at: 0 };
         let len = r.varint()? as usize;
@@ -194,7 +204,7 @@ impl ScriptFile {
             not_kept: h.not_kept,
             states_unrecorded: h.states_unrecorded,
         };
-        Ok(Self { mode: h.mode, trajectory_digest: h.trajectory_digest, faults: h.faults, deadlines_us: h.deadlines_us, script })
+        Ok(Self { mode: h.mode, flown_by: h.flown_by, trajectory_digest: h.trajectory_digest, faults: h.faults, deadlines_us: h.deadlines_us, script })
     }
 
     pub fn write(&self, path: &Path) -> Result<(), ScriptFileError> {
@@ -230,10 +240,12 @@ mod tests {
             not_kept: 0,
             states_unrecorded: 0,
         };
-        let file = ScriptFile { mode: "realtime".into(), trajectory_digest: "ab".into(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
+        let flown_by = FlownBy { program: "user_controller".into(), tasks: vec!["position".into(), "attitude".into()], position_law: "pd-ff".into(), task_set: "0123456789abcdef".into() };
+        let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: "ab".into(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
         let bytes = file.to_bytes();
         assert_eq!(ScriptFile::from_bytes(&bytes).unwrap(), file);
         assert!(ScriptFile::from_bytes(&bytes[..bytes.len() - 1]).is_err(), "a file cut short is refused");
         assert!(ScriptFile::from_bytes(b"garbage").unwrap_err().contains("first line"));
+        assert!(ScriptFile::from_bytes(b"quadexec timing script 1\n{}").unwrap_err().contains("fly the run again"), "an old script is refused by what it lacks");
     }
 }

@@ -7,6 +7,7 @@ use super::script_file::ScriptFile;
 use super::*;
 use flight::faults::DataFault;
 use flight::script::Nominal;
+use flight::tasks::BuiltIn;
 use scheduling::dispatch::flags;
 
 const EPOCH: u64 = 1_000_000_000;
@@ -39,8 +40,9 @@ fn run_with(late: &[u64], overrun: Option<u64>, faults: DataFaults) -> Run {
             *end = EPOCH + *frame * MS + 3_700_000;
         }
     }
-    let file = ScriptFile { mode: "realtime".into(), trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
-    Run { dir: PathBuf::new(), plan, file, faults }
+    let flown_by = crate::flown_by::FlownBy::of(&plan, &BuiltIn).unwrap();
+    let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
+    Run { dir: PathBuf::new(), plan, file, faults, custom: std::sync::Arc::new(BuiltIn) }
 }
 
 /// The state cycles whose step held the previous command.

@@ -108,6 +108,7 @@ pub struct Placed {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorstReport {
     pub run_dir: String,
+    pub flown_by: crate::flown_by::FlownBy,
     pub evaluations: u64,
     pub threads: usize,
     pub seed: u64,
@@ -135,7 +136,7 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     if source.nominal.is_none() {
         return Err("--worst needs a real-time run: a lockstep run has no timing to move".into());
     }
-    let table = run.plan.schedule(&flight::tasks::BuiltIn).map_err(|e| e.to_string())?;
+    let table = run.plan.schedule(run.custom.as_ref()).map_err(|e| e.to_string())?;
     let major = (table.major_us() / table.minor_us()) as u64;
     let frames: Vec<&[usize]> = (0..major).map(|f| table.frame(f)).collect();
     let ticks = run.plan.ticks();
@@ -170,6 +171,7 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     write_out(run, out, &answered, &worst.digest, &table).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     Ok(WorstReport {
         run_dir: run.dir.display().to_string(),
+        flown_by: run.file.flown_by.clone(),
         evaluations: flown,
         threads,
         seed,
@@ -191,7 +193,7 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
 fn write_out(run: &Run, out: &Path, script: &TimingScript, digest: &str, table: &scheduling::ScheduleTable) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
     std::fs::copy(run.dir.join("config.toml"), out.join("config.toml"))?;
-    let file = ScriptFile { mode: format!("{} (worst placement)", run.file.mode), trajectory_digest: digest.to_owned(), faults: run.file.faults.clone(), deadlines_us: run.file.deadlines_us.clone(), script: script.clone() };
+    let file = ScriptFile { mode: format!("{} (worst placement)", run.file.mode), flown_by: run.file.flown_by.clone(), trajectory_digest: digest.to_owned(), faults: run.file.faults.clone(), deadlines_us: run.file.deadlines_us.clone(), script: script.clone() };
     std::fs::write(out.join(SCRIPT_FILE), file.to_bytes())?;
     let states: Vec<StateSeen> = script.states.iter().map(StateSeen::from).collect();
     Timeline { releases: &script.releases, states: &states, tasks: table.tasks(), late: &[], pids: (1, 2) }.write(&out.join("trace.json"), (0, 0))?;
@@ -202,7 +204,7 @@ fn write_out(run: &Run, out: &Path, script: &TimingScript, digest: &str, table: 
 pub fn summary(r: &WorstReport) -> String {
     use std::fmt::Write;
     let mut out = String::new();
-    let _ = writeln!(out, "worst placement of {}'s timing: {} episodes, {} frames off, {} placements flown on {} threads in {:.1} s (seed {})", r.run_dir, r.episodes, r.frames_off, r.evaluations, r.threads, r.wall_s, r.seed);
+    let _ = writeln!(out, "worst placement of {}'s timing (flown by `{}`, position law {}): {} episodes, {} frames off, {} placements flown on {} threads in {:.1} s (seed {})", r.run_dir, r.flown_by.program, r.flown_by.position_law, r.episodes, r.frames_off, r.evaluations, r.threads, r.wall_s, r.seed);
     let _ = writeln!(out, "  3D RMSE: ideal {:.6} m | as measured {:.6} m | worst {:.6} m ({:+.3e} m over ideal)", r.ideal.rmse_m.norm, r.measured.rmse_m.norm, r.worst.rmse_m.norm, r.worst.rmse_m.norm - r.ideal.rmse_m.norm);
     let _ = writeln!(out, "  max error 3D: ideal {:.4} m | worst {:.4} m", r.ideal.max_err_m.norm, r.worst.max_err_m.norm);
     if let Some(t) = &r.worst_failsafe {

@@ -325,6 +325,8 @@ pub struct RunReport {
     /// `executive doctor`'s checks of this machine, taken before the run: on what kind of
     /// machine these numbers were measured.
     pub readiness: Option<crate::doctor::Readiness>,
+    /// The program and the task set that flew the run (set by the command line).
+    pub flown_by: Option<crate::flown_by::FlownBy>,
     /// Telemetry samples published, dropped and recorded (`--telemetry`, `--record`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub telemetry: Option<super::telemetry_children::TelemetryCounts>,
@@ -429,6 +431,7 @@ impl RunReport {
             cycle_allocations: d.cycle_allocations.map(|a| CycleAllocations { pooled: a.pooled, pool_peak: a.pool_peak, heap: a.heap }),
             cleaned_up_nodes: o.losses.cleaned.clone(),
             readiness: None,
+            flown_by: None,
             telemetry: None,
         }
     }
