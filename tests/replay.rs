@@ -94,52 +94,60 @@ fn a_real_time_run_replays_bit_for_bit_and_its_cost_splits_exactly_by_cause() {
     assert_eq!(again["cost"]["measured"], w["worst"], "the worst replays to the cost it reported");
 }
 
-/// A user's own program (`executive/examples/user_controller.rs`: its own position law and a
-/// third task) flies a real-time run and replays it, searches its worst placement and finds its
-/// margins, with its own tasks and law each time; `executive` refuses its run by that program's
-/// name. Lateness is forced (the plant frozen for 10 ms), so the worst placement always has
-/// episodes to place.
+/// Each of the user's programs (`executive/examples/`: `user_controller`, its own position law
+/// and a third task; `user_attitude`, its own attitude law) flies a real-time run and replays it,
+/// searches its worst placement and finds its margins, with its own tasks and laws each time;
+/// `executive` refuses its run by that program's name. Lateness is forced (the plant frozen for
+/// 10 ms), so the worst placement always has episodes to place.
 #[test]
 fn a_users_program_replays_prices_and_margins_its_own_runs() {
     let _machine = exclusive();
-    let program = "user_controller";
-    let name = run_name("ru");
-    let dir = temp_dir(&name);
-    let out = dir.to_str().unwrap();
     // The margins judge the steady window: from 1 s in a 3 s flight.
     let config = config_file("replay-user", &format!("{FAILSAFE_OFF}[scenario]\nsteady_from_s = 1.0\n"));
-    let ran = example(program, &["run", "--json", "--run", &name, "--out", out, "--scenario", "helix", "--duration", "3", "--config", &config, "--fault", "freeze-plant@1:0.01"]);
-    assert!(ran.status.success(), "{}", failure(&ran));
-    let run = json(&ran);
-    let flown_by = &run["flown_by"];
-    assert_eq!((flown_by["program"].as_str(), flown_by["position_law"].as_str()), (Some(program), Some("pd-ff")), "{flown_by}");
-    assert_eq!(flown_by["tasks"], serde_json::json!(["position", "attitude", "health"]), "{flown_by}");
+    for (program, position_law, attitude_law, tasks) in [("user_controller", "pd-ff", "cascade-pid", &["position", "attitude", "health"][..]), ("user_attitude", "ntsmc", "geometric-so3", &["position", "attitude"])] {
+        let name = run_name(&format!("ru-{program}"));
+        // In virtual time the three processes fly the in-process flight, bit for bit.
+        let flight = ["--scenario", "helix", "--duration", "3", "--config", &config];
+        let sim = json(&example(program, &[&["sim", "--json"][..], &flight].concat()));
+        let lockstep = example(program, &[&["run", "--mode", "lockstep", "--json", "--run", &format!("{name}-ls")][..], &flight].concat());
+        assert!(lockstep.status.success(), "{program}: {}", failure(&lockstep));
+        assert_eq!(json(&lockstep)["trajectory_digest"], sim["trajectory_digest"], "{program}: lockstep is sim");
+        let dir = temp_dir(&name);
+        let out = dir.to_str().unwrap();
+        let ran = example(program, &[&["run", "--json", "--run", &name, "--out", out, "--fault", "freeze-plant@1:0.01"][..], &flight].concat());
+        assert!(ran.status.success(), "{program}: {}", failure(&ran));
+        let run = json(&ran);
+        let flown_by = &run["flown_by"];
+        assert_eq!((flown_by["program"].as_str(), flown_by["position_law"].as_str(), flown_by["attitude_law"].as_str()), (Some(program), Some(position_law), Some(attitude_law)), "{flown_by}");
+        assert_eq!(flown_by["tasks"], serde_json::json!(tasks), "{flown_by}");
+        assert_eq!((run["controller"].as_str(), run["attitude_controller"].as_str()), (Some(position_law), Some(attitude_law)), "{program}: the report names its laws");
 
-    let replayed = example(program, &["replay", out, "--json"]);
-    assert!(replayed.status.success(), "{}", failure(&replayed));
-    let replay = json(&replayed);
-    assert_replays("a user's program", &run, &replay);
-    assert_eq!(&replay["flown_by"], flown_by, "the script records what flew the run");
-    assert!(replay["script"]["stale_reads"].as_u64().unwrap() >= 5, "the frozen plant's states came late: {}", replay["script"]);
+        let replayed = example(program, &["replay", out, "--json"]);
+        assert!(replayed.status.success(), "{program}: {}", failure(&replayed));
+        let replay = json(&replayed);
+        assert_replays(program, &run, &replay);
+        assert_eq!(&replay["flown_by"], flown_by, "{program}: the script records what flew the run");
+        assert!(replay["script"]["stale_reads"].as_u64().unwrap() >= 5, "{program}: the frozen plant's states came late: {}", replay["script"]);
 
-    let searched = example(program, &["replay", out, "--worst", "20", "--json"]);
-    assert!(searched.status.success(), "lateness was forced, so there is something to place: {}", failure(&searched));
-    let w = json(&searched);
-    assert_eq!(&w["flown_by"], flown_by, "{w}");
-    assert_eq!(w["replays_bit_for_bit"], true, "{w}");
-    let again = json(&example(program, &["replay", w["out_dir"].as_str().unwrap(), "--json"]));
-    assert_eq!((again["digest_matches"].as_bool(), &again["flown_by"]), (Some(true), flown_by), "the worst placement replays, by the same program: {again}");
+        let searched = example(program, &["replay", out, "--worst", "20", "--json"]);
+        assert!(searched.status.success(), "{program}: lateness was forced, so there is something to place: {}", failure(&searched));
+        let w = json(&searched);
+        assert_eq!(&w["flown_by"], flown_by, "{w}");
+        assert_eq!(w["replays_bit_for_bit"], true, "{w}");
+        let again = json(&example(program, &["replay", w["out_dir"].as_str().unwrap(), "--json"]));
+        assert_eq!((again["digest_matches"].as_bool(), &again["flown_by"]), (Some(true), flown_by), "{program}: the worst placement replays, by the same program: {again}");
 
-    let margins = example(program, &["margin", "--from", out, "--phases", "4", "--json"]);
-    assert!(margins.status.success(), "{}", failure(&margins));
-    let m = json(&margins);
-    assert_eq!(m["controller"], "pd-ff", "the margins are the user's law's: {m}");
-    assert!(m["jitter_margin"].is_object(), "{m}");
+        let margins = example(program, &["margin", "--from", out, "--phases", "4", "--json"]);
+        assert!(margins.status.success(), "{program}: {}", failure(&margins));
+        let m = json(&margins);
+        assert_eq!((m["controller"].as_str(), m["attitude_controller"].as_str()), (Some(position_law), Some(attitude_law)), "{program}: the margins are its laws': {m}");
+        assert!(m["jitter_margin"].is_object(), "{m}");
 
-    // The built-in program cannot fly the user's tasks: it says which program can.
-    for args in [&["replay", out][..], &["margin", "--from", out]] {
-        let refused = executive(args);
-        assert_eq!(refused.status.code(), Some(2), "{args:?}: {}", failure(&refused));
-        assert!(stderr(&refused).contains(&format!("replay it with `{program}`")), "{args:?}: {}", stderr(&refused));
+        // The built-in program cannot fly the user's flight: it says which program can.
+        for args in [&["replay", out][..], &["margin", "--from", out]] {
+            let refused = executive(args);
+            assert_eq!(refused.status.code(), Some(2), "{args:?}: {}", failure(&refused));
+            assert!(stderr(&refused).contains(&format!("replay it with `{program}`")), "{args:?}: {}", stderr(&refused));
+        }
     }
 }

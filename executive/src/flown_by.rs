@@ -20,8 +20,9 @@ pub struct FlownBy {
     /// The schedule's tasks, in table order.
     pub tasks: Vec<String>,
     pub position_law: String,
-    /// The first 16 hex digits of the SHA-256 of the tasks' names and releases and the position
-    /// law's name.
+    pub attitude_law: String,
+    /// The first 16 hex digits of the SHA-256 of the tasks' names and releases and the laws'
+    /// names.
     pub task_set: String,
 }
 
@@ -30,12 +31,13 @@ impl FlownBy {
     pub fn of(plan: &Plan, custom: &dyn Customisation) -> Result<Self, TaskSetError> {
         let table = plan.schedule(custom)?;
         let position_law = position_law_name(plan, custom).to_owned();
+        let attitude_law = attitude_law_name(plan, custom).to_owned();
         let mut hash = Sha256::new();
         for t in table.tasks() {
             hash.update(format!("{} period {} offset {} deadline {} order {} budget {};", t.name, t.period_us, t.offset_us, t.deadline_us, t.order, t.budget_us));
         }
-        hash.update(format!("position law {position_law}"));
-        Ok(Self { program: this_program(), tasks: table.tasks().iter().map(|t| t.name.to_owned()).collect(), position_law, task_set: hex::encode(&hash.finalize()[..8]) })
+        hash.update(format!("position law {position_law}; attitude law {attitude_law}"));
+        Ok(Self { program: this_program(), tasks: table.tasks().iter().map(|t| t.name.to_owned()).collect(), position_law, attitude_law, task_set: hex::encode(&hash.finalize()[..8]) })
     }
 
     /// `Ok` where `self` (this program) flies the task set that flew `recorded`; otherwise what
@@ -45,23 +47,31 @@ impl FlownBy {
             return Ok(());
         }
         Err(format!(
-            "the run was flown by `{}` (tasks {}, position law {}, task set {}), and this program, `{}`, flies tasks {}, position law {} (task set {}): replay it with `{}`",
+            "the run was flown by `{}` ({}), and this program, `{}`, flies {}: replay it with `{}`",
             recorded.program,
-            recorded.tasks.join(", "),
-            recorded.position_law,
-            recorded.task_set,
+            recorded.describe(),
             self.program,
-            self.tasks.join(", "),
-            self.position_law,
-            self.task_set,
+            self.describe(),
             recorded.program
         ))
+    }
+}
+
+impl FlownBy {
+    /// Its tasks, laws and hash, for a line of text.
+    pub fn describe(&self) -> String {
+        format!("tasks {}, position law {}, attitude law {}, task set {}", self.tasks.join(", "), self.position_law, self.attitude_law, self.task_set)
     }
 }
 
 /// The position law a flight of `plan` with `custom` flies: the user's, or the plan's.
 pub fn position_law_name(plan: &Plan, custom: &dyn Customisation) -> &'static str {
     custom.position_law(&plan.flight).map_or(plan.choices.controller.name(), |l| l.name())
+}
+
+/// The attitude law a flight of `plan` with `custom` flies: the user's, or the cascade PID.
+pub fn attitude_law_name(plan: &Plan, custom: &dyn Customisation) -> &'static str {
+    custom.attitude_law(&plan.flight).map_or_else(|| flight::cores::AttitudeLaw::name(&plan.flight.control.attitude), |l| l.name())
 }
 
 /// This program's name: its executable's file name.
@@ -80,7 +90,7 @@ mod tests {
         let plan = Plan::new(Config::default()).unwrap();
         let built_in = FlownBy::of(&plan, &BuiltIn).unwrap();
         assert_eq!(built_in.tasks, ["position", "attitude"]);
-        assert_eq!(built_in.position_law, "ntsmc");
+        assert_eq!((built_in.position_law.as_str(), built_in.attitude_law.as_str()), ("ntsmc", "cascade-pid"));
         assert_eq!(FlownBy::of(&plan, &BuiltIn).unwrap(), built_in, "the same every time");
         assert!(built_in.can_fly(&built_in).is_ok());
         let mut smc = Config::default();

@@ -533,8 +533,10 @@ pub fn attitude_loop(g: AxisGains, derivative: Derivative, motor_time_constant: 
 /// The linearised margins.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Linearised {
-    /// The roll loop's margin (`null`: no phase margin).
+    /// The roll loop's margin (`null`: no phase margin, or see `attitude_reason`).
     pub attitude: Option<LoopMargin>,
+    /// Why the roll loop was not linearised (`null`: it was).
+    pub attitude_reason: Option<&'static str>,
     /// What the discrete loop already spends of it: half a tick of zero-order hold and the plan's
     /// actuation delay (ms).
     pub spent_by_sampling_and_plan_ms: f64,
@@ -543,16 +545,22 @@ pub struct Linearised {
     pub position_reason: &'static str,
 }
 
-/// The linearised margins of `plan`.
-pub fn linearised(plan: &Plan) -> Linearised {
+/// A user's law is flown, but only the built-in ones are linearised here.
+const USERS_LAW: &str = "a user's law: its transfer function is not known here (the measured margin is its own)";
+
+/// The linearised margins of `plan` flown with `custom`'s laws.
+pub fn linearised(plan: &Plan, custom: &dyn Customisation) -> Linearised {
     let f = &plan.flight;
     let a = &f.control.attitude;
+    let users_attitude = custom.attitude_law(f).is_some();
     let position_reason = match plan.choices.controller {
+        _ if custom.position_law(f).is_some() => USERS_LAW,
         crate::config::ControllerKind::Ntsmc => "the NTSMC has no linearisation at hover (its gain on ė grows without bound as ė → 0), and the SMC's loop, linearised inside the boundary layer, has its dominant roots in the right half plane (docs/reproduction.md): no delay margin",
         crate::config::ControllerKind::Smc => "linearised inside the boundary layer, the loop's dominant roots are in the right half plane (docs/reproduction.md): the linear loop is unstable, so it has no delay margin",
     };
     Linearised {
-        attitude: loop_margin(attitude_loop(a.gains[0], a.derivative, f.vehicle.airframe.motor_time_constant)),
+        attitude: if users_attitude { None } else { loop_margin(attitude_loop(a.gains[0], a.derivative, f.vehicle.airframe.motor_time_constant)) },
+        attitude_reason: users_attitude.then_some(USERS_LAW),
         spent_by_sampling_and_plan_ms: (f.tick_s / 2.0 + f.vehicle.actuation_delay_s) * 1e3,
         position_margin_ms: None,
         position_reason,
@@ -578,6 +586,7 @@ pub struct Bursts {
 pub struct MarginReport {
     pub scenario: &'static str,
     pub controller: &'static str,
+    pub attitude_controller: &'static str,
     pub boundary: &'static str,
     pub derivative: &'static str,
     pub duration_s: f64,
@@ -624,7 +633,7 @@ pub fn margins(plan: &Plan, custom: &dyn Customisation, from: Option<&Run>, sett
         (measured, jitter.map(|h| h.join().expect("the jitter search panicked")))
     });
     let jitter = jitter.transpose()?;
-    let linear = linearised(plan);
+    let linear = linearised(plan, custom);
     let burst = |kind| burst_margin(&judge, kind, settings.search, settings.max_burst_frames, progress);
     let burst = Bursts { hold: burst(BurstKind::Hold), zero: burst(BurstKind::Zero) };
     let flights = 1 + measured.map_or(0, |m| m.flights) + [burst.hold, burst.zero].iter().flatten().map(|b| b.flights).sum::<u32>() + jitter.as_ref().map_or(0, |j| j.flights);
@@ -632,6 +641,7 @@ pub fn margins(plan: &Plan, custom: &dyn Customisation, from: Option<&Run>, sett
     Ok(MarginReport {
         scenario: plan.choices.scenario.name(),
         controller: crate::flown_by::position_law_name(plan, custom),
+        attitude_controller: crate::flown_by::attitude_law_name(plan, custom),
         boundary: plan.choices.boundary.name(),
         derivative: plan.config.attitude.derivative.name(),
         duration_s: plan.duration_s(),
@@ -657,7 +667,7 @@ pub fn margins(plan: &Plan, custom: &dyn Customisation, from: Option<&Run>, sett
 pub fn summary(r: &MarginReport) -> String {
     use std::fmt::Write;
     let mut out = String::new();
-    let _ = writeln!(out, "{} | {} ({} boundary, derivative on the {}) | {} s | timing margins against the plan's own timing", r.scenario, r.controller, r.boundary, r.derivative, r.duration_s);
+    let _ = writeln!(out, "{} | {} ({} boundary) over {} (derivative on the {}) | {} s | timing margins against the plan's own timing", r.scenario, r.controller, r.boundary, r.attitude_controller, r.derivative, r.duration_s);
     let _ = writeln!(out, "  ideal flight     3D RMSE {:.4} m over t ≥ {} s; fails at RMSE ×{}, a failsafe trip or divergence", r.ideal_rmse_m, r.steady_from_s, r.rmse_ratio_bound);
     let ms = |v: Option<f64>| v.map_or_else(|| "none".to_owned(), |v| format!("{v:.2} ms"));
     let _ = writeln!(out, "  delay margin     measured {}  linearised {}  (extra, on top of the plan's {:.3} ms)", ms(r.delay_margin_ms.measured), ms(r.delay_margin_ms.linearised), r.actuation_delay_ms);
@@ -674,7 +684,7 @@ pub fn summary(r: &MarginReport) -> String {
             let _ = writeln!(out, "    linearised     roll loop: crossover {:.2} rad/s, phase margin {:.1}°; sampling and the plan's delay spend {:.2} ms of it", a.crossover_rad_s, a.phase_margin_deg, r.linearised.spent_by_sampling_and_plan_ms);
         }
         None => {
-            let _ = writeln!(out, "    linearised     roll loop: no phase margin");
+            let _ = writeln!(out, "    linearised     roll loop: {}", r.linearised.attitude_reason.unwrap_or("no phase margin"));
         }
     }
     let _ = writeln!(out, "    position loop  none: {}", r.linearised.position_reason);

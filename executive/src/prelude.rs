@@ -1,12 +1,14 @@
 //! What a user's own program imports, in one line: `use executive::prelude::*;`. The traits a
-//! flight is changed through (a position law, a task, the customisation that hands them over),
+//! flight is changed through (a position law, an attitude law, a task, the customisation that
+//! hands them over),
 //! the values they see and return, and [`program!`](crate::program) to make the program.
 
 pub use controllers::{AttitudeSetpoint, Extraction, PositionOutput, RefSample, Vec3};
-pub use flight::cores::PositionLaw;
+pub use flight::cores::{AttitudeLaw, PositionLaw};
 pub use flight::io::StateSample;
 pub use flight::plan::{FlightPlan, Release};
 pub use flight::tasks::{BuiltIn, Customisation, Signal, Task, TaskContext};
+pub use nalgebra::{Matrix3, UnitQuaternion};
 pub use plant::PlantState;
 pub use scheduling::cycle_alloc::CycleAllocator;
 

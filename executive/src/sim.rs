@@ -55,6 +55,8 @@ pub struct Metrics {
 pub struct SimReport {
     pub scenario: &'static str,
     pub controller: &'static str,
+    /// The attitude law under it: `cascade-pid`, or a user's.
+    pub attitude_controller: &'static str,
     /// The boundary function that replaced sgn(s).
     pub boundary: &'static str,
     pub disturbance: bool,
@@ -120,11 +122,12 @@ pub fn metrics_of(plan: &Plan, m: &FlightMetrics) -> Metrics {
 
 /// The report fields that describe what was flown (everything but the results); `controller`
 /// names the position law flown.
-pub fn report_of(plan: &Plan, controller: &'static str, metrics: Metrics, trajectory_digest: String) -> SimReport {
+pub fn report_of(plan: &Plan, (controller, attitude_controller): (&'static str, &'static str), metrics: Metrics, trajectory_digest: String) -> SimReport {
     let smc = controller == crate::config::ControllerKind::Smc.name();
     SimReport {
         scenario: plan.choices.scenario.name(),
         controller,
+        attitude_controller,
         boundary: plan.choices.boundary.name(),
         disturbance: plan.flight.disturbance.enabled,
         seed: plan.flight.disturbance.seed,
@@ -155,11 +158,11 @@ pub fn simulate(plan: &Plan, with_trace: bool) -> SimOutcome {
 /// [`simulate`], with a user's position law and tasks.
 pub fn simulate_custom(plan: &Plan, custom: &dyn Customisation, with_trace: bool) -> Result<SimOutcome, TaskSetError> {
     let tasks = flight::simulate(&plan.flight, custom, sinks_for(plan, with_trace), &mut ())?;
-    let controller = tasks.position_law();
+    let laws = (tasks.position_law(), tasks.attitude_law());
     let task_figures = figures_of(&tasks.task_figures());
     let estimation = tasks.estimation().map(EstimationCounts::of);
     let ((digest, (metrics, trace)), _, _, _) = tasks.into_parts();
-    let report = SimReport { task_figures, estimation, ..report_of(plan, controller, metrics_of(plan, &metrics), digest.hex()) };
+    let report = SimReport { task_figures, estimation, ..report_of(plan, laws, metrics_of(plan, &metrics), digest.hex()) };
     Ok(SimOutcome { report, trace: with_trace.then_some(trace) })
 }
 
@@ -173,10 +176,11 @@ pub fn summary(r: &SimReport) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{} | {} ({} boundary) | disturbance {} | seed {} | {} s",
+        "{} | {} ({} boundary) over {} | disturbance {} | seed {} | {} s",
         r.scenario,
         r.controller,
         r.boundary,
+        r.attitude_controller,
         if r.disturbance { "on" } else { "off" },
         r.seed,
         r.duration_s

@@ -1,12 +1,13 @@
 //! The control cores the tasks delegate to, fed the same values whichever way the flight runs:
 //! the position law (the reference at the state's time, then the law), and the attitude core
-//! (cascade PID on the latest setpoint, then the mixer).
+//! (the attitude law on the latest setpoint, then the mixer).
 //!
-//! The position law is a trait, so a user's own controller replaces the built-in NTSMC/SMC
-//! without touching the task set: it takes the state and the reference and returns the
-//! setpoint for the attitude task.
+//! Both laws are traits, so a user's own controller replaces the built-in NTSMC/SMC or the
+//! cascade PID without touching the task set: the position law takes the state and the reference
+//! and returns the setpoint for the attitude task; the attitude law takes the state and that
+//! setpoint and returns the body torque the mixer shares among the rotors.
 
-use controllers::{AttitudeController, AttitudeSetpoint, Mixer, MixerOutput, PositionController, PositionOutput, RefSample, Reference};
+use controllers::{AttitudeController, AttitudeSetpoint, Mixer, MixerOutput, PositionController, PositionOutput, RefSample, Reference, Vec3};
 use plant::PlantState;
 
 /// A position controller: the state and the reference in, the attitude setpoint (and what it
@@ -31,6 +32,26 @@ impl PositionLaw for PositionController {
     }
 }
 
+/// An attitude controller: the state and the setpoint in, the body torque (N·m, body FRD) out.
+/// Called at the attitude task's rate; no I/O, no clock, no allocation. `saturated`: the last mix
+/// saturated a rotor (a law with integrators holds them).
+pub trait AttitudeLaw: Send {
+    /// Its name in reports.
+    fn name(&self) -> &'static str;
+    fn step(&mut self, state: &PlantState, setpoint: &AttitudeSetpoint, saturated: bool) -> Vec3;
+}
+
+impl AttitudeLaw for AttitudeController {
+    fn name(&self) -> &'static str {
+        "cascade-pid"
+    }
+
+    #[inline]
+    fn step(&mut self, state: &PlantState, setpoint: &AttitudeSetpoint, saturated: bool) -> Vec3 {
+        AttitudeController::step(self, &state.attitude, &state.body_rates, setpoint, !saturated)
+    }
+}
+
 /// The run time of each cycle and the reference at it: the one formula every way of running uses.
 #[derive(Debug, Clone, Copy)]
 pub struct Timeline {
@@ -51,20 +72,25 @@ impl Timeline {
     }
 }
 
-/// The attitude task's computation: cascade PID on the latest setpoint, then the mixer. Holds
-/// the integrators and whether the last mix saturated (which freezes them).
-#[derive(Debug, Clone)]
+/// The attitude task's computation: the attitude law on the latest setpoint, then the mixer.
+/// Holds whether the last mix saturated (which freezes the cascade PID's integrators).
 pub struct AttitudeCore {
-    attitude: AttitudeController,
+    attitude: Box<dyn AttitudeLaw>,
     mixer: Mixer,
     setpoint: AttitudeSetpoint,
     saturated: bool,
 }
 
+impl std::fmt::Debug for AttitudeCore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AttitudeCore").field("law", &self.attitude.name()).field("setpoint", &self.setpoint).finish()
+    }
+}
+
 impl AttitudeCore {
     /// Hovering (the setpoint `hover_thrust`, level) until the first position step, which runs
     /// on tick 0.
-    pub fn new(attitude: AttitudeController, mixer: Mixer, hover_thrust: f64) -> Self {
+    pub fn new(attitude: Box<dyn AttitudeLaw>, mixer: Mixer, hover_thrust: f64) -> Self {
         Self { attitude, mixer, setpoint: AttitudeSetpoint { thrust: hover_thrust, ..Default::default() }, saturated: false }
     }
 
@@ -77,9 +103,14 @@ impl AttitudeCore {
         &self.setpoint
     }
 
+    /// The attitude law's name.
+    pub fn law(&self) -> &'static str {
+        self.attitude.name()
+    }
+
     #[inline]
     pub fn step(&mut self, state: &PlantState) -> MixerOutput {
-        let torque = self.attitude.step(&state.attitude, &state.body_rates, &self.setpoint, !self.saturated);
+        let torque = self.attitude.step(state, &self.setpoint, self.saturated);
         let mix = self.mixer.mix(self.setpoint.thrust, &torque);
         self.saturated = mix.saturated;
         mix

@@ -17,7 +17,7 @@
 //! work: periods whole numbers of minor frames, deadlines within periods, the budgets fitting
 //! their frames, every signal a task reads written by someone, no signal written twice.
 
-use crate::cores::{AttitudeCore, PositionLaw, Timeline};
+use crate::cores::{AttitudeCore, AttitudeLaw, PositionLaw, Timeline};
 use crate::estimation::Estimation;
 use crate::failsafe::{Cause, Failsafe};
 use crate::faults::{DataFault, DataFaults};
@@ -111,11 +111,16 @@ pub trait Task: Send {
     }
 }
 
-/// What changes in a flight from the built-in one: a position law of the user's, and tasks of
-/// the user's. Given the flight's plan, each makes fresh values for every run.
+/// What changes in a flight from the built-in one: a position law of the user's, an attitude
+/// law of the user's, and tasks of the user's. Given the flight's plan, each makes fresh values
+/// for every run.
 pub trait Customisation: Send + Sync {
     /// The position law, instead of the plan's NTSMC or SMC (`None`: the plan's).
     fn position_law(&self, _plan: &FlightPlan) -> Option<Box<dyn PositionLaw>> {
+        None
+    }
+    /// The attitude law, instead of the plan's cascade PID (`None`: the plan's).
+    fn attitude_law(&self, _plan: &FlightPlan) -> Option<Box<dyn AttitudeLaw>> {
         None
     }
     /// Tasks beside the built-in ones (position and attitude, and the estimators where the plan has them).
@@ -279,7 +284,7 @@ impl<S: FlightSink> FlightTasks<S> {
         Self {
             position: custom.position_law(plan).unwrap_or_else(|| Box::new(plan.control.position)),
             timeline,
-            attitude: AttitudeCore::new(plan.control.attitude.clone(), plan.control.mixer, plan.hover_thrust()),
+            attitude: AttitudeCore::new(custom.attitude_law(plan).unwrap_or_else(|| Box::new(plan.control.attitude.clone())), plan.control.mixer, plan.hover_thrust()),
             user_seen: vec![Seen::default(); user.len()],
             user,
             position_release: plan.control.position_release,
@@ -326,6 +331,11 @@ impl<S: FlightSink> FlightTasks<S> {
     /// The position law's name.
     pub fn position_law(&self) -> &'static str {
         self.position.name()
+    }
+
+    /// The attitude law's name.
+    pub fn attitude_law(&self) -> &'static str {
+        self.attitude.law()
     }
 
     /// The user's tasks' findings, by task.

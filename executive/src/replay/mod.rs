@@ -257,7 +257,7 @@ pub fn summary(r: &ReplayReport) -> String {
     let mut out = String::new();
     let s = &r.script;
     let f = &r.flown_by;
-    let _ = writeln!(out, "replay of {} ({} run of `{}`: tasks {}, position law {}, task set {})", r.run_dir, r.mode, f.program, f.tasks.join(", "), f.position_law, f.task_set);
+    let _ = writeln!(out, "replay of {} ({} run of `{}`: {})", r.run_dir, r.mode, f.program, f.describe());
     let _ = writeln!(out, "  {} releases, {} deadline misses, {} skipped, {} late commands, {} stale reads, {} late disturbance draws", s.releases, s.deadline_misses, s.skipped, s.late_commands, s.stale_reads, s.late_disturbances);
     let verdict = if r.digest_matches { "the run's, bit for bit".to_owned() } else { format!("NOT the run's ({} vs {})", &r.trajectory_digest.replayed[..12], &r.trajectory_digest.run[..12.min(r.trajectory_digest.run.len())]) };
     let _ = writeln!(out, "  trajectory digest: {verdict}");

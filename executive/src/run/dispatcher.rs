@@ -49,6 +49,7 @@ pub struct DispatchOutcome {
     pub stop: Option<Stop>,
     /// The position law flown, and what a user's tasks found.
     pub position_law: &'static str,
+    pub attitude_law: &'static str,
     pub task_figures: Vec<(&'static str, Vec<(&'static str, f64)>)>,
     pub joined: Vec<JoinMsg>,
     pub grants: Vec<Grant>,
@@ -316,7 +317,7 @@ impl Flying {
             let ended_in = self.tasks.failsafe.worst_action().map_or("?", |a| a.name());
             events.send(event::FAILSAFE, None, &format!("failsafe: {} at cycle {}: {}, ended in {ended_in}", trip.cause.name(), trip.cycle, trip.action.name()));
         }
-        let position_law = self.tasks.position_law();
+        let (position_law, attitude_law) = (self.tasks.position_law(), self.tasks.attitude_law());
         let task_figures = self.tasks.task_figures();
         let estimation = self.tasks.estimation().map(EstimationCounts::of);
         let states_unrecorded = self.io.ports.states.overflowed();
@@ -344,6 +345,7 @@ impl Flying {
             summary: flown.summary,
             stop: flown.stop,
             position_law,
+            attitude_law,
             task_figures,
             estimation,
             joined,

@@ -368,7 +368,7 @@ impl System {
 impl RunReport {
     pub fn new(plan: &Plan, o: &RunOutcome) -> Self {
         let d = &o.dispatch;
-        let flight = SimReport { task_figures: crate::sim::figures_of(&d.task_figures), estimation: d.estimation, ..report_of(plan, d.position_law, metrics_of(plan, &d.metrics), d.digest.hex()) };
+        let flight = SimReport { task_figures: crate::sim::figures_of(&d.task_figures), estimation: d.estimation, ..report_of(plan, (d.position_law, d.attitude_law), metrics_of(plan, &d.metrics), d.digest.hex()) };
         let flown_cycles = d.stats.newest_cycle.unwrap_or(0);
         let flown_s = flown_cycles as f64 * plan.tick_s();
         let aborted = d.stop.map(|stop| match stop {
