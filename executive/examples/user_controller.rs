@@ -69,7 +69,7 @@ impl Task for Health {
     }
 
     fn release(&self) -> Release {
-        Release { every: 10, deadline_us: 1000, order: 30, budget_us: 20 }
+        Release::every_us(10_000, 1_000).after(ATTITUDE).budget_us(20)
     }
 
     fn reads(&self) -> &'static [Signal] {

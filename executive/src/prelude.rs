@@ -6,7 +6,7 @@
 pub use controllers::{AttitudeSetpoint, Extraction, PositionOutput, RefSample, Vec3};
 pub use flight::cores::{AttitudeLaw, PositionLaw};
 pub use flight::io::StateSample;
-pub use flight::plan::{FlightPlan, Release};
+pub use flight::plan::{ATTITUDE, Anchor, ESTIMATOR, FlightPlan, POSITION, POSITION_ESTIMATOR, Period, Release};
 pub use flight::tasks::{BuiltIn, Customisation, Signal, Task, TaskContext};
 pub use nalgebra::{Matrix3, UnitQuaternion};
 pub use plant::PlantState;

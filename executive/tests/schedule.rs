@@ -5,7 +5,7 @@
 
 use executive::config::Config;
 use executive::plan::Plan;
-use flight::plan::{FlightPlan, Release};
+use flight::plan::{ATTITUDE, FlightPlan, POSITION, Release};
 use flight::tasks::{BuiltIn, Customisation, Signal, Task, TaskContext};
 use flight::{ATTITUDE_TASK, POSITION_TASK};
 use scheduling::dispatch::flags;
@@ -102,7 +102,7 @@ impl Task for Every10 {
         "health"
     }
     fn release(&self) -> Release {
-        Release { every: 10, deadline_us: 1000, order: 30, budget_us: 50 }
+        Release::every_us(10_000, 1000).after(ATTITUDE)
     }
     fn reads(&self) -> &'static [Signal] {
         &[Signal::State, Signal::Command]
@@ -135,6 +135,87 @@ fn a_users_third_task_at_100_hz_runs_every_tenth_frame_after_position_and_attitu
     assert_eq!(tasks.ran, expected, "three rates, one order in every frame");
     assert_eq!(releases, [20, 100, 10]);
     assert!(records.0.iter().all(|r| r.flags == 0));
+}
+
+/// A 50 Hz task placed before the position task.
+struct Guard;
+
+impl Task for Guard {
+    fn name(&self) -> &'static str {
+        "guard"
+    }
+    fn release(&self) -> Release {
+        Release::every_us(20_000, 2000).before(POSITION).budget_us(30)
+    }
+    fn reads(&self) -> &'static [Signal] {
+        &[Signal::State]
+    }
+    fn run(&mut self, _: &mut TaskContext<'_>) {}
+}
+
+/// The 100 Hz task, then the 50 Hz one: given in that order, placed by their anchors.
+struct FourRates;
+
+impl Customisation for FourRates {
+    fn tasks(&self, _: &FlightPlan) -> Vec<Box<dyn Task>> {
+        vec![Box::new(Every10), Box::new(Guard)]
+    }
+}
+
+#[test]
+fn four_rates_placed_by_name_run_in_their_places_at_their_periods() {
+    let frames = 200;
+    let (tasks, records, releases) = run(Config::default(), &FourRates, frames);
+    // Ids in the table: position, attitude, then the user's in the order given.
+    let (health, guard) = (2, 3);
+    let mut expected = Vec::new();
+    for f in 0..frames {
+        let at = f * 1_000_000;
+        if f % 20 == 0 {
+            expected.push((f, guard, at));
+        }
+        if f % 5 == 0 {
+            expected.push((f, POSITION_TASK, at));
+        }
+        expected.push((f, ATTITUDE_TASK, at));
+        if f % 10 == 0 {
+            expected.push((f, health, at));
+        }
+    }
+    assert_eq!(tasks.ran, expected, "1 kHz, 200 Hz, 100 Hz after attitude, 50 Hz before position");
+    assert_eq!(releases, [40, 200, 20, 10]);
+    let deadline = |task: usize| records.0.iter().find(|r| r.task == task).map(|r| r.deadline_ns - r.release_ns);
+    assert_eq!((deadline(health), deadline(guard)), (Some(1_000_000), Some(2_000_000)));
+}
+
+/// A period that is not a whole number of minor frames.
+struct Every1500;
+
+impl Task for Every1500 {
+    fn name(&self) -> &'static str {
+        "uneven"
+    }
+    fn release(&self) -> Release {
+        Release::every_us(1500, 500)
+    }
+    fn reads(&self) -> &'static [Signal] {
+        &[Signal::State]
+    }
+    fn run(&mut self, _: &mut TaskContext<'_>) {}
+}
+
+struct Uneven;
+
+impl Customisation for Uneven {
+    fn tasks(&self, _: &FlightPlan) -> Vec<Box<dyn Task>> {
+        vec![Box::new(Every1500)]
+    }
+}
+
+#[test]
+fn a_period_that_is_not_whole_frames_is_refused_by_the_tasks_name() {
+    let plan = Plan::new(Config::default()).unwrap();
+    assert_eq!(plan.schedule(&Uneven).unwrap_err().to_string(), "task `uneven`: period 1500 µs is not a whole number of 1000 µs minor frames");
 }
 
 /// Sensor release in virtual time, as `run::clocks::SensorClock` does it: frame k is released

@@ -41,15 +41,80 @@ pub struct DisturbancePlan {
     pub hold: DisturbanceHold,
 }
 
-/// When a task is released: every `every` minor frames, due `deadline_us` after its release,
-/// at `order` among the tasks of its frame (lower first), with `budget_us` of worst-case work
-/// for the utilisation check.
+/// When a task is released: every `period`, due `deadline_us` after its release, at `order`
+/// among the tasks of its frame (lower first), with `budget_us` of worst-case work for the
+/// utilisation check. A user's task is written `Release::every_us(10_000, 1_000).after(ATTITUDE)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Release {
-    pub every: u32,
+    pub period: Period,
     pub deadline_us: u32,
     pub order: u8,
     pub budget_us: u32,
+}
+
+/// How often a task is released: every so many minor frames, or every so many microseconds
+/// (a whole number of minor frames, or the task set is refused naming the task).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Period {
+    Frames(u32),
+    Us(u32),
+}
+
+impl Period {
+    /// The period in microseconds, on minor frames of `minor_us`.
+    pub fn us(self, minor_us: u32) -> u32 {
+        match self {
+            Self::Frames(n) => n.saturating_mul(minor_us),
+            Self::Us(us) => us,
+        }
+    }
+
+    /// The period in minor frames of `minor_us` (rounded down; at least 1).
+    pub fn frames(self, minor_us: u32) -> u32 {
+        (self.us(minor_us) / minor_us.max(1)).max(1)
+    }
+}
+
+/// A built-in task's place in its frame, for a user's task to be placed before or after it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Anchor(u8);
+
+impl Anchor {
+    pub const fn order(self) -> u8 {
+        self.0
+    }
+}
+
+/// The attitude estimator: first in its frame.
+pub const ESTIMATOR: Anchor = Anchor(5);
+/// The position estimator: after the attitude estimator.
+pub const POSITION_ESTIMATOR: Anchor = Anchor(6);
+/// The position task: after the estimators, before attitude.
+pub const POSITION: Anchor = Anchor(10);
+/// The attitude task: after position.
+pub const ATTITUDE: Anchor = Anchor(20);
+
+impl Release {
+    /// A user's task: every `period_us`, due `deadline_us` after each release, after the attitude
+    /// task (tasks at one place run in the order the customisation gives them), with a budget
+    /// of 50 µs of worst-case work until [`Release::budget_us`] says otherwise.
+    pub const fn every_us(period_us: u32, deadline_us: u32) -> Self {
+        Self { period: Period::Us(period_us), deadline_us, order: ATTITUDE.0 + 1, budget_us: 50 }
+    }
+
+    /// Right after `anchor` in its frame.
+    pub const fn after(self, anchor: Anchor) -> Self {
+        Self { order: anchor.0 + 1, ..self }
+    }
+
+    /// Right before `anchor` in its frame.
+    pub const fn before(self, anchor: Anchor) -> Self {
+        Self { order: anchor.0 - 1, ..self }
+    }
+
+    pub const fn budget_us(self, budget_us: u32) -> Self {
+        Self { budget_us, ..self }
+    }
 }
 
 /// The control laws and the built-in tasks' releases.

@@ -108,7 +108,7 @@ pub struct Trace {
 
 impl Trace {
     pub fn for_plan(plan: &FlightPlan) -> Self {
-        Self { rows: Vec::with_capacity((plan.ticks / u64::from(plan.control.position_release.every.max(1)) + 2) as usize) }
+        Self { rows: Vec::with_capacity((plan.ticks / u64::from(plan.control.position_release.period.frames(plan.minor_us())) + 2) as usize) }
     }
 }
 

@@ -144,8 +144,8 @@ pub enum TaskSetError {
     Unwritten { task: &'static str, signal: &'static str },
     #[error("task `{task}` writes the {signal}, which `{writer}` writes already")]
     WrittenTwice { task: &'static str, signal: &'static str, writer: &'static str },
-    #[error("task `{task}`: every {every} minor frames: must be at least 1")]
-    NoRate { task: &'static str, every: u32 },
+    #[error("task `{task}`: a period of 0: it must be released every minor frame or less often")]
+    NoRate { task: &'static str },
 }
 
 /// One task's declaration, for the table and its checks.
@@ -172,15 +172,15 @@ fn table_of(minor_us: u32, tasks: &[Declared]) -> Result<ScheduleTable, TaskSetE
         if let Some(&signal) = t.reads.iter().find(|s| !writers.iter().any(|(w, _)| w == *s)) {
             return Err(TaskSetError::Unwritten { task: t.name, signal: signal.name() });
         }
-        if t.release.every == 0 {
-            return Err(TaskSetError::NoRate { task: t.name, every: 0 });
+        if t.release.period.us(minor_us) == 0 {
+            return Err(TaskSetError::NoRate { task: t.name });
         }
     }
     let specs = tasks
         .iter()
         .map(|t| TaskSpec {
             name: t.name,
-            period_us: t.release.every.saturating_mul(minor_us),
+            period_us: t.release.period.us(minor_us),
             offset_us: 0,
             deadline_us: t.release.deadline_us,
             order: t.release.order,
@@ -518,7 +518,7 @@ mod tests {
     use super::*;
 
     fn release(every: u32, order: u8) -> Release {
-        Release { every, deadline_us: 500, order, budget_us: 50 }
+        Release { period: crate::plan::Period::Frames(every), deadline_us: 500, order, budget_us: 50 }
     }
 
     fn declared(name: &'static str, every: u32, order: u8, reads: &'static [Signal], writes: &'static [Signal]) -> Declared {

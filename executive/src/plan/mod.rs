@@ -91,7 +91,7 @@ impl Plan {
             lockstep,
             guards,
         };
-        plan.schedule(&flight::tasks::BuiltIn).map_err(|e| checks::invalid("schedule", format!("{:?}", (tick_us, releases.position.every * tick_us)), e.to_string()))?;
+        plan.schedule(&flight::tasks::BuiltIn).map_err(|e| checks::invalid("schedule", format!("{:?}", (tick_us, releases.position.period.us(tick_us))), e.to_string()))?;
         Ok(plan)
     }
 
@@ -118,6 +118,7 @@ impl Plan {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flight::plan::Period;
 
     fn err(edit: impl FnOnce(&mut Config)) -> ConfigError {
         let mut c = Config::default();
@@ -128,7 +129,7 @@ mod tests {
     #[test]
     fn the_default_is_valid_and_matches_the_tables() {
         let p = Plan::new(Config::default()).unwrap();
-        assert_eq!(p.flight.control.position_release.every, 5);
+        assert_eq!(p.flight.control.position_release.period.frames(p.flight.minor_us()), 5);
         assert_eq!(p.flight.ticks, 30_000);
         assert_eq!(p.flight.disturbance.hold.hold_ticks(), 100);
         assert!((p.smc_lambda[0] - 1.086).abs() < 1e-3 && (p.smc_lambda[2] - 1.798).abs() < 1e-3);
@@ -249,7 +250,7 @@ mod tests {
         assert_eq!(p.flight.sensors.unwrap().imu.gyro.noise_density, 0.0, "an override replaces the preset's value");
         assert_eq!(p.flight.sensors.unwrap().imu.gyro.random_walk, 3.8785e-5, "and leaves the others");
         let e = p.flight.estimator.unwrap();
-        assert_eq!((e.attitude_release.every, e.position_release.every), (1, 10), "1 kHz and the mocap's 100 Hz");
+        assert_eq!((e.attitude_release.period, e.position_release.period), (Period::Frames(1), Period::Frames(10)), "1 kHz and the mocap's 100 Hz");
         c.estimator.attitude_deadline_us = 1001;
         assert_eq!(Plan::new(c).unwrap_err().key, "estimator.attitude_deadline_us");
     }

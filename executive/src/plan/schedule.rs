@@ -4,7 +4,7 @@
 use super::checks::invalid;
 use super::ConfigError;
 use crate::config::Config;
-use flight::plan::Release;
+use flight::plan::{Period, Release};
 
 /// The built-in tasks' releases on minor frames of `tick_us`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,11 +36,11 @@ pub fn releases(c: &Config) -> Result<BuiltInReleases, ConfigError> {
     Ok(BuiltInReleases {
         tick_us: s.attitude_period_us,
         position: Release {
-            every: s.position_period_us / s.attitude_period_us,
+            period: Period::Us(s.position_period_us),
             deadline_us: deadline("schedule.position_deadline_us", s.position_deadline_us, s.position_period_us)?,
-            order: 10,
+            order: flight::plan::POSITION.order(),
             budget_us: BUDGET_US,
         },
-        attitude: Release { every: 1, deadline_us: deadline("schedule.attitude_deadline_us", s.attitude_deadline_us, s.attitude_period_us)?, order: 20, budget_us: BUDGET_US },
+        attitude: Release { period: Period::Frames(1), deadline_us: deadline("schedule.attitude_deadline_us", s.attitude_deadline_us, s.attitude_period_us)?, order: flight::plan::ATTITUDE.order(), budget_us: BUDGET_US },
     })
 }

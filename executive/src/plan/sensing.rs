@@ -7,14 +7,10 @@ use super::checks::{invalid, non_negative, positive};
 use crate::config::{Config, EstimatorKind, TriadOverrides};
 use controllers::estimator::{AttitudeEstimatorParams, PositionEstimatorParams};
 use flight::estimation::PENDING;
-use flight::plan::{EstimatorPlan, Release};
+use flight::plan::{ESTIMATOR, EstimatorPlan, POSITION_ESTIMATOR, Period, Release};
 use plant::sensors::{IMU_PRESETS, POSITION_PRESETS, SensorConfigError, TriadParams, imu_preset, position_preset};
 use plant::{Airframe, SensorSettings, SensorSuite, Vec3};
 
-/// Where the estimators run among a frame's tasks: before the position (10) and attitude (20)
-/// tasks, so both fly on this frame's estimate.
-const ATTITUDE_ESTIMATOR_ORDER: u8 = 5;
-const POSITION_ESTIMATOR_ORDER: u8 = 6;
 /// Worst-case work for the utilisation check (the benchmarks' order is a microsecond; the
 /// position estimator re-predicts up to a period of ticks per fix).
 const BUDGET_US: u32 = 50;
@@ -116,11 +112,12 @@ pub fn estimator(c: &Config, sensors: Option<&(SensorSettings, u64)>, airframe: 
     Ok(Some(EstimatorPlan {
         attitude: AttitudeEstimatorParams { kp, ki, heading_kp: kp, heading_ki: ki, gravity: airframe.gravity, ..AttitudeEstimatorParams::default() },
         position,
-        attitude_release: Release { every: 1, deadline_us: deadline("estimator.attitude_deadline_us", e.attitude_deadline_us, tick_us)?, order: ATTITUDE_ESTIMATOR_ORDER, budget_us: BUDGET_US },
+        // Before the position and attitude tasks, so both fly on this frame's estimate.
+        attitude_release: Release { period: Period::Frames(1), deadline_us: deadline("estimator.attitude_deadline_us", e.attitude_deadline_us, tick_us)?, order: ESTIMATOR.order(), budget_us: BUDGET_US },
         position_release: Release {
-            every,
+            period: Period::Frames(every),
             deadline_us: deadline("estimator.position_deadline_us", e.position_deadline_us, every * tick_us)?,
-            order: POSITION_ESTIMATOR_ORDER,
+            order: POSITION_ESTIMATOR.order(),
             budget_us: BUDGET_US,
         },
     }))
