@@ -230,7 +230,8 @@ fn every_report_is_documented_field_by_field_in_report_schema_md() {
     assert_matches("sim", "sim --scenario helix --controller smc --disturbance --json", &report_of(&["sim", "--scenario", "helix", "--controller", "smc", "--disturbance", "--json", "--out", helix_out]));
     assert_matches("run", "run --mode lockstep --duration 1 --json", &report_of(&["run", "--mode", "lockstep", "--duration", "1", "--json"]));
     let off = config_file("schema-rt", FAILSAFE_OFF);
-    assert_matches("run", "run --duration 0.5 --json (real time)", &report_of(&["run", "--duration", "0.5", "--config", &off, "--json", "--out", realtime_out]));
+    // The plant frozen for 10 ms: late timing for the worst placement below, on any machine.
+    assert_matches("run", "run --duration 0.5 --json (real time)", &report_of(&["run", "--duration", "0.5", "--config", &off, "--json", "--out", realtime_out, "--fault", "freeze-plant@0.2:0.01"]));
     assert_matches("baseline", "baseline --duration 0.2 --json", &report_of(&["baseline", "--duration", "0.2", "--json"]));
     let doctor = executive(&["doctor", "--json"]);
     assert!(matches!(doctor.status.code(), Some(0 | 1)), "doctor: {}", failure(&doctor));
@@ -241,18 +242,13 @@ fn every_report_is_documented_field_by_field_in_report_schema_md() {
     let lockstep = dir.join("lockstep");
     report_of(&["run", "--mode", "lockstep", "--duration", "0.5", "--json", "--out", lockstep.to_str().expect("a UTF-8 path")]);
     assert_matches("replay", "replay of a lockstep run", &report_of(&["replay", lockstep.to_str().expect("a UTF-8 path"), "--json"]));
-    // The worst placement needs some late timing; a run whose timing was never off has none.
-    let worst = executive(&["replay", realtime_out, "--worst", "4", "--json"]);
-    match worst.status.success() {
-        true => assert_matches("worst", "replay --worst 4", &json(&worst)),
-        false => assert!(system_tests::stderr(&worst).contains("nothing to place"), "replay --worst: {}", failure(&worst)),
-    }
+    assert_matches("worst", "replay --worst 4", &report_of(&["replay", realtime_out, "--worst", "4", "--json"]));
 }
 
 #[test]
 fn the_check_fails_on_an_undocumented_a_missing_or_a_mistyped_field() {
     let good = serde_json::json!({
-        "scenario": "setpoint", "controller": "ntsmc", "boundary": "saturation", "disturbance": false, "seed": 1,
+        "scenario": "setpoint", "controller": "ntsmc", "attitude_controller": "cascade-pid", "boundary": "saturation", "disturbance": false, "seed": 1,
         "duration_s": 30.0, "metrics": {"settling_s": {"x": 6.1, "y": 6.1, "z": 2.6, "total": null}}, "trajectory_digest": "ab", "estimation": null,
     });
     assert_eq!(check("sim", &good), Vec::<String>::new());

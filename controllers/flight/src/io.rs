@@ -120,8 +120,8 @@ pub trait FlightIo: StateSource {
     fn send_command(&mut self, command: &CommandSample) -> bool;
     /// Now (ns): CLOCK_MONOTONIC in a run, virtual time in-process.
     fn now_ns(&self) -> u64;
-    /// At the start of frame `frame`'s attitude release: what the world does at exact cycles
-    /// (a run's process faults).
+    /// Once frame `frame` is released, before its first task: what the world does at exact
+    /// cycles (a run's process faults), outside every task's measured time.
     fn at_frame(&mut self, _frame: u64) {}
     /// After each frame's tasks and monitor: whatever outside the flight ends the run.
     fn end_frame(&mut self, frame: u64) -> Result<(), Self::Stop>;

@@ -409,6 +409,10 @@ struct Timed<T>(T);
 impl<'s, T: TaskSet<ScriptedIo<'s>, Stop = ScriptEnded>> TaskSet<ScriptedIo<'s>> for Timed<T> {
     type Stop = ScriptEnded;
 
+    fn begin_frame(&mut self, frame: u64, io: &mut ScriptedIo<'s>) {
+        self.0.begin_frame(frame, io);
+    }
+
     fn run(&mut self, task: TaskId, frame: u64, io: &mut ScriptedIo<'s>) {
         let end = io.start_release(frame, task);
         self.0.run(task, frame, io);

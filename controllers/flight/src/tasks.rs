@@ -386,7 +386,6 @@ impl<S: FlightSink> FlightTasks<S> {
     }
 
     fn run_attitude<Io: FlightIo>(&mut self, frame: u64, io: &mut Io) {
-        io.at_frame(frame);
         match io.newest_state(&mut self.attitude_seen) {
             Some(s) => self.attitude_input = Some(self.input(s, frame)),
             None => self.stats.stale_inputs += 1,
@@ -476,6 +475,11 @@ impl<S: FlightSink> FlightTasks<S> {
 
 impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
     type Stop = Io::Stop;
+
+    #[inline]
+    fn begin_frame(&mut self, frame: u64, io: &mut Io) {
+        io.at_frame(frame);
+    }
 
     #[inline]
     fn run(&mut self, task: TaskId, frame: u64, io: &mut Io) {

@@ -30,6 +30,11 @@ pub trait Clock<Io> {
 pub trait TaskSet<Io> {
     /// Why the bookkeeping after a frame can end the run.
     type Stop;
+    /// Once `frame` is released, before its first task starts: what the world does at exact
+    /// frames (a run's process faults), outside every task's measured time.
+    fn begin_frame(&mut self, frame: u64, io: &mut Io) {
+        let _ = (frame, io);
+    }
     /// Runs one release of `task` in `frame`.
     fn run(&mut self, task: TaskId, frame: u64, io: &mut Io);
     /// After the frame's tasks: the bookkeeping that is not part of any task (monitoring,
@@ -171,6 +176,7 @@ impl<'t> Dispatcher<'t> {
                 Ok(t) => t,
                 Err(stop) => return Some(stop),
             };
+            tasks.begin_frame(frame, io);
             let due = self.table.frame(frame);
             for (record, &task) in records.iter_mut().zip(due) {
                 let start_ns = clock.now(io);
@@ -285,6 +291,36 @@ mod tests {
         let stop = d.run(0, 10, &mut VirtualClock::with_due_frames(1_000_000), &mut tasks, &mut time, &mut records);
         assert_eq!(stop, None);
         (tasks, records, d.summary(), d.releases().to_vec())
+    }
+
+    /// A world that takes 300 µs at the start of frame 2 (a process fault's signal).
+    struct SlowStart(Recorder);
+
+    impl TaskSet<VirtualTime> for SlowStart {
+        type Stop = ();
+        fn begin_frame(&mut self, frame: u64, time: &mut VirtualTime) {
+            if frame == 2 {
+                time.advance(300_000);
+            }
+        }
+        fn run(&mut self, task: TaskId, frame: u64, time: &mut VirtualTime) {
+            self.0.run(task, frame, time);
+        }
+        fn end_frame(&mut self, frame: u64, time: &mut VirtualTime) -> Result<(), ()> {
+            self.0.end_frame(frame, time)
+        }
+    }
+
+    #[test]
+    fn what_the_world_does_at_a_frames_start_is_in_its_release_latency_not_in_a_tasks_time() {
+        let t = table();
+        let mut tasks = SlowStart(Recorder { ran: Vec::new(), timed: Vec::new(), slow: (u64::MAX, 0) });
+        let mut records = Records::default();
+        let stop = Dispatcher::new(&t, OverrunPolicy::Skip).run(0, 4, &mut VirtualClock::with_due_frames(1_000_000), &mut tasks, &mut VirtualTime::default(), &mut records);
+        assert_eq!(stop, None);
+        let frame2: Vec<(u64, u64)> = records.0.iter().filter(|r| r.frame == 2).map(|r| (r.start_ns - r.release_ns, r.end_ns - r.start_ns)).collect();
+        assert_eq!(frame2, [(300_000, 1000)], "the attitude release starts 300 µs late and runs its own 1 µs");
+        assert!(records.0.iter().filter(|r| r.frame != 2).all(|r| r.start_ns == r.release_ns || r.start_ns - r.release_ns == 1000), "the other frames start on time (or after position)");
     }
 
     #[test]

@@ -3,9 +3,10 @@
 //! Every fault is tied to attitude cycles, not to wall time, so in lockstep the same fault at the
 //! same cycle gives the same flight every time. Data faults (`nan-state`, `nan-command`,
 //! `drop-commands`) act on the tasks' own inputs and outputs: they are the flight's
-//! ([`flight::faults`]). Process faults signal a process of the run at the start of their frame's
-//! attitude release (one `kill(2)` at the fault's first and last frame, the only system calls this
-//! adds to the cycle, and only in runs that ask for it).
+//! ([`flight::faults`]). Process faults signal a process of the run once their frame is released,
+//! before its first task starts (one `kill(2)` at the fault's first and last frame, the only
+//! system calls this adds to the cycle, and only in runs that ask for it): the signal's cost is in
+//! that frame's release latency, never in a task's execution time.
 
 use flight::faults::{DataFault, DataFaults};
 use realtime::signals::signal;
@@ -167,7 +168,7 @@ impl Faults {
     }
 
     /// Applies the process faults due by `cycle`: a kill or a freeze once its window has begun,
-    /// the resumption of a freeze once it has ended. Once per frame, from the attitude task.
+    /// the resumption of a freeze once it has ended. Once per frame, before its tasks.
     #[inline]
     pub fn at_frame(&mut self, cycle: u64) {
         for i in 0..self.faults.len() {
