@@ -46,6 +46,14 @@ impl FlownBy {
         if self.task_set == recorded.task_set {
             return Ok(());
         }
+        if self.program == recorded.program {
+            return Err(format!(
+                "the run was flown by another build of `{}` ({}), and this build flies {}: a task's or a law's name or release differs; replay it with the build that flew it",
+                recorded.program,
+                recorded.describe(),
+                self.describe()
+            ));
+        }
         Err(format!(
             "the run was flown by `{}` ({}), and this program, `{}`, flies {}: replay it with `{}`",
             recorded.program,
@@ -99,5 +107,7 @@ mod tests {
         assert_ne!(other.task_set, built_in.task_set, "another law, another task set");
         let why = built_in.can_fly(&other).unwrap_err();
         assert!(why.contains("flown by `user_controller`") && why.ends_with("replay it with `user_controller`"), "{why}");
+        let rebuilt = FlownBy { program: built_in.program.clone(), ..other };
+        assert!(built_in.can_fly(&rebuilt).unwrap_err().contains("another build of"), "the same program, another task set");
     }
 }
