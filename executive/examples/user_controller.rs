@@ -64,6 +64,9 @@ struct Health {
 }
 
 impl Task for Health {
+    type Reads = (State, Reference, Command);
+    type Writes = ();
+
     fn name(&self) -> &'static str {
         "health"
     }
@@ -72,20 +75,17 @@ impl Task for Health {
         Release::every_us(10_000, 1_000).after(ATTITUDE).budget_us(20)
     }
 
-    fn reads(&self) -> &'static [Signal] {
-        &[Signal::State, Signal::Reference, Signal::Command]
-    }
-
-    fn run(&mut self, cx: &mut TaskContext<'_>) {
+    fn run(&mut self, cx: &mut Cx<'_, Self::Reads, Self::Writes>) {
         self.runs += 1;
-        if let Some(s) = cx.newest_state() {
+        let reference = cx.read(Reference).expect("a reference in every frame");
+        if let Some(s) = cx.read(State) {
             // The body z axis's vertical component: 1 − 2(x² + y²) for a unit quaternion.
             let q = s.state.attitude.coords;
             let tilt = (1.0 - 2.0 * (q.x * q.x + q.y * q.y)).clamp(-1.0, 1.0).acos().to_degrees();
             self.max_tilt_deg = self.max_tilt_deg.max(tilt);
-            self.max_distance_m = self.max_distance_m.max((s.state.position - cx.reference.position).norm());
+            self.max_distance_m = self.max_distance_m.max((s.state.position - reference.position).norm());
         }
-        if let Some(c) = cx.command {
+        if let Some(c) = cx.read(Command) {
             self.max_rotor_cmd = c.iter().fold(self.max_rotor_cmd, |m, w| m.max(*w));
         }
     }
@@ -103,8 +103,8 @@ impl Customisation for UserFlight {
         Some(Box::new(PdFeedForward::new(plan)))
     }
 
-    fn tasks(&self, _plan: &FlightPlan) -> Vec<Box<dyn Task>> {
-        vec![Box::new(Health::default())]
+    fn tasks(&self, _plan: &FlightPlan) -> Vec<UserTask> {
+        vec![UserTask::new(Health::default())]
     }
 }
 

@@ -7,7 +7,8 @@ pub use controllers::{AttitudeSetpoint, Extraction, PositionOutput, RefSample, V
 pub use flight::cores::{AttitudeLaw, PositionLaw};
 pub use flight::io::StateSample;
 pub use flight::plan::{ATTITUDE, Anchor, ESTIMATOR, FlightPlan, POSITION, POSITION_ESTIMATOR, Period, Release};
-pub use flight::tasks::{BuiltIn, Customisation, Signal, Task, TaskContext};
+pub use flight::signals::{Command, Cx, Estimate, PositionEstimate, Reference, Setpoint, Signal, State};
+pub use flight::tasks::{BuiltIn, Customisation, Task, UserTask};
 pub use nalgebra::{Matrix3, UnitQuaternion};
 pub use plant::PlantState;
 pub use scheduling::cycle_alloc::CycleAllocator;

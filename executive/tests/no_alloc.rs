@@ -11,7 +11,9 @@ use executive::{
 };
 use flight::faults::DataFaults;
 use flight::sim::{SimClock, SimIo};
-use flight::tasks::{BuiltIn, FlightTasks};
+use flight::plan::{ATTITUDE, FlightPlan, Release};
+use flight::signals::{Command, Cx, Signal, State};
+use flight::tasks::{BuiltIn, Customisation, FlightTasks, Task, UserTask};
 use scheduling::{Dispatcher, OverrunPolicy};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -51,6 +53,100 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+
+/// A user's signal: the vertical speed, as a user's task estimates it.
+struct Climb;
+
+impl Signal for Climb {
+    type Value = f64;
+    const NAME: &'static str = "climb";
+}
+
+/// Writes [`Climb`] every frame, right after the attitude task.
+struct ClimbWriter;
+
+impl Task for ClimbWriter {
+    type Reads = (State,);
+    type Writes = (Climb,);
+    fn name(&self) -> &'static str {
+        "climb-writer"
+    }
+    fn release(&self) -> Release {
+        Release::every_us(1000, 500).after(ATTITUDE).budget_us(20)
+    }
+    fn run(&mut self, cx: &mut Cx<'_, Self::Reads, Self::Writes>) {
+        if let Some(s) = cx.read(State) {
+            cx.write(Climb, -s.state.velocity.z);
+        }
+    }
+}
+
+/// Reads [`Climb`] at 100 Hz, after the writer: counts what it read and keeps the largest.
+#[derive(Default)]
+struct ClimbReader {
+    reads: u64,
+    max: f64,
+}
+
+impl Task for ClimbReader {
+    type Reads = (Climb, Command);
+    type Writes = ();
+    fn name(&self) -> &'static str {
+        "climb-reader"
+    }
+    fn release(&self) -> Release {
+        Release::every_us(10_000, 1000).after(ATTITUDE).budget_us(20)
+    }
+    fn run(&mut self, cx: &mut Cx<'_, Self::Reads, Self::Writes>) {
+        if let Some(v) = cx.read(Climb) {
+            self.reads += 1;
+            self.max = self.max.max(v.abs());
+        }
+    }
+    fn figures(&self) -> Vec<(&'static str, f64)> {
+        vec![("reads", self.reads as f64), ("max", self.max)]
+    }
+}
+
+struct WithClimb;
+
+impl Customisation for WithClimb {
+    fn tasks(&self, _: &FlightPlan) -> Vec<UserTask> {
+        vec![UserTask::new(ClimbWriter), UserTask::new(ClimbReader::default())]
+    }
+}
+
+#[test]
+fn a_users_tasks_pass_a_signal_of_their_own_without_allocating() {
+    let mut config = Config::default();
+    config.scenario.duration_s = 5.0;
+    let plan = Plan::new(config).unwrap();
+    let mut tasks = FlightTasks::new(&plan.flight, &WithClimb, sinks_for(&plan, true), DataFaults::default(), false);
+    let table = tasks.table().unwrap();
+    let mut dispatcher = Dispatcher::new(&table, OverrunPolicy::RunLate);
+    let (mut clock, mut io) = (SimClock::new(&plan.flight), SimIo::new(&plan.flight));
+    let mut timing = scheduling::timing::TimingStats::new(table.tasks().len());
+    assert!(dispatcher.run(0, 10, &mut clock, &mut tasks, &mut io, &mut timing).is_none());
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    MEASURED.with(|m| m.set(true));
+    let stopped = dispatcher.run(10, plan.ticks(), &mut clock, &mut tasks, &mut io, &mut timing);
+    MEASURED.with(|m| m.set(false));
+    assert!(stopped.is_none());
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "a user's signal written and read in the cycle allocates nothing");
+    let figures = tasks.task_figures();
+    let reader = &figures.iter().find(|(name, _)| *name == "climb-reader").expect("the reader's figures").1;
+    // Every tenth frame of 5000, from frame 0 on (the writer runs first in each frame).
+    assert_eq!(reader[0], ("reads", 500.0), "{reader:?}");
+    assert!(reader[1].1 > 0.1, "the set-point's climb came through: {reader:?}");
+    // A signal read that nobody writes is refused by name.
+    struct Orphan;
+    impl Customisation for Orphan {
+        fn tasks(&self, _: &FlightPlan) -> Vec<UserTask> {
+            vec![UserTask::new(ClimbReader::default())]
+        }
+    }
+    assert_eq!(plan.schedule(&Orphan).unwrap_err().to_string(), "task `climb-reader` reads the climb, which no task writes");
+}
 
 #[test]
 fn flight_ticks_do_not_allocate() {

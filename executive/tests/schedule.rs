@@ -6,7 +6,8 @@
 use executive::config::Config;
 use executive::plan::Plan;
 use flight::plan::{ATTITUDE, FlightPlan, POSITION, Release};
-use flight::tasks::{BuiltIn, Customisation, Signal, Task, TaskContext};
+use flight::signals::{Command, Cx, State};
+use flight::tasks::{BuiltIn, Customisation, Task, UserTask};
 use flight::{ATTITUDE_TASK, POSITION_TASK};
 use scheduling::dispatch::flags;
 use scheduling::{Clock, Dispatcher, OverrunPolicy, ReleaseRecord, TaskId, TaskSet, TimingSink, VirtualClock, VirtualTime};
@@ -98,23 +99,22 @@ fn other_rates_follow_the_configuration() {
 struct Every10;
 
 impl Task for Every10 {
+    type Reads = (State, Command);
+    type Writes = ();
     fn name(&self) -> &'static str {
         "health"
     }
     fn release(&self) -> Release {
         Release::every_us(10_000, 1000).after(ATTITUDE)
     }
-    fn reads(&self) -> &'static [Signal] {
-        &[Signal::State, Signal::Command]
-    }
-    fn run(&mut self, _: &mut TaskContext<'_>) {}
+    fn run(&mut self, _: &mut Cx<'_, Self::Reads, Self::Writes>) {}
 }
 
 struct WithHealth;
 
 impl Customisation for WithHealth {
-    fn tasks(&self, _: &FlightPlan) -> Vec<Box<dyn Task>> {
-        vec![Box::new(Every10)]
+    fn tasks(&self, _: &FlightPlan) -> Vec<UserTask> {
+        vec![UserTask::new(Every10)]
     }
 }
 
@@ -141,24 +141,23 @@ fn a_users_third_task_at_100_hz_runs_every_tenth_frame_after_position_and_attitu
 struct Guard;
 
 impl Task for Guard {
+    type Reads = (State,);
+    type Writes = ();
     fn name(&self) -> &'static str {
         "guard"
     }
     fn release(&self) -> Release {
         Release::every_us(20_000, 2000).before(POSITION).budget_us(30)
     }
-    fn reads(&self) -> &'static [Signal] {
-        &[Signal::State]
-    }
-    fn run(&mut self, _: &mut TaskContext<'_>) {}
+    fn run(&mut self, _: &mut Cx<'_, Self::Reads, Self::Writes>) {}
 }
 
 /// The 100 Hz task, then the 50 Hz one: given in that order, placed by their anchors.
 struct FourRates;
 
 impl Customisation for FourRates {
-    fn tasks(&self, _: &FlightPlan) -> Vec<Box<dyn Task>> {
-        vec![Box::new(Every10), Box::new(Guard)]
+    fn tasks(&self, _: &FlightPlan) -> Vec<UserTask> {
+        vec![UserTask::new(Every10), UserTask::new(Guard)]
     }
 }
 
@@ -192,23 +191,22 @@ fn four_rates_placed_by_name_run_in_their_places_at_their_periods() {
 struct Every1500;
 
 impl Task for Every1500 {
+    type Reads = (State,);
+    type Writes = ();
     fn name(&self) -> &'static str {
         "uneven"
     }
     fn release(&self) -> Release {
         Release::every_us(1500, 500)
     }
-    fn reads(&self) -> &'static [Signal] {
-        &[Signal::State]
-    }
-    fn run(&mut self, _: &mut TaskContext<'_>) {}
+    fn run(&mut self, _: &mut Cx<'_, Self::Reads, Self::Writes>) {}
 }
 
 struct Uneven;
 
 impl Customisation for Uneven {
-    fn tasks(&self, _: &FlightPlan) -> Vec<Box<dyn Task>> {
-        vec![Box::new(Every1500)]
+    fn tasks(&self, _: &FlightPlan) -> Vec<UserTask> {
+        vec![UserTask::new(Every1500)]
     }
 }
 

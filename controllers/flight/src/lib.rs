@@ -5,6 +5,8 @@
 //!   built-in tasks' releases, the failsafe's limits).
 //! * [`tasks`]: the task set: position and attitude tasks and a user's own ([`tasks::Task`],
 //!   [`tasks::Customisation`]), validated into one schedule.
+//! * [`signals`]: the signals tasks share, as types: what a user's task declares it reads and
+//!   writes is all its context gives it.
 //! * [`cores`]: the control cores the tasks delegate to, and [`cores::PositionLaw`], the trait a
 //!   user's position controller implements.
 //! * [`estimation`]: the estimator tasks' work, what the controllers fly on instead of the truth.
@@ -29,6 +31,7 @@ pub mod monitor;
 pub mod plan;
 pub mod replay;
 pub mod sample;
+pub mod signals;
 pub mod script;
 pub mod sim;
 pub mod sinks;

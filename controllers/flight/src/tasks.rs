@@ -11,7 +11,7 @@
 //!   their frames: the attitude estimator every tick, the position estimator at the position
 //!   sensor's rate; the position and attitude tasks then fly on the estimate, not the truth.
 //! * A user's [`Task`] runs at its own rate (a whole number of minor frames), at its place in the
-//!   frame, and reads the flight's signals ([`TaskContext`]).
+//!   frame, and reads and writes the signals it declared ([`crate::signals`]).
 //!
 //! [`FlightTasks::table`] builds and validates the schedule from every task's release before any
 //! work: periods whole numbers of minor frames, deadlines within periods, the budgets fitting
@@ -21,12 +21,13 @@ use crate::cores::{AttitudeCore, AttitudeLaw, PositionLaw, Timeline};
 use crate::estimation::Estimation;
 use crate::failsafe::{Cause, Failsafe};
 use crate::faults::{DataFault, DataFaults};
-use crate::io::{CommandSample, FlightIo, Seen, SetpointSample, StateSample, StateSource};
+use crate::io::{CommandSample, FlightIo, Seen, SetpointSample, StateSample};
 use crate::monitor::{LastOutputs, Monitor, SentCommand, StateSeen};
 use crate::plan::{FlightPlan, Release};
 use crate::sample::FlightSink;
+use crate::signals::{Command, Cx, Estimate, FrameSignals, PositionEstimate, Reference, Setpoint, Signal, Signals, Slot, State};
 use crate::stats::FlightStats;
-use controllers::{AttitudeSetpoint, RefSample};
+use controllers::AttitudeSetpoint;
 use scheduling::bounded_log::BoundedLog;
 use scheduling::{ReleaseRecord, ScheduleError, ScheduleTable, TaskId, TaskSet, TaskSpec};
 
@@ -37,77 +38,61 @@ pub const ATTITUDE_TASK: TaskId = 1;
 pub const ESTIMATOR_TASK: TaskId = 2;
 pub const POSITION_ESTIMATOR_TASK: TaskId = 3;
 
-/// A signal the tasks share.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Signal {
-    /// The plant's state (written by the plant).
-    State,
-    /// The reference of the scenario (written by the scenario).
-    Reference,
-    /// The attitude setpoint (written by the position task).
-    Setpoint,
-    /// The rotor command (written by the attitude task).
-    Command,
-    /// The attitude estimate (written by the estimator).
-    Estimate,
-    /// The position and velocity estimate (written by the position estimator).
-    PositionEstimate,
-}
-
-impl Signal {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::State => "state",
-            Self::Reference => "reference",
-            Self::Setpoint => "setpoint",
-            Self::Command => "command",
-            Self::Estimate => "estimate",
-            Self::PositionEstimate => "position estimate",
-        }
-    }
-}
-
-/// What a user's task sees of the flight when it runs.
-pub struct TaskContext<'a> {
-    /// The frame it runs in, and that frame's run time (s).
-    pub frame: u64,
-    pub t: f64,
-    states: &'a mut dyn StateSource,
-    seen: &'a mut Seen,
-    /// The setpoint the attitude task flies, the last rotor command sent (`None` before the
-    /// first), and the reference at this frame.
-    pub setpoint: AttitudeSetpoint,
-    pub command: Option<[f64; 4]>,
-    pub reference: RefSample,
-}
-
-impl TaskContext<'_> {
-    /// The newest state of the plant since this task last looked.
-    pub fn newest_state(&mut self) -> Option<StateSample> {
-        self.states.newest_state(self.seen)
-    }
-}
-
-impl std::fmt::Debug for TaskContext<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TaskContext").field("frame", &self.frame).finish()
-    }
-}
-
-/// A user's own task: its name, when it is released, what it reads and writes, and its work.
-/// `run` is called in the cycle: it must not allocate, lock, log or make system calls.
-pub trait Task: Send {
+/// A user's own task: its name, when it is released, the signals it reads and writes (tuples of
+/// [`crate::signals`] types: its context gives it those and no others), and its work. `run` is
+/// called in the cycle: it must not allocate, lock, log or make system calls.
+pub trait Task: Send + 'static {
+    type Reads: Signals;
+    type Writes: Signals;
     fn name(&self) -> &'static str;
     fn release(&self) -> Release;
-    fn reads(&self) -> &'static [Signal];
-    /// Signals it writes (none of the built-in ones: each has its writer).
-    fn writes(&self) -> &'static [Signal] {
-        &[]
-    }
-    fn run(&mut self, cx: &mut TaskContext<'_>);
+    fn run(&mut self, cx: &mut Cx<'_, Self::Reads, Self::Writes>);
     /// What it found, for the run's report (name, value): read after the run.
     fn figures(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
+    }
+}
+
+/// A [`Task`] with its signal types erased, as the task set holds it.
+trait AnyTask: Send {
+    fn declared(&self) -> Declared;
+    fn slots(&self) -> Vec<Slot>;
+    fn run_in(&mut self, signals: FrameSignals<'_>);
+    fn name(&self) -> &'static str;
+    fn figures(&self) -> Vec<(&'static str, f64)>;
+}
+
+impl<T: Task> AnyTask for T {
+    fn declared(&self) -> Declared {
+        Declared { name: Task::name(self), release: Task::release(self), reads: T::Reads::names(), writes: T::Writes::names() }
+    }
+    fn slots(&self) -> Vec<Slot> {
+        T::Writes::slots()
+    }
+    #[inline]
+    fn run_in(&mut self, signals: FrameSignals<'_>) {
+        self.run(&mut Cx::new(signals));
+    }
+    fn name(&self) -> &'static str {
+        Task::name(self)
+    }
+    fn figures(&self) -> Vec<(&'static str, f64)> {
+        Task::figures(self)
+    }
+}
+
+/// A user's task, as a [`Customisation`] hands it over: `UserTask::new(Health::default())`.
+pub struct UserTask(Box<dyn AnyTask>);
+
+impl UserTask {
+    pub fn new(task: impl Task) -> Self {
+        Self(Box::new(task))
+    }
+}
+
+impl std::fmt::Debug for UserTask {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("UserTask").field(&self.0.name()).finish()
     }
 }
 
@@ -124,7 +109,7 @@ pub trait Customisation: Send + Sync {
         None
     }
     /// Tasks beside the built-in ones (position and attitude, and the estimators where the plan has them).
-    fn tasks(&self, _plan: &FlightPlan) -> Vec<Box<dyn Task>> {
+    fn tasks(&self, _plan: &FlightPlan) -> Vec<UserTask> {
         Vec::new()
     }
 }
@@ -148,29 +133,30 @@ pub enum TaskSetError {
     NoRate { task: &'static str },
 }
 
-/// One task's declaration, for the table and its checks.
-#[derive(Clone, Copy)]
+/// One task's declaration, for the table and its checks: the names of the signals it reads and
+/// writes.
+#[derive(Clone)]
 struct Declared {
     name: &'static str,
     release: Release,
-    reads: &'static [Signal],
-    writes: &'static [Signal],
+    reads: Vec<&'static str>,
+    writes: Vec<&'static str>,
 }
 
 /// The declarations of `tasks` as a validated schedule on minor frames of `minor_us`.
 fn table_of(minor_us: u32, tasks: &[Declared]) -> Result<ScheduleTable, TaskSetError> {
-    let mut writers: Vec<(Signal, &'static str)> = vec![(Signal::State, "the plant"), (Signal::Reference, "the scenario")];
+    let mut writers: Vec<(&'static str, &'static str)> = vec![(State::NAME, "the plant"), (Reference::NAME, "the scenario")];
     for t in tasks {
-        for &signal in t.writes {
+        for &signal in &t.writes {
             if let Some((_, writer)) = writers.iter().find(|(s, _)| *s == signal) {
-                return Err(TaskSetError::WrittenTwice { task: t.name, signal: signal.name(), writer });
+                return Err(TaskSetError::WrittenTwice { task: t.name, signal, writer });
             }
             writers.push((signal, t.name));
         }
     }
     for t in tasks {
         if let Some(&signal) = t.reads.iter().find(|s| !writers.iter().any(|(w, _)| w == *s)) {
-            return Err(TaskSetError::Unwritten { task: t.name, signal: signal.name() });
+            return Err(TaskSetError::Unwritten { task: t.name, signal });
         }
         if t.release.period.us(minor_us) == 0 {
             return Err(TaskSetError::NoRate { task: t.name });
@@ -198,19 +184,19 @@ fn built_in(position: Release, attitude: Release, estimators: Option<(Release, R
         Declared {
             name: "position",
             release: position,
-            reads: if estimated { &[Signal::State, Signal::Reference, Signal::PositionEstimate] } else { &[Signal::State, Signal::Reference] },
-            writes: &[Signal::Setpoint],
+            reads: if estimated { <(State, Reference, PositionEstimate)>::names() } else { <(State, Reference)>::names() },
+            writes: <(Setpoint,)>::names(),
         },
         Declared {
             name: "attitude",
             release: attitude,
-            reads: if estimated { &[Signal::State, Signal::Setpoint, Signal::Estimate] } else { &[Signal::State, Signal::Setpoint] },
-            writes: &[Signal::Command],
+            reads: if estimated { <(State, Setpoint, Estimate)>::names() } else { <(State, Setpoint)>::names() },
+            writes: <(Command,)>::names(),
         },
     ];
     if let Some((attitude, position)) = estimators {
-        tasks.push(Declared { name: "estimator", release: attitude, reads: &[Signal::State, Signal::Reference], writes: &[Signal::Estimate] });
-        tasks.push(Declared { name: "position-estimator", release: position, reads: &[Signal::State, Signal::Estimate], writes: &[Signal::PositionEstimate] });
+        tasks.push(Declared { name: "estimator", release: attitude, reads: <(State, Reference)>::names(), writes: <(Estimate,)>::names() });
+        tasks.push(Declared { name: "position-estimator", release: position, reads: <(State, Estimate)>::names(), writes: <(PositionEstimate,)>::names() });
     }
     tasks
 }
@@ -225,7 +211,7 @@ fn estimator_releases(plan: &FlightPlan) -> Option<(Release, Release)> {
 pub fn schedule_of(plan: &FlightPlan, custom: &dyn Customisation) -> Result<ScheduleTable, TaskSetError> {
     let c = &plan.control;
     let mut declared = built_in(c.position_release, c.attitude_release, estimator_releases(plan));
-    declared.extend(custom.tasks(plan).iter().map(|t| Declared { name: t.name(), release: t.release(), reads: t.reads(), writes: t.writes() }));
+    declared.extend(custom.tasks(plan).iter().map(|t| t.0.declared()));
     table_of(plan.minor_us(), &declared)
 }
 
@@ -234,8 +220,10 @@ pub struct FlightTasks<S> {
     position: Box<dyn PositionLaw>,
     timeline: Timeline,
     attitude: AttitudeCore,
-    user: Vec<Box<dyn Task>>,
+    user: Vec<UserTask>,
     user_seen: Vec<Seen>,
+    /// The newest value of each signal a user's task writes.
+    user_signals: Vec<Slot>,
     position_release: Release,
     attitude_release: Release,
     estimators: Option<(Release, Release)>,
@@ -286,6 +274,7 @@ impl<S: FlightSink> FlightTasks<S> {
             timeline,
             attitude: AttitudeCore::new(custom.attitude_law(plan).unwrap_or_else(|| Box::new(plan.control.attitude.clone())), plan.control.mixer, plan.hover_thrust()),
             user_seen: vec![Seen::default(); user.len()],
+            user_signals: user.iter().flat_map(|t| t.0.slots()).collect(),
             user,
             position_release: plan.control.position_release,
             attitude_release: plan.control.attitude_release,
@@ -314,7 +303,7 @@ impl<S: FlightSink> FlightTasks<S> {
     /// The schedule of every task, validated (see the module header).
     pub fn table(&self) -> Result<ScheduleTable, TaskSetError> {
         let mut declared = built_in(self.position_release, self.attitude_release, self.estimators);
-        declared.extend(self.user.iter().map(|t| Declared { name: t.name(), release: t.release(), reads: t.reads(), writes: t.writes() }));
+        declared.extend(self.user.iter().map(|t| t.0.declared()));
         table_of(self.minor_us, &declared)
     }
 
@@ -340,7 +329,7 @@ impl<S: FlightSink> FlightTasks<S> {
 
     /// The user's tasks' findings, by task.
     pub fn task_figures(&self) -> Vec<(&'static str, Vec<(&'static str, f64)>)> {
-        self.user.iter().map(|t| (t.name(), t.figures())).collect()
+        self.user.iter().map(|t| (t.0.name(), t.0.figures())).collect()
     }
 
     /// Keeps the first `capacity` states the monitor sees, for a run's trace.
@@ -460,16 +449,18 @@ impl<S: FlightSink> FlightTasks<S> {
     }
 
     fn run_user<Io: FlightIo>(&mut self, index: usize, frame: u64, io: &mut Io) {
-        let mut cx = TaskContext {
+        let signals = FrameSignals {
             frame,
             t: self.timeline.time_of(frame),
             states: io,
             seen: &mut self.user_seen[index],
+            reference: self.timeline.reference_at(frame),
             setpoint: *self.attitude.setpoint(),
             command: self.last.command.map(|c| c.rotor_speeds),
-            reference: self.timeline.reference_at(frame),
+            estimate: self.last.estimate,
+            slots: &mut self.user_signals,
         };
-        self.user[index].run(&mut cx);
+        self.user[index].0.run_in(signals);
     }
 }
 
@@ -525,8 +516,8 @@ mod tests {
         Release { period: crate::plan::Period::Frames(every), deadline_us: 500, order, budget_us: 50 }
     }
 
-    fn declared(name: &'static str, every: u32, order: u8, reads: &'static [Signal], writes: &'static [Signal]) -> Declared {
-        Declared { name, release: release(every, order), reads, writes }
+    fn declared(name: &'static str, every: u32, order: u8, reads: &[&'static str], writes: &[&'static str]) -> Declared {
+        Declared { name, release: release(every, order), reads: reads.to_vec(), writes: writes.to_vec() }
     }
 
     fn built_in() -> Vec<Declared> {
@@ -536,7 +527,7 @@ mod tests {
     #[test]
     fn a_third_task_at_its_own_rate_takes_its_place_in_the_frame() {
         let mut tasks = built_in();
-        tasks.push(declared("health", 10, 30, &[Signal::State, Signal::Command], &[]));
+        tasks.push(declared("health", 10, 30, &[State::NAME, Command::NAME], &[]));
         let t = table_of(1000, &tasks).unwrap();
         assert_eq!(t.major_us(), 10_000, "lcm of 1, 5 and 10 ms");
         assert_eq!(t.frame(0), &[0, 1, 2], "position, attitude, then health");
@@ -547,9 +538,9 @@ mod tests {
     #[test]
     fn signals_nobody_writes_or_two_write_are_refused_before_any_work() {
         let mut tasks = built_in();
-        tasks.push(declared("rogue", 1, 30, &[], &[Signal::Command]));
+        tasks.push(declared("rogue", 1, 30, &[], &[Command::NAME]));
         assert_eq!(table_of(1000, &tasks).unwrap_err().to_string(), "task `rogue` writes the command, which `attitude` writes already");
-        let lonely = vec![declared("attitude", 1, 20, &[Signal::State, Signal::Setpoint], &[Signal::Command])];
+        let lonely = vec![declared("attitude", 1, 20, &[State::NAME, Setpoint::NAME], &[Command::NAME])];
         assert_eq!(table_of(1000, &lonely).unwrap_err().to_string(), "task `attitude` reads the setpoint, which no task writes");
         let mut tasks = built_in();
         tasks.push(declared("fat", 1, 30, &[], &[]));
