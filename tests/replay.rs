@@ -147,7 +147,7 @@ fn a_users_program_replays_prices_and_margins_its_own_runs() {
         for args in [&["replay", out][..], &["margin", "--from", out]] {
             let refused = executive(args);
             assert_eq!(refused.status.code(), Some(2), "{args:?}: {}", failure(&refused));
-            assert!(stderr(&refused).contains(&format!("replay it with `{program}`")), "{args:?}: {}", stderr(&refused));
+            assert!(stderr(&refused).contains(&format!("run this command with `{program}`")), "{args:?}: {}", stderr(&refused));
         }
     }
 }

@@ -459,11 +459,12 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
     let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some() };
     if !args.json {
         realtime::diag!(
-            "executive: {} run of {} s ({} / {}), starting plant and disturbance ...",
+            "executive: {} run of {} s ({} / {} over {}), starting plant and disturbance ...",
             args.mode.name(),
             plan.duration_s(),
             plan.choices.scenario.name(),
             flown_by.position_law,
+            flown_by.attitude_law,
         );
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));

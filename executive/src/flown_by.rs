@@ -48,14 +48,14 @@ impl FlownBy {
         }
         if self.program == recorded.program {
             return Err(format!(
-                "the run was flown by another build of `{}` ({}), and this build flies {}: a task's or a law's name or release differs; replay it with the build that flew it",
+                "the run was flown by another build of `{}` ({}), and this build flies {}: a task's or a law's name or release differs; run this command with the build that flew it",
                 recorded.program,
                 recorded.describe(),
                 self.describe()
             ));
         }
         Err(format!(
-            "the run was flown by `{}` ({}), and this program, `{}`, flies {}: replay it with `{}`",
+            "the run was flown by `{}` ({}), and this program, `{}`, flies {}: run this command with `{}`",
             recorded.program,
             recorded.describe(),
             self.program,
@@ -106,7 +106,7 @@ mod tests {
         let other = FlownBy { program: "user_controller".into(), ..FlownBy::of(&Plan::new(smc).unwrap(), &BuiltIn).unwrap() };
         assert_ne!(other.task_set, built_in.task_set, "another law, another task set");
         let why = built_in.can_fly(&other).unwrap_err();
-        assert!(why.contains("flown by `user_controller`") && why.ends_with("replay it with `user_controller`"), "{why}");
+        assert!(why.contains("flown by `user_controller`") && why.ends_with("run this command with `user_controller`"), "{why}");
         let rebuilt = FlownBy { program: built_in.program.clone(), ..other };
         assert!(built_in.can_fly(&rebuilt).unwrap_err().contains("another build of"), "the same program, another task set");
     }

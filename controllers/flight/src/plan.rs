@@ -85,14 +85,15 @@ impl Anchor {
     }
 }
 
+// Ten apart, so that right before or after one never lands on another.
 /// The attitude estimator: first in its frame.
-pub const ESTIMATOR: Anchor = Anchor(5);
+pub const ESTIMATOR: Anchor = Anchor(10);
 /// The position estimator: after the attitude estimator.
-pub const POSITION_ESTIMATOR: Anchor = Anchor(6);
+pub const POSITION_ESTIMATOR: Anchor = Anchor(20);
 /// The position task: after the estimators, before attitude.
-pub const POSITION: Anchor = Anchor(10);
+pub const POSITION: Anchor = Anchor(30);
 /// The attitude task: after position.
-pub const ATTITUDE: Anchor = Anchor(20);
+pub const ATTITUDE: Anchor = Anchor(40);
 
 impl Release {
     /// A user's task: every `period_us`, due `deadline_us` after each release, after the attitude

@@ -204,7 +204,8 @@ fn write_out(run: &Run, out: &Path, script: &TimingScript, digest: &str, table: 
 pub fn summary(r: &WorstReport) -> String {
     use std::fmt::Write;
     let mut out = String::new();
-    let _ = writeln!(out, "worst placement of {}'s timing (flown by `{}`, position law {}): {} episodes, {} frames off, {} placements flown on {} threads in {:.1} s (seed {})", r.run_dir, r.flown_by.program, r.flown_by.position_law, r.episodes, r.frames_off, r.evaluations, r.threads, r.wall_s, r.seed);
+    let _ = writeln!(out, "worst placement of {}'s timing (flown by `{}`: {})", r.run_dir, r.flown_by.program, r.flown_by.describe());
+    let _ = writeln!(out, "  {} episodes, {} frames off, {} placements flown on {} threads in {:.1} s (seed {})", r.episodes, r.frames_off, r.evaluations, r.threads, r.wall_s, r.seed);
     let _ = writeln!(out, "  3D RMSE: ideal {:.6} m | as measured {:.6} m | worst {:.6} m ({:+.3e} m over ideal)", r.ideal.rmse_m.norm, r.measured.rmse_m.norm, r.worst.rmse_m.norm, r.worst.rmse_m.norm - r.ideal.rmse_m.norm);
     let _ = writeln!(out, "  max error 3D: ideal {:.4} m | worst {:.4} m", r.ideal.max_err_m.norm, r.worst.max_err_m.norm);
     if let Some(t) = &r.worst_failsafe {

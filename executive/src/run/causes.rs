@@ -118,8 +118,9 @@ impl Evidence {
         let b = Some(samples.partition_point(|s| s.t_ns < to_ns)).filter(|&b| b < samples.len() && b > a)?;
         let (sa, sb): (&ThreadSample, &ThreadSample) = (samples[a].threads.get(w)?, samples[b].threads.get(w)?);
         // The scans that cover the span: those after sample a, to the first one taken at or
-        // after its end, however much later that came (over budget, a long wait's scan may come
-        // 100 ms on). The thread seen running most in them is the one named.
+        // after its end (over budget, a long wait's owed scan may come 100 ms on). The thread
+        // seen running most in them is the one named; a scan later than an owed one can come
+        // covers too much to name anyone.
         // What else ran on the CPU from sample a to b: the threads read every sample, plus
         // whatever the covering scans found that those reads did not (a thread new to the CPU),
         // which may have run anywhere in the scans' span.
@@ -129,7 +130,7 @@ impl Evidence {
         let (mut scanned, mut since) = (0u64, u64::MAX);
         for (i, s) in samples.iter().enumerate().skip(a + 1) {
             if let Some(scan) = &s.threads[w].scan {
-                if let Some(ran) = &scan.top {
+                if let Some(ran) = scan.top.as_ref().filter(|_| s.t_ns <= to_ns + super::sampler::OWED_SCAN_WITHIN_NS) {
                     let seen = top.entry(ran.tid).or_insert(Ran { ns: 0, ..ran.clone() });
                     seen.ns += ran.ns;
                     seen.preempts |= ran.preempts;
@@ -368,7 +369,7 @@ mod tests {
     }
 
     #[test]
-    fn a_long_wait_is_named_by_the_scan_after_it_however_late_it_came() {
+    fn a_long_wait_is_named_by_the_owed_scan_that_came_after_it() {
         // Over budget: the dispatcher held off from 40 to 90 ms by a real-time hog, no scan
         // during it, and the one owed to it put off to 148 ms, 14 samples after the wait's end.
         let held = |hog_scan: Option<(usize, u64)>| {
@@ -400,6 +401,30 @@ mod tests {
         // Where the scan after it saw no hog (the baseline's, at 200 ms: 50 µs of other threads),
         // none is named.
         assert_eq!(causes(&held(None)).each[0].cause, "host stall");
+    }
+
+    #[test]
+    fn a_scan_long_after_a_short_wait_names_no_one() {
+        // A 600 µs wait to run at 241 ms, over budget: no scan until one 355 ms after it, which
+        // found a CPU hog that ran most of its span; then the same with the scan 76 ms after.
+        let late_scan = |at: usize| {
+            sampled(move |i, s| {
+                if let Some(scan) = &mut s.threads[0].scan {
+                    scan.others_ns = 20 * MS;
+                }
+                if i >= 61 {
+                    s.threads[0].wait_ns = 600_000;
+                }
+                s.threads[0].scan = match i {
+                    50 | 100 => None,
+                    _ if i == at => Some(CpuScan { since_ns: 200 * MS, top: Some(ran("stress-ng-cpu", 7, 1500 * MS)), others_ns: 1500 * MS }),
+                    _ => s.threads[0].scan.take(),
+                };
+            })
+        };
+        let record = late(0, 60, 241 * MS, 241 * MS + 700_000);
+        assert_eq!(causes_of(&[record], &late_scan(149), VM), ["preempted"], "596 ms on: too late to name");
+        assert_eq!(causes_of(&[record], &late_scan(80), VM), ["preempted by stress-ng-cpu"], "76 ms on: an owed scan's time");
     }
 
     #[test]

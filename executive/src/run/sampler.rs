@@ -21,8 +21,8 @@
 //! evidence of the plain samples, or are unexplained, with one exception ([`ScanPolicy`]): a
 //! wait of milliseconds (a watched thread held off its CPU while sampled, or a millisecond of
 //! run-queue wait between two samples) is owed a scan whatever the budget, taken at once or, if
-//! a forced scan was taken less than 100 ms before, at the first sample after; so the budget
-//! costs precision on short waits, never the name of what took the CPU on long ones.
+//! a forced scan was taken less than 100 ms before, at the first sample 100 ms after it; so the
+//! budget costs precision on short waits, never the name of what took the CPU on long ones.
 
 use realtime::time::now_ns;
 use std::collections::HashMap;
@@ -38,10 +38,15 @@ pub const BUDGET_MS_PER_S: f64 = 45.0;
 /// A run-queue wait this long between two samples triggers a scan for the thread that ran.
 const WAIT_TRIGGER_NS: u64 = 100_000;
 const BASELINE_SCAN_NS: u64 = 200_000_000;
-/// Over budget, a run-queue wait this long is still owed a scan; forced scans keep this spacing,
-/// which bounds what they cost (ten a second).
+/// Over budget, a run-queue wait this long is still owed a scan; forced scans keep this spacing:
+/// ten a second at most, which is within the budget where a scan costs under 4.5 ms (a watched
+/// thread held off for seconds on a machine of slower scans takes the sampler over it, and the
+/// report's figure says so).
 const LONG_WAIT_NS: u64 = 1_000_000;
 const FORCED_SCAN_SPACING_NS: u64 = 100_000_000;
+/// The latest an owed scan comes after the wait it is owed to: the forced scans' spacing and a
+/// stretched period. A scan later than that covers too much to name what took the CPU.
+pub const OWED_SCAN_WITHIN_NS: u64 = FORCED_SCAN_SPACING_NS + LONGEST_PERIOD.as_nanos() as u64;
 
 /// A thread to watch.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -126,11 +131,16 @@ struct Budget {
     window_start_ns: u64,
     window_start_cpu_ns: u64,
     period: Duration,
+    /// The first window holds the first scan, taken before any sample: it gets a second's
+    /// budget from its start, where a later window is held to its share as it goes.
+    first: bool,
 }
 
 impl Budget {
+    /// The first window, from the sampler's start (`cpu_ns`: its CPU time then, before its
+    /// first scan).
     fn new(now_ns: u64, cpu_ns: u64) -> Self {
-        Self { window_start_ns: now_ns, window_start_cpu_ns: cpu_ns, period: PERIOD }
+        Self { window_start_ns: now_ns, window_start_cpu_ns: cpu_ns, period: PERIOD, first: true }
     }
 
     /// Whether the sampler is within its budget at `now_ns`, having used `cpu_ns` in all; the
@@ -138,9 +148,10 @@ impl Budget {
     fn within(&mut self, now_ns: u64, cpu_ns: u64) -> bool {
         let elapsed = now_ns.saturating_sub(self.window_start_ns);
         let spent = cpu_ns.saturating_sub(self.window_start_cpu_ns);
-        let within = (spent as f64) <= BUDGET_MS_PER_S * 1e-3 * (elapsed.max(PERIOD.as_nanos() as u64) as f64);
+        let share_of = if self.first { 1_000_000_000 } else { elapsed.max(PERIOD.as_nanos() as u64) };
+        let within = (spent as f64) <= BUDGET_MS_PER_S * 1e-3 * (share_of as f64);
         if elapsed >= 1_000_000_000 {
-            *self = Self { period: self.period, ..Self::new(now_ns, cpu_ns) };
+            *self = Self { period: self.period, first: false, ..Self::new(now_ns, cpu_ns) };
         }
         self.period = if within { PERIOD } else { (self.period * 2).min(LONGEST_PERIOD) };
         within
@@ -427,7 +438,8 @@ pub fn sample(watched: Vec<Watched>, stop: Arc<AtomicBool>) -> Sampled {
         let previous = samples.last().map_or(&[][..], |p| &p.threads[..]);
         let long_wait = threads.iter().zip(previous).any(|(s, p)| s.held_off || s.wait_ns.saturating_sub(p.wait_ns) >= LONG_WAIT_NS);
         let decision = policy.decide(t_ns, wants_scan, long_wait, within_budget);
-        scans_skipped += u64::from(decision == ScanDecision::Skipped);
+        // An owed scan put off is counted once, at the sample that wanted it.
+        scans_skipped += u64::from(decision == ScanDecision::Skipped && wants_scan);
         if matches!(decision, ScanDecision::Scan | ScanDecision::Forced) {
             let now = scan_threads();
             for (w, s) in watched.iter().zip(&mut threads) {
@@ -495,8 +507,19 @@ mod tests {
     }
 
     #[test]
-    fn over_budget_the_period_doubles_up_to_its_longest_and_comes_back_once_under() {
+    fn the_first_window_holds_the_first_scan_within_a_seconds_budget() {
         let mut b = Budget::new(0, 0);
+        assert!(b.within(4 * MS, 12 * MS), "a 12 ms first scan, 4 ms in: within the first second's 45 ms");
+        assert_eq!(b.period, PERIOD);
+        assert!(!b.within(500 * MS, 46 * MS), "46 ms before the second is out: over");
+        assert!(!b.within(1000 * MS, 50 * MS), "the first window's last reading: over");
+        assert!(b.within(1500 * MS, 60 * MS), "the next window is held to its share: 10 ms in 500 ms");
+        assert!(!b.within(1600 * MS, 90 * MS), "40 ms in 600 ms: over its share");
+    }
+
+    #[test]
+    fn over_budget_the_period_doubles_up_to_its_longest_and_comes_back_once_under() {
+        let mut b = Budget { first: false, ..Budget::new(0, 0) };
         assert!(b.within(100 * MS, 4 * MS), "4 ms in 100 ms is within 45 ms/s");
         assert_eq!(b.period, PERIOD);
         // 10 ms of CPU in the next 100 ms: 14 ms in 200 ms, over.
