@@ -6,7 +6,8 @@
 //! quarters of N at random starts, then hill-climbing from the worst by moving one episode at a
 //! time), on every core, on
 //! answers derived from the instants; the worst is the one that trips the failsafe, or else
-//! raises the 3D RMSE most. It is written as a run folder of its own (its timing script, flown
+//! raises the 3D RMSE most, unless the run's own script (which also holds what was off outside
+//! its episodes) did worse: then that is the worst, its episodes where they were. It is written as a run folder of its own (its timing script, flown
 //! on recorded answers, gives the cost reported bit for bit; its `trace.json` opens in
 //! Perfetto's UI).
 
@@ -41,6 +42,12 @@ type Placement = Vec<u64>;
 #[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
 struct Badness(bool, f64);
 
+impl Badness {
+    fn of(f: &super::Flown) -> Self {
+        Self(f.failsafe.is_some() || f.divergence.is_some(), f.cost.rmse_m.norm)
+    }
+}
+
 /// The search over placements (see the module header).
 struct Search<'a> {
     run: &'a Run,
@@ -57,8 +64,7 @@ impl Search<'_> {
     }
 
     fn badness(&self, at: &Placement) -> Badness {
-        let f = self.run.fly(&self.script(at), Answers::Derived);
-        Badness(f.failsafe.is_some() || f.divergence.is_some(), f.cost.rmse_m.norm)
+        Badness::of(&self.run.fly(&self.script(at), Answers::Derived))
     }
 
     /// Random starts, each episode clear of those placed before it where it can be.
@@ -150,9 +156,9 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
     let mut stream = Stream(plant::Xoshiro256StarStar::seed_from_u64(seed));
     let randoms = (evaluations * 3 / 4).max(1);
     progress(&format!("{} episodes ({} frames) placed {randoms} times at random, on {threads} threads", search.episodes.len(), search.episodes.iter().map(Episode::len).sum::<u64>()));
-    // The run's own placement among them: the worst is never better than what did happen.
-    let own: Placement = search.episodes.iter().map(|e| e.from).collect();
-    let candidates: Vec<Placement> = std::iter::once(own).chain((1..randoms).map(|_| search.random(&mut stream))).collect();
+    // The run's own placement among them.
+    let own_placement: Placement = search.episodes.iter().map(|e| e.from).collect();
+    let candidates: Vec<Placement> = std::iter::once(own_placement.clone()).chain((1..randoms).map(|_| search.random(&mut stream))).collect();
     let (mut bad, mut at) = search.worst_of(candidates, threads);
     let mut flown = randoms;
     progress(&format!("hill-climbing from the worst ({}{:.4} m) for {} more", if bad.0 { "failsafe, " } else { "" }, bad.1, evaluations.saturating_sub(flown)));
@@ -164,8 +170,14 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
         }
         flown += batch;
     }
-    let worst = run.fly(&search.script(&at), Answers::Derived);
+    // The run's own placement over on-time timing drops what was off outside its episodes; the
+    // run's own script is a candidate too, so the worst is never better than what did happen.
     let measured = run.fly(source, Answers::Derived);
+    let own_is_worst = Badness::of(&measured) > bad;
+    if own_is_worst {
+        at = own_placement;
+    }
+    let worst = if own_is_worst { run.fly(source, Answers::Derived) } else { run.fly(&search.script(&at), Answers::Derived) };
     let answered = worst.answered.clone().expect("a derived flight says what it did");
     let replayed = run.fly(&answered, Answers::Recorded);
     write_out(run, out, &answered, &worst.digest, &table).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
