@@ -765,11 +765,10 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
 }
 
 /// The `executive` command line as a program: parses the arguments, runs them with `custom`'s
-/// changes to the flight, and exits with the code the outcome maps to. The `executive` binary is
-/// `main_with(Arc::new(BuiltIn))`; a user's own program (`executive/examples/user_controller.rs`)
-/// passes its own position law and tasks, and gets every subcommand with them. A program that
-/// installs [`scheduling::cycle_alloc::CycleAllocator`] as its global allocator marks it
-/// installed first, so its runs count the cycle's allocations.
+/// changes to the flight, and exits with the code the outcome maps to. Programs call it through
+/// [`crate::program!`], which installs the cycle allocator first: the `executive` binary with
+/// `BuiltIn`, a user's own (`executive/examples/`) with its laws and tasks, every subcommand
+/// with them.
 pub fn main_with(custom: Arc<dyn Customisation>) -> ! {
     realtime::signals::quiet_on_closed_pipe();
     let cli = Cli::parse();
