@@ -35,12 +35,16 @@ fn lockstep_runs_with_faults_on_data_and_processes_replay_bit_for_bit() {
     let config = config_file("replay-lockstep", "[lockstep]\nhand_off_timeout_ms = 300\n[disturbance]\nenabled = true\n");
     // Commands dropped for 20 ms (held by the ESCs), then for good (the ESCs time out); the plant
     // frozen for less than the hand-off timeout (the flight waits); the disturbance generator
-    // frozen past it (declared lost at its hand-off, flown on without it).
-    for fault in ["drop-commands@0.5:0.02", "drop-commands@1", "freeze-plant@1:0.1", "freeze-disturbance@1:1"] {
+    // frozen past it (declared lost at its hand-off, flown on without it); the plant killed (the
+    // run ends, the failsafe's own trip at the loss, and the replay's at the script's end).
+    for fault in ["drop-commands@0.5:0.02", "drop-commands@1", "freeze-plant@1:0.1", "freeze-disturbance@1:1", "kill-plant@1"] {
         let name = run_name(&format!("rl-{}", fault.split('@').next().unwrap()));
         let (run, replay, _) = run_and_replay(&name, &["--mode", "lockstep", "--duration", "2", "--config", &config, "--fault", fault]);
         assert_replays(fault, &run, &replay);
         assert_eq!(replay["by_cause"], Value::Null, "{fault}: lockstep has no causes");
+        if fault.starts_with("kill") {
+            assert_eq!((replay["failsafe"]["cause"].as_str(), replay["failsafe"]["cycle"].as_u64()), (Some("participant_lost"), Some(1001)), "{fault}: {}", replay["failsafe"]);
+        }
         if fault.starts_with("drop") {
             assert!(replay["script"]["late_commands"].as_u64().unwrap() >= 20, "{fault}: the dropped commands are the plant's held ones: {}", replay["script"]);
             // A fault on the data is the flight's, not its timing's: the ideal flight has it too.

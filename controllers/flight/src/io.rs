@@ -125,6 +125,11 @@ pub trait FlightIo: StateSource {
     fn at_frame(&mut self, _frame: u64) {}
     /// After each frame's tasks and monitor: whatever outside the flight ends the run.
     fn end_frame(&mut self, frame: u64) -> Result<(), Self::Stop>;
+    /// The cycle a participant was lost at, where `stop` (what ended the run) is that loss: a
+    /// run's, and a replay's on the run's own answers. In-process: never.
+    fn lost_at(&self, _stop: &Self::Stop) -> Option<u64> {
+        None
+    }
     /// The cycle the disturbance generator was declared lost at, if it was (a run's; never
     /// in-process).
     fn disturbance_lost_at(&self) -> Option<u64> {

@@ -370,6 +370,12 @@ impl FlightIo for ScriptedIo<'_> {
     fn disturbance_lost_at(&self) -> Option<u64> {
         self.disturbance_lost
     }
+
+    /// The run's plant was lost where its script ends: on the run's own answers, the replay
+    /// ends so too (a what-if on derived answers did not).
+    fn lost_at(&self, _: &ScriptEnded) -> Option<u64> {
+        self.script.plant_lost_at.filter(|_| self.answers == Answers::Recorded)
+    }
 }
 
 /// The replay's clock: each frame at the run's instant (see the module header).
@@ -427,6 +433,10 @@ impl<'s, T: TaskSet<ScriptedIo<'s>, Stop = ScriptEnded>> TaskSet<ScriptedIo<'s>>
 
     fn timed(&mut self, records: &[ReleaseRecord]) {
         self.0.timed(records);
+    }
+
+    fn stopped(&mut self, frame: u64, stop: &ScriptEnded, io: &mut ScriptedIo<'s>) {
+        self.0.stopped(frame, stop, io);
     }
 }
 

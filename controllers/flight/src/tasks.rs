@@ -494,6 +494,13 @@ impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
         world
     }
 
+    /// A participant lost ends the run: the failsafe's own trip, at the cycle of the loss.
+    fn stopped(&mut self, _frame: u64, stop: &Io::Stop, io: &mut Io) {
+        if let Some(cycle) = io.lost_at(stop) {
+            self.failsafe.raise(Cause::ParticipantLost, cycle);
+        }
+    }
+
     #[inline]
     fn timed(&mut self, records: &[ReleaseRecord]) {
         if self.count_misses {

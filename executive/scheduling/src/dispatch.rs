@@ -45,6 +45,11 @@ pub trait TaskSet<Io> {
     fn timed(&mut self, records: &[ReleaseRecord]) {
         let _ = records;
     }
+    /// The run stops at `frame`, for `stop` (its clock's, or the bookkeeping's after the frame):
+    /// the task set hears why before the dispatcher returns.
+    fn stopped(&mut self, frame: u64, stop: &Self::Stop, io: &mut Io) {
+        let _ = (frame, stop, io);
+    }
 }
 
 /// Flags of a release.
@@ -174,7 +179,10 @@ impl<'t> Dispatcher<'t> {
         while frame < until {
             let release_ns = match clock.release(frame, io) {
                 Ok(t) => t,
-                Err(stop) => return Some(stop),
+                Err(stop) => {
+                    tasks.stopped(frame, &stop, io);
+                    return Some(stop);
+                }
             };
             tasks.begin_frame(frame, io);
             let due = self.table.frame(frame);
@@ -200,8 +208,9 @@ impl<'t> Dispatcher<'t> {
                 timing.record(record);
             }
             tasks.timed(ran);
-            if stop.is_some() {
-                return stop;
+            if let Some(stop) = stop {
+                tasks.stopped(frame, &stop, io);
+                return Some(stop);
             }
             frame = if overran && self.policy == OverrunPolicy::Skip { self.skip_hopeless(frame + 1, until, now, clock, tasks, timing) } else { frame + 1 };
         }

@@ -86,11 +86,7 @@ impl Run {
         // The trace is for the first difference from the run's own: the exact replay's only.
         let trace = (answers == Answers::Recorded).then(|| Trace::for_plan(&plan.flight));
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), trace));
-        let mut replayed = replay(&plan.flight, self.custom.as_ref(), sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
-        if let Some(cycle) = script.plant_lost_at.filter(|_| answers == Answers::Recorded) {
-            // As the run did, once its flight was over (a what-if on derived answers did not end so).
-            replayed.tasks.failsafe.raise(flight::failsafe::Cause::ParticipantLost, cycle);
-        }
+        let replayed = replay(&plan.flight, self.custom.as_ref(), sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
         let failsafe = replayed.tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = replayed.tasks.into_parts();
         Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: replayed.divergence, answered: replayed.answered }

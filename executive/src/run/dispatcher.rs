@@ -20,7 +20,7 @@ use crate::telemetry_out::TimingPublisher;
 use bus::msg::{ControlMsg, JoinMsg, Role, RunEventMsg, event};
 use bus::port::{Pub, send};
 use bus::{Bus, RunId, Topic};
-use flight::failsafe::{Cause, Failsafe};
+use flight::failsafe::Failsafe;
 use flight::monitor::StateSeen;
 use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest};
 use flight::stats::FlightStats;
@@ -301,10 +301,9 @@ impl Flying {
     }
 
     /// The run's closing events (a loss, the faults, the failsafe), and the outcome.
-    fn outcome(mut self, job: DispatchJob, flown: Flown, joined: Vec<JoinMsg>, mut events: Events, system_minus_monotonic_ns: i64) -> DispatchOutcome {
+    fn outcome(self, job: DispatchJob, flown: Flown, joined: Vec<JoinMsg>, mut events: Events, system_minus_monotonic_ns: i64) -> DispatchOutcome {
         if let Some(Stop::ParticipantLost { participant, reason, cycle }) = flown.stop {
             events.send(event::LOST, Some(participant), &format!("the {} was lost at cycle {cycle}: {reason}", participant.name()));
-            self.tasks.failsafe.raise(Cause::ParticipantLost, cycle);
         }
         let disturbance_lost = self.io.disturbance_loss();
         if let Some((cycle, reason)) = disturbance_lost {

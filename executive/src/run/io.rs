@@ -442,4 +442,11 @@ impl FlightIo for RunIo {
     fn disturbance_lost_at(&self) -> Option<u64> {
         self.disturbance_loss.map(|(cycle, _)| cycle)
     }
+
+    fn lost_at(&self, stop: &Stop) -> Option<u64> {
+        match stop {
+            Stop::ParticipantLost { cycle, .. } => Some(*cycle),
+            Stop::Signal => None,
+        }
+    }
 }
