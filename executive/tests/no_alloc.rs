@@ -54,6 +54,25 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Flies `plan` in-process with `custom`'s tasks, counting the measuring thread's allocations
+/// after ten frames of warm-up (the first frames may touch lazily initialised state; none is
+/// expected): the task set, the allocations, and the frames measured.
+fn fly_measured(plan: &Plan, custom: &dyn Customisation) -> (FlightTasks<executive::sim::SimSinks>, u64, u64) {
+    let mut tasks = FlightTasks::new(&plan.flight, custom, sinks_for(plan, true), DataFaults::default(), false);
+    let table = tasks.table().unwrap();
+    let mut dispatcher = Dispatcher::new(&table, OverrunPolicy::RunLate);
+    let (mut clock, mut io) = (SimClock::new(&plan.flight), SimIo::new(&plan.flight));
+    let mut timing = scheduling::timing::TimingStats::new(table.tasks().len());
+    assert!(dispatcher.run(0, 10, &mut clock, &mut tasks, &mut io, &mut timing).is_none());
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    MEASURED.with(|m| m.set(true));
+    let stopped = dispatcher.run(10, plan.ticks(), &mut clock, &mut tasks, &mut io, &mut timing);
+    MEASURED.with(|m| m.set(false));
+    assert!(stopped.is_none());
+    let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    (tasks, allocated, dispatcher.summary().frames_run - 10)
+}
+
 /// A user's signal: the vertical speed, as a user's task estimates it.
 struct Climb;
 
@@ -121,18 +140,8 @@ fn a_users_tasks_pass_a_signal_of_their_own_without_allocating() {
     let mut config = Config::default();
     config.scenario.duration_s = 5.0;
     let plan = Plan::new(config).unwrap();
-    let mut tasks = FlightTasks::new(&plan.flight, &WithClimb, sinks_for(&plan, true), DataFaults::default(), false);
-    let table = tasks.table().unwrap();
-    let mut dispatcher = Dispatcher::new(&table, OverrunPolicy::RunLate);
-    let (mut clock, mut io) = (SimClock::new(&plan.flight), SimIo::new(&plan.flight));
-    let mut timing = scheduling::timing::TimingStats::new(table.tasks().len());
-    assert!(dispatcher.run(0, 10, &mut clock, &mut tasks, &mut io, &mut timing).is_none());
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    MEASURED.with(|m| m.set(true));
-    let stopped = dispatcher.run(10, plan.ticks(), &mut clock, &mut tasks, &mut io, &mut timing);
-    MEASURED.with(|m| m.set(false));
-    assert!(stopped.is_none());
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "a user's signal written and read in the cycle allocates nothing");
+    let (tasks, allocated, _) = fly_measured(&plan, &WithClimb);
+    assert_eq!(allocated, 0, "a user's signal written and read in the cycle allocates nothing");
     let figures = tasks.task_figures();
     let reader = &figures.iter().find(|(name, _)| *name == "climb-reader").expect("the reader's figures").1;
     // Every tenth frame of 5000, from frame 0 on (the writer runs first in each frame).
@@ -161,20 +170,7 @@ fn flight_ticks_do_not_allocate() {
         }
         config.scenario.duration_s = 5.0;
         let plan = Plan::new(config).unwrap();
-        let mut tasks = FlightTasks::new(&plan.flight, &BuiltIn, sinks_for(&plan, true), DataFaults::default(), false);
-        let table = tasks.table().unwrap();
-        let mut dispatcher = Dispatcher::new(&table, OverrunPolicy::RunLate);
-        let (mut clock, mut io) = (SimClock::new(&plan.flight), SimIo::new(&plan.flight));
-        let mut timing = scheduling::timing::TimingStats::new(table.tasks().len());
-        // Warm-up: the first frames may touch lazily initialised state (none is expected).
-        assert!(dispatcher.run(0, 10, &mut clock, &mut tasks, &mut io, &mut timing).is_none());
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
-        MEASURED.with(|m| m.set(true));
-        let stopped = dispatcher.run(10, plan.ticks(), &mut clock, &mut tasks, &mut io, &mut timing);
-        MEASURED.with(|m| m.set(false));
-        assert!(stopped.is_none());
-        let allocated = ALLOCATIONS.load(Ordering::SeqCst) - before;
-        let frames = dispatcher.summary().frames_run - 10;
+        let (tasks, allocated, frames) = fly_measured(&plan, &BuiltIn);
         assert_eq!(allocated, 0, "{frames} frames of {scenario:?} (sensors {sensed}) allocated {allocated} times");
         assert_eq!(frames, 4990);
         let ((digest, _), _, _, _) = tasks.into_parts();
