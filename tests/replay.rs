@@ -99,7 +99,7 @@ fn a_real_time_run_replays_bit_for_bit_and_its_cost_splits_exactly_by_cause() {
 }
 
 /// Each of the user's programs (`executive/examples/`: `user_controller`, its own position law
-/// and a third task; `user_attitude`, its own attitude law) flies a real-time run and replays it,
+/// and a third task; `user_attitude`, its own attitude law and position estimator) flies a real-time run and replays it,
 /// searches its worst placement and finds its margins, with its own tasks and laws each time;
 /// `executive` refuses its run by that program's name. Lateness is forced (the plant frozen for
 /// 10 ms), so the worst placement always has episodes to place.
@@ -108,7 +108,7 @@ fn a_users_program_replays_prices_and_margins_its_own_runs() {
     let _machine = exclusive();
     // The margins judge the steady window: from 1 s in a 3 s flight.
     let config = config_file("replay-user", &format!("{FAILSAFE_OFF}[scenario]\nsteady_from_s = 1.0\n"));
-    for (program, position_law, attitude_law, tasks) in [("user_controller", "pd-ff", "cascade-pid", &["position", "attitude", "health"][..]), ("user_attitude", "ntsmc", "geometric-so3", &["position", "attitude"])] {
+    for (program, position_law, attitude_law, tasks) in [("user_controller", "pd-ff", "cascade-pid", &["position", "attitude", "health"][..]), ("user_attitude", "ntsmc", "geometric-so3", &["position", "attitude", "alpha-beta"])] {
         let name = run_name(&format!("ru-{program}"));
         // In virtual time the three processes fly the in-process flight, bit for bit.
         let flight = ["--scenario", "helix", "--duration", "3", "--config", &config];

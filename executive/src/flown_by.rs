@@ -1,5 +1,5 @@
-//! What flew a run: the program and its task set (every task's name and release, and the position
-//! law), written into the run's folder, so that `replay`, `margin --from` and `compare` fly a
+//! What flew a run: the program and its task set (every task's name and release, the laws and the
+//! mixer), written into the run's folder, so that `replay`, `margin --from` and `compare` fly a
 //! run again with the tasks that flew it, or refuse it naming the program that can.
 //!
 //! The task set is known by a hash of what the schedule and the flight are built from; the
@@ -21,8 +21,9 @@ pub struct FlownBy {
     pub tasks: Vec<String>,
     pub position_law: String,
     pub attitude_law: String,
-    /// The first 16 hex digits of the SHA-256 of the tasks' names and releases and the laws'
-    /// names.
+    pub mixer: String,
+    /// The first 16 hex digits of the SHA-256 of the tasks' names and releases and the names of
+    /// the laws and the mixer.
     pub task_set: String,
 }
 
@@ -32,12 +33,13 @@ impl FlownBy {
         let table = plan.schedule(custom)?;
         let position_law = position_law_name(plan, custom).to_owned();
         let attitude_law = attitude_law_name(plan, custom).to_owned();
+        let mixer = custom.mixer(&plan.flight).map_or_else(|| flight::cores::MixerLaw::name(&plan.flight.control.mixer), |m| m.name()).to_owned();
         let mut hash = Sha256::new();
         for t in table.tasks() {
             hash.update(format!("{} period {} offset {} deadline {} order {} budget {};", t.name, t.period_us, t.offset_us, t.deadline_us, t.order, t.budget_us));
         }
-        hash.update(format!("position law {position_law}; attitude law {attitude_law}"));
-        Ok(Self { program: this_program(), tasks: table.tasks().iter().map(|t| t.name.to_owned()).collect(), position_law, attitude_law, task_set: hex::encode(&hash.finalize()[..8]) })
+        hash.update(format!("position law {position_law}; attitude law {attitude_law}; mixer {mixer}"));
+        Ok(Self { program: this_program(), tasks: table.tasks().iter().map(|t| t.name.to_owned()).collect(), position_law, attitude_law, mixer, task_set: hex::encode(&hash.finalize()[..8]) })
     }
 
     /// `Ok` where `self` (this program) flies the task set that flew `recorded`; otherwise what
@@ -68,7 +70,7 @@ impl FlownBy {
 impl FlownBy {
     /// Its tasks, laws and hash, for a line of text.
     pub fn describe(&self) -> String {
-        format!("tasks {}, position law {}, attitude law {}, task set {}", self.tasks.join(", "), self.position_law, self.attitude_law, self.task_set)
+        format!("tasks {}, position law {}, attitude law {}, mixer {}, task set {}", self.tasks.join(", "), self.position_law, self.attitude_law, self.mixer, self.task_set)
     }
 }
 

@@ -552,7 +552,8 @@ const USERS_LAW: &str = "a user's law: its transfer function is not known here (
 pub fn linearised(plan: &Plan, custom: &dyn Customisation) -> Linearised {
     let f = &plan.flight;
     let a = &f.control.attitude;
-    let users_attitude = custom.attitude_law(f).is_some();
+    // The attitude loop linearised is the cascade PID's through the X mixer.
+    let users_attitude = custom.attitude_law(f).is_some() || custom.mixer(f).is_some();
     let position_reason = match plan.choices.controller {
         _ if custom.position_law(f).is_some() => USERS_LAW,
         crate::config::ControllerKind::Ntsmc => "the NTSMC has no linearisation at hover (its gain on ė grows without bound as ė → 0), and the SMC's loop, linearised inside the boundary layer, has its dominant roots in the right half plane (docs/reproduction.md): no delay margin",

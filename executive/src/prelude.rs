@@ -1,10 +1,11 @@
 //! What a user's own program imports, in one line: `use executive::prelude::*;`. The traits a
-//! flight is changed through (a position law, an attitude law, a task, the customisation that
-//! hands them over),
+//! flight is changed through (a position law, an attitude law, a mixer, a task, the
+//! customisation that hands them over),
 //! the values they see and return, and [`program!`](crate::program) to make the program.
 
-pub use controllers::{AttitudeSetpoint, Extraction, PositionOutput, RefSample, Vec3};
-pub use flight::cores::{AttitudeLaw, PositionLaw};
+pub use controllers::{AttitudeSetpoint, Extraction, MixerOutput, PositionOutput, RefSample, Vec3};
+pub use flight::cores::{AttitudeLaw, MixerLaw, PositionLaw};
+pub use flight::estimation::PositionBelief;
 pub use flight::io::StateSample;
 pub use flight::plan::{ATTITUDE, Anchor, ESTIMATOR, FlightPlan, POSITION, POSITION_ESTIMATOR, Period, Release};
 pub use flight::signals::{Command, Cx, Estimate, PositionEstimate, Reference, Setpoint, Signal, State};

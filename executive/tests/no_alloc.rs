@@ -12,7 +12,8 @@ use executive::{
 use flight::faults::DataFaults;
 use flight::sim::{SimClock, SimIo};
 use flight::plan::{ATTITUDE, FlightPlan, Release};
-use flight::signals::{Command, Cx, Signal, State};
+use flight::estimation::PositionBelief;
+use flight::signals::{Command, Cx, PositionEstimate, Reference, Signal, State};
 use flight::tasks::{BuiltIn, Customisation, FlightTasks, Task, UserTask};
 use scheduling::{Dispatcher, OverrunPolicy};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -176,4 +177,80 @@ fn flight_ticks_do_not_allocate() {
         let ((digest, _), _, _, _) = tasks.into_parts();
         assert_eq!(digest.states(), 5000, "the initial state + one per frame so far");
     }
+}
+
+/// The built-in X mixer, counting its calls: a user's mixer in the plan's place.
+struct CountedMixer(controllers::Mixer);
+
+static MIXES: AtomicU64 = AtomicU64::new(0);
+
+impl flight::cores::MixerLaw for CountedMixer {
+    fn name(&self) -> &'static str {
+        "counted-x"
+    }
+    fn mix(&mut self, thrust: f64, torque: &controllers::Vec3) -> controllers::MixerOutput {
+        MIXES.fetch_add(1, Ordering::Relaxed);
+        self.0.mix(thrust, torque)
+    }
+}
+
+/// A position estimator that believes the vehicle is 1 m further north than it is, and keeps
+/// how far north of the reference the vehicle truly was over the last second.
+#[derive(Default)]
+struct NorthByOne {
+    north_of_reference: f64,
+    samples: u64,
+}
+
+impl Task for NorthByOne {
+    type Reads = (State, Reference);
+    type Writes = (PositionEstimate,);
+    fn name(&self) -> &'static str {
+        "north-by-one"
+    }
+    fn release(&self) -> Release {
+        Release::every_us(5_000, 1000).before(flight::plan::POSITION).budget_us(20)
+    }
+    fn run(&mut self, cx: &mut Cx<'_, Self::Reads, Self::Writes>) {
+        let Some(s) = cx.read(State) else { return };
+        let offset = controllers::Vec3::new(1.0, 0.0, 0.0);
+        cx.write(PositionEstimate, PositionBelief { cycle: s.cycle, position: s.state.position + offset, velocity: s.state.velocity });
+        if cx.t() >= 9.0 {
+            self.north_of_reference += s.state.position.x - cx.reference_at(s.cycle).position.x;
+            self.samples += 1;
+        }
+    }
+    fn figures(&self) -> Vec<(&'static str, f64)> {
+        vec![("north_of_reference_m", self.north_of_reference / self.samples.max(1) as f64)]
+    }
+}
+
+struct UsersMixerAndEstimator;
+
+impl Customisation for UsersMixerAndEstimator {
+    fn mixer(&self, plan: &FlightPlan) -> Option<Box<dyn flight::cores::MixerLaw>> {
+        Some(Box::new(CountedMixer(plan.control.mixer)))
+    }
+    fn position_estimator(&self, _: &FlightPlan) -> Option<UserTask> {
+        Some(UserTask::new(NorthByOne::default()))
+    }
+}
+
+#[test]
+fn a_users_mixer_and_position_estimator_fly_in_the_plans_place_without_allocating() {
+    let mut config = Config::default();
+    config.scenario.duration_s = 10.0;
+    let plan = Plan::new(config).unwrap();
+    let names: Vec<&str> = plan.schedule(&UsersMixerAndEstimator).unwrap().tasks().iter().map(|t| t.name).collect();
+    assert_eq!(names, ["position", "attitude", "north-by-one"], "the user's estimator in the position estimator's place");
+    let before = MIXES.load(Ordering::Relaxed);
+    let (tasks, allocated, frames) = fly_measured(&plan, &UsersMixerAndEstimator);
+    assert_eq!(allocated, 0, "a user's mixer and estimator in the cycle allocate nothing");
+    assert_eq!(tasks.mixer(), "counted-x");
+    assert!(MIXES.load(Ordering::Relaxed) - before >= frames, "the attitude task mixed through the user's mixer every frame");
+    let figures = tasks.task_figures();
+    let north = figures.iter().find(|(name, _)| *name == "north-by-one").expect("the estimator's figures").1[0].1;
+    // The position task flew on the estimate: it held the believed position on the reference,
+    // so the vehicle sat 1 m south of it.
+    assert!((north + 1.0).abs() < 0.05, "the vehicle sat {north:.3} m north of the reference, not -1 m");
 }

@@ -8,7 +8,6 @@ use executive::plan::Plan;
 use flight::plan::{ATTITUDE, FlightPlan, POSITION, Release};
 use flight::signals::{Command, Cx, State};
 use flight::tasks::{BuiltIn, Customisation, Task, UserTask};
-use flight::{ATTITUDE_TASK, POSITION_TASK};
 use scheduling::dispatch::flags;
 use scheduling::{Clock, Dispatcher, OverrunPolicy, ReleaseRecord, TaskId, TaskSet, TimingSink, VirtualClock, VirtualTime};
 
@@ -39,6 +38,27 @@ impl TimingSink for Records {
     fn record(&mut self, r: &ReleaseRecord) {
         self.0.push(*r);
     }
+}
+
+/// Ids in the table are places in the task list: position, attitude, then the estimators where
+/// the plan has them, then a user's tasks in the order given (pinned by
+/// `the_table_is_the_task_list_in_its_order`).
+const POSITION_TASK: TaskId = 0;
+const ATTITUDE_TASK: TaskId = 1;
+const ESTIMATOR_TASK: TaskId = 2;
+const POSITION_ESTIMATOR_TASK: TaskId = 3;
+
+#[test]
+fn the_table_is_the_task_list_in_its_order() {
+    let names = |c: Config, custom: &dyn Customisation| Plan::new(c).unwrap().schedule(custom).unwrap().tasks().iter().map(|t| t.name).collect::<Vec<_>>();
+    assert_eq!(names(Config::default(), &BuiltIn), ["position", "attitude"]);
+    let mut c = Config::default();
+    c.sensors.enabled = true;
+    c.estimator.kind = executive::config::EstimatorKind::Complementary;
+    let estimated = names(c, &BuiltIn);
+    assert_eq!(estimated, ["position", "attitude", "estimator", "position-estimator"]);
+    assert_eq!([POSITION_TASK, ATTITUDE_TASK, ESTIMATOR_TASK, POSITION_ESTIMATOR_TASK].map(|id| estimated[id]), ["position", "attitude", "estimator", "position-estimator"]);
+    assert_eq!(names(Config::default(), &FourRates), ["position", "attitude", "health", "guard"]);
 }
 
 fn run(config: Config, custom: &dyn Customisation, frames: u64) -> (Recorder, Records, Vec<u64>) {
@@ -278,7 +298,6 @@ fn sensor_release_runs_each_frame_when_its_state_arrives_position_first_deadline
 
 #[test]
 fn the_estimators_run_first_at_the_imu_and_the_position_sensor_rates() {
-    use flight::{ESTIMATOR_TASK, POSITION_ESTIMATOR_TASK};
     let mut c = Config::default();
     c.sensors.enabled = true;
     c.estimator.kind = executive::config::EstimatorKind::Complementary;

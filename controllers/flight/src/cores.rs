@@ -2,10 +2,11 @@
 //! the position law (the reference at the state's time, then the law), and the attitude core
 //! (the attitude law on the latest setpoint, then the mixer).
 //!
-//! Both laws are traits, so a user's own controller replaces the built-in NTSMC/SMC or the
-//! cascade PID without touching the task set: the position law takes the state and the reference
-//! and returns the setpoint for the attitude task; the attitude law takes the state and that
-//! setpoint and returns the body torque the mixer shares among the rotors.
+//! The laws and the mixer are traits, so a user's own replaces the built-in NTSMC/SMC, the
+//! cascade PID or the X mixer without touching the task set: the position law takes the state
+//! and the reference and returns the setpoint for the attitude task; the attitude law takes the
+//! state and that setpoint and returns the body torque; the mixer shares the thrust and the
+//! torque among the rotors.
 
 use controllers::{AttitudeController, AttitudeSetpoint, Mixer, MixerOutput, PositionController, PositionOutput, RefSample, Reference, Vec3};
 use plant::PlantState;
@@ -52,6 +53,26 @@ impl AttitudeLaw for AttitudeController {
     }
 }
 
+/// A mixer: the collective thrust (N) and the body torque (N·m, body FRD) in, the four rotor
+/// speeds (rad/s) out, and whether it had to saturate one. Called by the attitude task after its
+/// law; no I/O, no clock, no allocation.
+pub trait MixerLaw: Send {
+    /// Its name in reports.
+    fn name(&self) -> &'static str;
+    fn mix(&mut self, thrust: f64, torque: &Vec3) -> MixerOutput;
+}
+
+impl MixerLaw for Mixer {
+    fn name(&self) -> &'static str {
+        "x-quad"
+    }
+
+    #[inline]
+    fn mix(&mut self, thrust: f64, torque: &Vec3) -> MixerOutput {
+        Mixer::mix(self, thrust, torque)
+    }
+}
+
 /// The run time of each cycle and the reference at it: the one formula every way of running uses.
 #[derive(Debug, Clone, Copy)]
 pub struct Timeline {
@@ -76,21 +97,21 @@ impl Timeline {
 /// Holds whether the last mix saturated (which freezes the cascade PID's integrators).
 pub struct AttitudeCore {
     attitude: Box<dyn AttitudeLaw>,
-    mixer: Mixer,
+    mixer: Box<dyn MixerLaw>,
     setpoint: AttitudeSetpoint,
     saturated: bool,
 }
 
 impl std::fmt::Debug for AttitudeCore {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("AttitudeCore").field("law", &self.attitude.name()).field("setpoint", &self.setpoint).finish()
+        f.debug_struct("AttitudeCore").field("law", &self.attitude.name()).field("mixer", &self.mixer.name()).field("setpoint", &self.setpoint).finish()
     }
 }
 
 impl AttitudeCore {
     /// Hovering (the setpoint `hover_thrust`, level) until the first position step, which runs
     /// on tick 0.
-    pub fn new(attitude: Box<dyn AttitudeLaw>, mixer: Mixer, hover_thrust: f64) -> Self {
+    pub fn new(attitude: Box<dyn AttitudeLaw>, mixer: Box<dyn MixerLaw>, hover_thrust: f64) -> Self {
         Self { attitude, mixer, setpoint: AttitudeSetpoint { thrust: hover_thrust, ..Default::default() }, saturated: false }
     }
 
@@ -106,6 +127,11 @@ impl AttitudeCore {
     /// The attitude law's name.
     pub fn law(&self) -> &'static str {
         self.attitude.name()
+    }
+
+    /// The mixer's name.
+    pub fn mixer(&self) -> &'static str {
+        self.mixer.name()
     }
 
     #[inline]

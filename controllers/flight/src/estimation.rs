@@ -9,7 +9,7 @@
 //! * the position estimator, at the position sensor's rate: it steps the Kalman filter over
 //!   every tick waiting, so each fix is fused at the tick it was sampled on.
 //!
-//! The controllers then read [`Estimation::attitude_view`] and [`Estimation::position_view`]:
+//! The controllers then read [`attitude_view`] and [`position_view`]:
 //! the state with its attitude and body rates, or its position and velocity, replaced by the
 //! estimate. Between two position-estimator runs the position is carried forward on the
 //! estimated velocity to the state's tick. The failsafe still checks the state as it came (a
@@ -60,6 +60,8 @@ pub struct Estimation {
     /// The newest tick the position estimator stepped to.
     last_position: Option<u64>,
     estimate: Option<Estimate>,
+    /// Whether the built-in position estimator takes the ring (not where a user's replaces it).
+    feeds_position: bool,
     /// Fixes fused, refused, and ticks lost because the ring was full (none where the plan's
     /// checks held).
     pub fixes_applied: u64,
@@ -68,8 +70,10 @@ pub struct Estimation {
 }
 
 impl Estimation {
-    /// Estimators of `plan` on ticks of `dt` seconds, the position filter starting at `start`.
-    pub fn new(plan: &EstimatorPlan, dt: f64, start: Vec3) -> Self {
+    /// Estimators of `plan` on ticks of `dt` seconds, the position filter starting at `start`;
+    /// `feeds_position`: the built-in position estimator steps on the ticks the attitude
+    /// estimator keeps (false: a user's estimator is in its place, and no tick is kept).
+    pub fn new(plan: &EstimatorPlan, dt: f64, start: Vec3, feeds_position: bool) -> Self {
         let blank = Pending { cycle: 0, accel: Vec3::zeros(), attitude: UnitQuaternion::identity(), fix: None };
         Self {
             attitude: AttitudeEstimator::new(plan.attitude),
@@ -81,6 +85,7 @@ impl Estimation {
             last_heading: None,
             last_position: None,
             estimate: None,
+            feeds_position,
             fixes_applied: 0,
             fixes_rejected: 0,
             ticks_dropped: 0,
@@ -104,11 +109,13 @@ impl Estimation {
         }
         let e = self.attitude.step(&AttitudeInput { gyro: imu.gyro, accel: imu.accel, reference_acceleration }, gap as f64 * self.dt);
         let fix = readings.position.map(|p| PositionFix { cycle: p.cycle, position: p.position, velocity: p.velocity });
-        if self.len < PENDING {
-            self.pending[self.len] = Pending { cycle: imu.cycle, accel: imu.accel, attitude: e.attitude, fix };
-            self.len += 1;
-        } else {
-            self.ticks_dropped += 1;
+        if self.feeds_position {
+            if self.len < PENDING {
+                self.pending[self.len] = Pending { cycle: imu.cycle, accel: imu.accel, attitude: e.attitude, fix };
+                self.len += 1;
+            } else {
+                self.ticks_dropped += 1;
+            }
         }
         let (position_cycle, position, velocity) = self.estimate.map_or((None, Vec3::zeros(), Vec3::zeros()), |p| (p.position_cycle, p.position, p.velocity));
         self.estimate = Some(Estimate { attitude_cycle: imu.cycle, attitude: e.attitude, rates: e.rates, position_cycle, position, velocity });
@@ -138,24 +145,41 @@ impl Estimation {
     pub fn estimate(&self) -> Option<Estimate> {
         self.estimate
     }
+}
 
-    /// `state` as the attitude task flies it: the estimated attitude and rates.
-    pub fn attitude_view(&self, state: &PlantState) -> PlantState {
-        match self.estimate {
-            Some(e) => PlantState { attitude: e.attitude, body_rates: e.rates, ..*state },
-            None => *state,
-        }
+/// A position and velocity estimate, of tick `cycle`: what the position task flies on, written by
+/// the plan's position estimator or by a user's in its place.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionBelief {
+    pub cycle: u64,
+    pub position: Vec3,
+    pub velocity: Vec3,
+}
+
+impl Estimate {
+    /// Its position part, once the position estimator has run.
+    pub fn position_belief(&self) -> Option<PositionBelief> {
+        self.position_cycle.map(|cycle| PositionBelief { cycle, position: self.position, velocity: self.velocity })
     }
+}
 
-    /// `state` of tick `cycle` as the position task flies it: the estimated position, carried
-    /// forward on the estimated velocity to `cycle`, and the estimated velocity.
-    pub fn position_view(&self, state: &PlantState, cycle: u64) -> PlantState {
-        match self.estimate {
-            Some(Estimate { position_cycle: Some(at), position, velocity, .. }) => {
-                let ahead = cycle.saturating_sub(at) as f64 * self.dt;
-                PlantState { position: position + velocity * ahead, velocity, ..*state }
-            }
-            _ => *state,
+/// `state` as the attitude task flies it: the estimated attitude and rates (none yet: the state).
+pub fn attitude_view(state: &PlantState, estimate: Option<Estimate>) -> PlantState {
+    match estimate {
+        Some(e) => PlantState { attitude: e.attitude, body_rates: e.rates, ..*state },
+        None => *state,
+    }
+}
+
+/// `state` of tick `cycle` as the position task flies it, on ticks of `dt` seconds: the estimated
+/// position, carried forward on the estimated velocity to `cycle`, and the estimated velocity
+/// (none yet: the state).
+pub fn position_view(state: &PlantState, cycle: u64, belief: Option<PositionBelief>, dt: f64) -> PlantState {
+    match belief {
+        Some(PositionBelief { cycle: at, position, velocity }) => {
+            let ahead = cycle.saturating_sub(at) as f64 * dt;
+            PlantState { position: position + velocity * ahead, velocity, ..*state }
         }
+        None => *state,
     }
 }

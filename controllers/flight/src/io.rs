@@ -136,3 +136,32 @@ pub trait FlightIo: StateSource {
         None
     }
 }
+
+/// The world as a task's context holds it: the states to read, and the outputs the built-in
+/// tasks put out (the setpoint and the estimate published, the command sent). Every
+/// [`FlightIo`] is one.
+pub trait TaskWorld: StateSource {
+    fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool;
+    fn publish_estimate(&mut self, estimate: &Estimate, state_published_ns: u64);
+    fn send_command(&mut self, command: &CommandSample) -> bool;
+    fn now_ns(&self) -> u64;
+}
+
+impl<T: FlightIo> TaskWorld for T {
+    #[inline]
+    fn publish_setpoint(&mut self, setpoint: &SetpointSample) -> bool {
+        FlightIo::publish_setpoint(self, setpoint)
+    }
+    #[inline]
+    fn publish_estimate(&mut self, estimate: &Estimate, state_published_ns: u64) {
+        FlightIo::publish_estimate(self, estimate, state_published_ns);
+    }
+    #[inline]
+    fn send_command(&mut self, command: &CommandSample) -> bool {
+        FlightIo::send_command(self, command)
+    }
+    #[inline]
+    fn now_ns(&self) -> u64 {
+        FlightIo::now_ns(self)
+    }
+}

@@ -3,12 +3,13 @@
 //!
 //! * [`plan`]: the typed plan of a flight (vehicle, tick, scenario, laws, disturbance, the
 //!   built-in tasks' releases, the failsafe's limits).
-//! * [`tasks`]: the task set: position and attitude tasks and a user's own ([`tasks::Task`],
-//!   [`tasks::Customisation`]), validated into one schedule.
+//! * [`tasks`]: the task set: one list of [`tasks::Task`]s, the built-in ones (position,
+//!   attitude, the estimators) and a user's ([`tasks::Customisation`]), validated into one
+//!   schedule; what the built-in tasks share (the failsafe's guard, the counters) is theirs alone.
 //! * [`signals`]: the signals tasks share, as types: what a user's task declares it reads and
 //!   writes is all its context gives it.
-//! * [`cores`]: the control cores the tasks delegate to, and [`cores::PositionLaw`], the trait a
-//!   user's position controller implements.
+//! * [`cores`]: the control cores the tasks delegate to, and the traits a user's position law,
+//!   attitude law or mixer implements.
 //! * [`estimation`]: the estimator tasks' work, what the controllers fly on instead of the truth.
 //! * [`failsafe`]: between the attitude core and the rotors.
 //! * [`monitor`], [`sample`], [`sinks`], [`stats`]: what a flight records and counts.
@@ -21,6 +22,7 @@
 //! It knows nothing of processes or transports: a multi-process run supplies its own
 //! [`io::FlightIo`] and clocks.
 
+mod builtin;
 pub mod cores;
 pub mod estimation;
 pub mod failsafe;
@@ -31,6 +33,7 @@ pub mod monitor;
 pub mod plan;
 pub mod replay;
 pub mod sample;
+mod shared;
 pub mod signals;
 pub mod script;
 pub mod sim;
@@ -40,4 +43,4 @@ pub mod tasks;
 
 pub use fly::{fly, simulate, simulate_delayed, simulate_with};
 pub use plan::FlightPlan;
-pub use tasks::{ATTITUDE_TASK, Customisation, ESTIMATOR_TASK, FlightTasks, POSITION_ESTIMATOR_TASK, POSITION_TASK};
+pub use tasks::{Customisation, FlightTasks};

@@ -5,7 +5,9 @@
 //!
 //! The flight's signals are [`State`], [`Reference`], [`Setpoint`], [`Command`], [`Estimate`] and
 //! [`PositionEstimate`], each a unit struct named as a value where it is read:
-//! `cx.read(State)`. A user defines one of its own by implementing [`Signal`] on a unit struct
+//! `cx.read(State)`. The built-in tasks read and write them as a user's task does (the position
+//! task writes the setpoint the attitude task reads), so a user's task may write one that a
+//! built-in task reads: a position estimator of its own, in place of the plan's. A user defines one of its own by implementing [`Signal`] on a unit struct
 //! of its own (its value `Copy`); the task that writes it declares it in `Writes`
 //! (`cx.write(Wind, v)`), and a task later in the frame (or in a later frame) that declares it
 //! in `Reads` reads the newest value.
@@ -75,7 +77,10 @@
 //! }
 //! ```
 
-use crate::io::{Seen, StateSample, StateSource};
+use crate::estimation::PositionBelief;
+use crate::faults::DataFault;
+use crate::io::{Seen, StateSample, TaskWorld};
+use crate::shared::Shared;
 use controllers::{AttitudeSetpoint, RefSample};
 use std::any::{Any, TypeId};
 use std::marker::PhantomData;
@@ -95,27 +100,35 @@ pub trait Signal: 'static {
 /// The plant's state: the newest since this task last looked (`None`: nothing new).
 #[derive(Debug)]
 pub struct State;
-/// The scenario's reference at this frame.
+/// The scenario's reference at this frame (at another cycle: [`Cx::reference_at`]).
 #[derive(Debug)]
 pub struct Reference;
-/// The attitude setpoint in force (written by the position task).
+/// The attitude setpoint (written by the position task; `None` before its first step, while the
+/// attitude task holds the hover).
 #[derive(Debug)]
 pub struct Setpoint;
-/// The last rotor command sent (written by the attitude task; `None` before the first).
+/// The last rotor command sent, as it left the failsafe (written by the attitude task; `None`
+/// before the first).
 #[derive(Debug)]
 pub struct Command;
 /// The attitude estimate (written by the estimator, where the plan has one).
 #[derive(Debug)]
 pub struct Estimate;
-/// The position and velocity estimate (written by the position estimator, where the plan has one).
+/// The position and velocity estimate the position task flies on (written by the position
+/// estimator: the plan's, or a user's in its place).
 #[derive(Debug)]
 pub struct PositionEstimate;
 
 impl Signal for State {
     type Value = StateSample;
     const NAME: &'static str = "state";
+    /// With a NaN in its position in the frames where that data fault acts.
     fn read(frame: &mut FrameSignals<'_>) -> Option<StateSample> {
-        frame.states.newest_state(frame.seen)
+        let mut s = frame.world.newest_state(frame.seen)?;
+        if frame.shared.faults.active(DataFault::NanState, frame.frame) {
+            s.state.position.x = f64::NAN;
+        }
+        Some(s)
     }
 }
 
@@ -123,40 +136,28 @@ impl Signal for Reference {
     type Value = RefSample;
     const NAME: &'static str = "reference";
     fn read(frame: &mut FrameSignals<'_>) -> Option<RefSample> {
-        Some(frame.reference)
+        Some(frame.shared.timeline.reference_at(frame.frame))
     }
 }
 
 impl Signal for Setpoint {
     type Value = AttitudeSetpoint;
     const NAME: &'static str = "setpoint";
-    fn read(frame: &mut FrameSignals<'_>) -> Option<AttitudeSetpoint> {
-        Some(frame.setpoint)
-    }
 }
 
 impl Signal for Command {
     type Value = [f64; 4];
     const NAME: &'static str = "command";
-    fn read(frame: &mut FrameSignals<'_>) -> Option<[f64; 4]> {
-        frame.command
-    }
 }
 
 impl Signal for Estimate {
     type Value = crate::estimation::Estimate;
     const NAME: &'static str = "estimate";
-    fn read(frame: &mut FrameSignals<'_>) -> Option<Self::Value> {
-        frame.estimate
-    }
 }
 
 impl Signal for PositionEstimate {
-    type Value = crate::estimation::Estimate;
+    type Value = PositionBelief;
     const NAME: &'static str = "position estimate";
-    fn read(frame: &mut FrameSignals<'_>) -> Option<Self::Value> {
-        frame.estimate.filter(|e| e.position_cycle.is_some())
-    }
 }
 
 /// The place of a user's signal's newest value, made before the flight (so a write never
@@ -220,18 +221,14 @@ macro_rules! has {
 
 has!([A], [A, B], [A, B, C], [A, B, C, D], [A, B, C, D, E], [A, B, C, D, E, F]);
 
-/// What a frame offers the tasks that read signals: the flight's own, and the slots of the
-/// signals users' tasks write.
+/// What a frame offers a task: the world's states (with the task's own place among them), the
+/// slots of the signals the tasks write, and what the built-in tasks share.
 pub struct FrameSignals<'a> {
     pub(crate) frame: u64,
-    pub(crate) t: f64,
-    pub(crate) states: &'a mut dyn StateSource,
+    pub(crate) world: &'a mut dyn TaskWorld,
     pub(crate) seen: &'a mut Seen,
-    pub(crate) reference: RefSample,
-    pub(crate) setpoint: AttitudeSetpoint,
-    pub(crate) command: Option<[f64; 4]>,
-    pub(crate) estimate: Option<crate::estimation::Estimate>,
     pub(crate) slots: &'a mut [Slot],
+    pub(crate) shared: &'a mut Shared,
 }
 
 impl FrameSignals<'_> {
@@ -264,9 +261,14 @@ impl<'a, R, W> Cx<'a, R, W> {
         self.signals.frame
     }
 
+    /// The minor frame, the plant's tick (s).
+    pub fn tick_s(&self) -> f64 {
+        self.signals.shared.timeline.dt
+    }
+
     /// That frame's run time (s).
     pub fn t(&self) -> f64 {
-        self.signals.t
+        self.signals.shared.timeline.time_of(self.signals.frame)
     }
 
     /// The newest value of `signal`, which the task declared it reads (`None`: none yet, or, for
@@ -276,6 +278,20 @@ impl<'a, R, W> Cx<'a, R, W> {
         R: Has<S, I>,
     {
         S::read(&mut self.signals)
+    }
+
+    /// The reference at `cycle` (the cycle of the state a task flies on), for a task that
+    /// declared it reads the reference.
+    pub fn reference_at<I>(&self, cycle: u64) -> RefSample
+    where
+        R: Has<Reference, I>,
+    {
+        self.signals.shared.timeline.reference_at(cycle)
+    }
+
+    /// What the built-in tasks share, and the world's outputs they put out.
+    pub(crate) fn shared(&mut self) -> (&mut Shared, &mut dyn TaskWorld) {
+        (self.signals.shared, self.signals.world)
     }
 
     /// Writes `signal`, which the task declared it writes: the tasks that read it see this

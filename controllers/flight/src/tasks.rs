@@ -1,44 +1,32 @@
-//! The flight's task set: the position task, the attitude task and any tasks of the user's, over
-//! one [`FlightIo`], with the failsafe between the attitude core and the rotors and the monitor
-//! after each frame. The same value runs in-process, in lockstep and in real time.
+//! The flight's task set: one list of [`Task`]s (the built-in ones of [`crate::builtin`], then a
+//! user's), over one [`FlightIo`], with the monitor after each frame. The same value runs
+//! in-process, in lockstep and in real time.
 //!
-//! * The position task reads the newest state and the reference at its time, runs the position
-//!   law (the built-in NTSMC/SMC, or a user's [`PositionLaw`]) and publishes the setpoint.
-//! * The attitude task reads the newest state and the newest setpoint, runs the cascade PID and
-//!   the mixer, passes the command through the [`Failsafe`] (so a NaN never reaches a rotor) and
-//!   sends it.
-//! * With an estimator in the plan, the estimator tasks ([`crate::estimation`]) run first in
-//!   their frames: the attitude estimator every tick, the position estimator at the position
-//!   sensor's rate; the position and attitude tasks then fly on the estimate, not the truth.
-//! * A user's [`Task`] runs at its own rate (a whole number of minor frames), at its place in the
-//!   frame, and reads and writes the signals it declared ([`crate::signals`]).
+//! The list is the schedule: a task's id in the table is its place in the list, and each
+//! release runs that task with the signals it declared ([`crate::signals`]). The built-in flight
+//! is the default list: position and attitude, and the estimators where the plan has them; a
+//! [`Customisation`] changes a law, the mixer or the position estimator in it, and adds tasks.
 //!
 //! [`FlightTasks::table`] builds and validates the schedule from every task's release before any
 //! work: periods whole numbers of minor frames, deadlines within periods, the budgets fitting
 //! their frames, every signal a task reads written by someone, no signal written twice.
 
-use crate::cores::{AttitudeCore, AttitudeLaw, PositionLaw, Timeline};
+use crate::builtin::{AttitudeEstimatorTask, AttitudeTask, PositionEstimatorTask, PositionTask};
+use crate::cores::{AttitudeCore, AttitudeLaw, MixerLaw, PositionLaw, Timeline};
 use crate::estimation::Estimation;
 use crate::failsafe::{Cause, Failsafe};
-use crate::faults::{DataFault, DataFaults};
-use crate::io::{CommandSample, FlightIo, Seen, SetpointSample, StateSample};
-use crate::monitor::{LastOutputs, Monitor, SentCommand, StateSeen};
+use crate::faults::DataFaults;
+use crate::io::{FlightIo, Seen};
+use crate::monitor::{LastOutputs, Monitor, StateSeen};
 use crate::plan::{FlightPlan, Release};
 use crate::sample::FlightSink;
-use crate::signals::{Command, Cx, Estimate, FrameSignals, PositionEstimate, Reference, Setpoint, Signal, Signals, Slot, State};
+use crate::shared::Shared;
+use crate::signals::{Cx, FrameSignals, Reference, Signal, Signals, Slot, State};
 use crate::stats::FlightStats;
-use controllers::AttitudeSetpoint;
 use scheduling::bounded_log::BoundedLog;
 use scheduling::{ReleaseRecord, ScheduleError, ScheduleTable, TaskId, TaskSet, TaskSpec};
 
-/// Task ids of the built-in tasks in the schedule table; a user's tasks follow.
-pub const POSITION_TASK: TaskId = 0;
-pub const ATTITUDE_TASK: TaskId = 1;
-/// With an estimator in the plan: the attitude and the position estimator; a user's tasks follow.
-pub const ESTIMATOR_TASK: TaskId = 2;
-pub const POSITION_ESTIMATOR_TASK: TaskId = 3;
-
-/// A user's own task: its name, when it is released, the signals it reads and writes (tuples of
+/// A task: its name, when it is released, the signals it reads and writes (tuples of
 /// [`crate::signals`] types: its context gives it those and no others), and its work. `run` is
 /// called in the cycle: it must not allocate, lock, log or make system calls.
 pub trait Task: Send + 'static {
@@ -96,9 +84,9 @@ impl std::fmt::Debug for UserTask {
     }
 }
 
-/// What changes in a flight from the built-in one: a position law of the user's, an attitude
-/// law of the user's, and tasks of the user's. Given the flight's plan, each makes fresh values
-/// for every run.
+/// What changes in a flight from the built-in one: the user's position law, attitude law, mixer
+/// or position estimator in place of the plan's, and tasks of the user's beside them. Given the
+/// flight's plan, each makes fresh values for every run.
 pub trait Customisation: Send + Sync {
     /// The position law, instead of the plan's NTSMC or SMC (`None`: the plan's).
     fn position_law(&self, _plan: &FlightPlan) -> Option<Box<dyn PositionLaw>> {
@@ -106,6 +94,16 @@ pub trait Customisation: Send + Sync {
     }
     /// The attitude law, instead of the plan's cascade PID (`None`: the plan's).
     fn attitude_law(&self, _plan: &FlightPlan) -> Option<Box<dyn AttitudeLaw>> {
+        None
+    }
+    /// The mixer, instead of the plan's X mixer (`None`: the plan's).
+    fn mixer(&self, _plan: &FlightPlan) -> Option<Box<dyn MixerLaw>> {
+        None
+    }
+    /// A task that writes the [`crate::signals::PositionEstimate`] the position task flies on,
+    /// instead of the plan's position estimator, or where the plan flies on the truth (`None`:
+    /// the plan's, if it has one).
+    fn position_estimator(&self, _plan: &FlightPlan) -> Option<UserTask> {
         None
     }
     /// Tasks beside the built-in ones (position and attitude, and the estimators where the plan has them).
@@ -176,89 +174,71 @@ fn table_of(minor_us: u32, tasks: &[Declared]) -> Result<ScheduleTable, TaskSetE
     Ok(ScheduleTable::new(minor_us, specs)?)
 }
 
-/// The built-in tasks' declarations, from their releases: position and attitude, then the
-/// estimators' where there are.
-fn built_in(position: Release, attitude: Release, estimators: Option<(Release, Release)>) -> Vec<Declared> {
-    let estimated = estimators.is_some();
-    let mut tasks = vec![
-        Declared {
-            name: "position",
-            release: position,
-            reads: if estimated { <(State, Reference, PositionEstimate)>::names() } else { <(State, Reference)>::names() },
-            writes: <(Setpoint,)>::names(),
-        },
-        Declared {
-            name: "attitude",
-            release: attitude,
-            reads: if estimated { <(State, Setpoint, Estimate)>::names() } else { <(State, Setpoint)>::names() },
-            writes: <(Command,)>::names(),
-        },
-    ];
-    if let Some((attitude, position)) = estimators {
-        tasks.push(Declared { name: "estimator", release: attitude, reads: <(State, Reference)>::names(), writes: <(Estimate,)>::names() });
-        tasks.push(Declared { name: "position-estimator", release: position, reads: <(State, Estimate)>::names(), writes: <(PositionEstimate,)>::names() });
+/// The flight's tasks, in the table's order: position, attitude, then the estimators (the
+/// attitude estimator where the plan has one, the position estimator where the plan or `custom`
+/// has one), then `custom`'s. A task set whose position task flies on an estimate is one where a
+/// position estimator is in the list.
+fn task_list(plan: &FlightPlan, custom: &dyn Customisation) -> (Vec<Box<dyn AnyTask>>, Laws) {
+    let c = &plan.control;
+    let users_estimator = custom.position_estimator(plan).map(|t| t.0);
+    let builtin_estimator = users_estimator.is_none();
+    let position_estimator = users_estimator.or_else(|| plan.estimator.map(|e| Box::new(PositionEstimatorTask { release: e.position_release }) as Box<dyn AnyTask>));
+    let law = custom.position_law(plan).unwrap_or_else(|| Box::new(c.position));
+    let attitude_law = custom.attitude_law(plan).unwrap_or_else(|| Box::new(c.attitude.clone()));
+    let mixer = custom.mixer(plan).unwrap_or_else(|| Box::new(c.mixer));
+    let laws = Laws { position: law.name(), attitude: attitude_law.name(), mixer: mixer.name(), builtin_estimator };
+    let mut tasks: Vec<Box<dyn AnyTask>> = vec![match position_estimator {
+        Some(_) => Box::new(PositionTask::<true> { law, release: c.position_release, input: None }),
+        None => Box::new(PositionTask::<false> { law, release: c.position_release, input: None }),
+    }];
+    let core = AttitudeCore::new(attitude_law, mixer, plan.hover_thrust());
+    tasks.push(match plan.estimator {
+        Some(_) => Box::new(AttitudeTask::<true> { core, release: c.attitude_release, input: None }),
+        None => Box::new(AttitudeTask::<false> { core, release: c.attitude_release, input: None }),
+    });
+    if let Some(e) = plan.estimator {
+        tasks.push(Box::new(AttitudeEstimatorTask { release: e.attitude_release }));
     }
-    tasks
+    tasks.extend(position_estimator);
+    tasks.extend(custom.tasks(plan).into_iter().map(|t| t.0));
+    (tasks, laws)
 }
 
-/// The estimators' releases in `plan`, if it has an estimator.
-fn estimator_releases(plan: &FlightPlan) -> Option<(Release, Release)> {
-    plan.estimator.map(|e| (e.attitude_release, e.position_release))
-}
-
-/// The schedule of `plan`'s built-in tasks and `custom`'s, validated, without flying anything:
+/// The schedule of `plan`'s tasks with `custom`'s changes, validated, without flying anything:
 /// what a configuration or a user's task set is checked by before any work.
 pub fn schedule_of(plan: &FlightPlan, custom: &dyn Customisation) -> Result<ScheduleTable, TaskSetError> {
-    let c = &plan.control;
-    let mut declared = built_in(c.position_release, c.attitude_release, estimator_releases(plan));
-    declared.extend(custom.tasks(plan).iter().map(|t| t.0.declared()));
+    let declared: Vec<Declared> = task_list(plan, custom).0.iter().map(|t| t.declared()).collect();
     table_of(plan.minor_us(), &declared)
 }
 
-/// The flight's tasks, their failsafe and monitor, and what they counted.
+/// The flight's tasks, what they share, their monitor, and the newest value of every signal
+/// they write.
 pub struct FlightTasks<S> {
-    position: Box<dyn PositionLaw>,
-    timeline: Timeline,
-    attitude: AttitudeCore,
-    user: Vec<UserTask>,
-    user_seen: Vec<Seen>,
-    /// The newest value of each signal a user's task writes.
-    user_signals: Vec<Slot>,
-    position_release: Release,
-    attitude_release: Release,
-    estimators: Option<(Release, Release)>,
-    /// The estimators' state: `Some` exactly where `estimators` is.
-    estimation: Option<Estimation>,
-    estimator_seen: Seen,
-    /// When the plant published the state the attitude estimator last stepped on.
-    estimated_state_published_ns: u64,
+    tasks: Vec<Box<dyn AnyTask>>,
+    /// Each task's place among the states.
+    seen: Vec<Seen>,
+    slots: Vec<Slot>,
     minor_us: u32,
-    pub failsafe: Failsafe,
-    faults: DataFaults,
-    /// The rotor speed that holds the vehicle's weight (rad/s): what [`DataFault::HoverCommands`]
-    /// sends.
-    hover: f64,
-    /// Real time: each release's timing feeds the failsafe's miss counter (never in virtual time,
-    /// where wall time must not change the flight).
-    count_misses: bool,
-    misses: (u32, u32),
-    position_input: Option<StateSample>,
-    attitude_input: Option<StateSample>,
-    /// The position task's newest setpoint, not yet taken by the attitude task: handed over in
-    /// the task set, not through the world (which only publishes it), so no transport is on the
-    /// path between the two tasks.
-    new_setpoint: Option<AttitudeSetpoint>,
-    position_seen: Seen,
-    attitude_seen: Seen,
-    last: LastOutputs,
+    /// The names of the laws and the mixer flown, for reports.
+    laws: Laws,
+    shared: Shared,
     disturbance_lost_noted: bool,
     monitor: Monitor<S>,
-    pub stats: FlightStats,
+}
+
+/// The names of what the position and the attitude task fly, and whether the position estimate
+/// (where there is one) is the plan's.
+#[derive(Debug, Clone, Copy)]
+struct Laws {
+    position: &'static str,
+    attitude: &'static str,
+    mixer: &'static str,
+    builtin_estimator: bool,
 }
 
 impl<S> std::fmt::Debug for FlightTasks<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("FlightTasks").field("position", &self.position.name()).field("user_tasks", &self.user.len()).finish()
+        f.debug_struct("FlightTasks").field("tasks", &self.tasks.iter().map(|t| t.name()).collect::<Vec<_>>()).field("laws", &self.laws).finish()
     }
 }
 
@@ -267,69 +247,70 @@ impl<S: FlightSink> FlightTasks<S> {
     /// `faults`; `count_misses` in real time.
     pub fn new(plan: &FlightPlan, custom: &dyn Customisation, sink: S, faults: DataFaults, count_misses: bool) -> Self {
         let timeline = Timeline { reference: plan.scenario.reference, dt: plan.tick_s };
-        let user = custom.tasks(plan);
+        let (tasks, laws) = task_list(plan, custom);
         let hover = plan.vehicle.airframe.hover_rotor_speed();
         Self {
-            position: custom.position_law(plan).unwrap_or_else(|| Box::new(plan.control.position)),
-            timeline,
-            attitude: AttitudeCore::new(custom.attitude_law(plan).unwrap_or_else(|| Box::new(plan.control.attitude.clone())), plan.control.mixer, plan.hover_thrust()),
-            user_seen: vec![Seen::default(); user.len()],
-            user_signals: user.iter().flat_map(|t| t.0.slots()).collect(),
-            user,
-            position_release: plan.control.position_release,
-            attitude_release: plan.control.attitude_release,
-            estimators: estimator_releases(plan),
-            estimation: plan.estimator.map(|e| Estimation::new(&e, plan.tick_s, plan.scenario.start)),
-            estimator_seen: Seen::default(),
-            estimated_state_published_ns: 0,
+            seen: vec![Seen::default(); tasks.len()],
+            slots: tasks.iter().flat_map(|t| t.slots()).collect(),
+            tasks,
             minor_us: plan.minor_us(),
-            failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
-            faults,
-            hover,
-            count_misses,
-            misses: (0, 0),
-            position_input: None,
-            new_setpoint: None,
-            attitude_input: None,
-            position_seen: Seen::default(),
-            attitude_seen: Seen::default(),
-            last: LastOutputs::default(),
+            laws,
+            shared: Shared {
+                timeline,
+                failsafe: Failsafe::new(plan.failsafe, [hover; 4]),
+                faults,
+                hover,
+                count_misses,
+                misses: (0, 0),
+                last: LastOutputs::default(),
+                stats: FlightStats::default(),
+                estimation: plan.estimator.map(|e| Estimation::new(&e, plan.tick_s, plan.scenario.start, laws.builtin_estimator)),
+                estimated_state_published_ns: 0,
+            },
             disturbance_lost_noted: false,
             monitor: Monitor::new(sink, timeline),
-            stats: FlightStats::default(),
         }
     }
 
     /// The schedule of every task, validated (see the module header).
     pub fn table(&self) -> Result<ScheduleTable, TaskSetError> {
-        let mut declared = built_in(self.position_release, self.attitude_release, self.estimators);
-        declared.extend(self.user.iter().map(|t| t.0.declared()));
+        let declared: Vec<Declared> = self.tasks.iter().map(|t| t.declared()).collect();
         table_of(self.minor_us, &declared)
     }
 
-    /// The estimators, where the flight has them.
+    /// The built-in estimators, where the flight has them.
     pub fn estimation(&self) -> Option<&Estimation> {
-        self.estimation.as_ref()
+        self.shared.estimation.as_ref()
     }
 
-    /// How many of the table's tasks are built in (a user's follow).
-    fn built_ins(&self) -> usize {
-        if self.estimators.is_some() { 4 } else { 2 }
+    /// The failsafe, as the flight left it.
+    pub fn failsafe(&self) -> &Failsafe {
+        &self.shared.failsafe
+    }
+
+    /// What the flight counted.
+    pub fn stats(&self) -> &FlightStats {
+        &self.shared.stats
     }
 
     /// The position law's name.
     pub fn position_law(&self) -> &'static str {
-        self.position.name()
+        self.laws.position
     }
 
     /// The attitude law's name.
     pub fn attitude_law(&self) -> &'static str {
-        self.attitude.law()
+        self.laws.attitude
     }
 
-    /// The user's tasks' findings, by task.
+    /// The mixer's name.
+    pub fn mixer(&self) -> &'static str {
+        self.laws.mixer
+    }
+
+    /// Every task's findings, by task (those with none left out).
     pub fn task_figures(&self) -> Vec<(&'static str, Vec<(&'static str, f64)>)> {
-        self.user.iter().map(|t| (t.0.name(), t.0.figures())).collect()
+        self.tasks.iter().map(|t| (t.name(), t.figures())).filter(|(_, f)| !f.is_empty()).collect()
     }
 
     /// Keeps the first `capacity` states the monitor sees, for a run's trace.
@@ -340,127 +321,7 @@ impl<S: FlightSink> FlightTasks<S> {
     /// The sink, the statistics and the states kept, once the flight is over.
     pub fn into_parts(self) -> (S, FlightStats, Failsafe, BoundedLog<StateSeen>) {
         let (sink, states) = self.monitor.into_parts();
-        (sink, self.stats, self.failsafe, states)
-    }
-
-    /// `s` as a task reads it at `frame`: with a NaN in its position where that fault acts.
-    fn input(&self, mut s: StateSample, frame: u64) -> StateSample {
-        if self.faults.active(DataFault::NanState, frame) {
-            s.state.position.x = f64::NAN;
-        }
-        s
-    }
-
-    fn run_position<Io: FlightIo>(&mut self, frame: u64, io: &mut Io) {
-        if let Some(s) = io.newest_state(&mut self.position_seen) {
-            self.position_input = Some(self.input(s, frame));
-        }
-        let Some(input) = self.position_input else { return };
-        // A state that cannot be flown on leaves the last setpoint in force; the attitude task's
-        // failsafe check reports it.
-        if !input.flight_values().iter().chain(&input.attitude_xyzw()).all(|v| v.is_finite()) {
-            return;
-        }
-        let reference = self.timeline.reference_at(input.cycle);
-        let state = self.estimation.as_ref().map_or(input.state, |e| e.position_view(&input.state, input.cycle));
-        let output = self.position.step(&state, &reference);
-        let seq = self.stats.position_outputs;
-        self.stats.position_outputs += 1;
-        let sample = SetpointSample { seq, cycle: input.cycle, time_ns: input.time_ns, state_published_ns: input.published_ns, published_ns: io.now_ns(), output, reference };
-        if !io.publish_setpoint(&sample) {
-            self.stats.send_failures += 1;
-        }
-        self.new_setpoint = Some(output.setpoint);
-        self.last.position = Some((input.cycle, output));
-    }
-
-    fn run_attitude<Io: FlightIo>(&mut self, frame: u64, io: &mut Io) {
-        match io.newest_state(&mut self.attitude_seen) {
-            Some(s) => self.attitude_input = Some(self.input(s, frame)),
-            None => self.stats.stale_inputs += 1,
-        }
-        if let Some(sp) = self.new_setpoint.take() {
-            self.attitude.set_setpoint(sp);
-        }
-        let (missed, on_time) = std::mem::take(&mut self.misses);
-        for _ in 0..missed {
-            self.failsafe.note_release(true, frame);
-        }
-        for _ in 0..on_time {
-            self.failsafe.note_release(false, frame);
-        }
-        let Some(input) = self.attitude_input else { return };
-        let flyable = self.failsafe.check_state(frame, input.cycle, &input.flight_values(), input.attitude_xyzw());
-        let state = self.estimation.as_ref().map_or(input.state, |e| e.attitude_view(&input.state));
-        let mut mix = flyable.then(|| self.attitude.step(&state));
-        if let Some(m) = &mut mix
-            && self.faults.active(DataFault::NanCommand, frame)
-        {
-            m.rotor_speeds = [f64::NAN; 4];
-        }
-        let mut rotor_speeds = self.failsafe.command(frame, mix.map(|m| m.rotor_speeds));
-        if self.faults.active(DataFault::HoverCommands, frame) && self.failsafe.acting().is_none() {
-            rotor_speeds = [self.hover; 4];
-        }
-        let saturated = mix.is_some_and(|m| m.saturated);
-        if self.failsafe.trip().is_some() {
-            self.stats.failsafe_commands += 1;
-        }
-        if !rotor_speeds.iter().all(|w| w.is_finite()) {
-            self.stats.non_finite_commands_sent += 1;
-        }
-        let published_ns = io.now_ns();
-        self.stats.state_to_command.record(published_ns.saturating_sub(input.published_ns));
-        let command = CommandSample { seq: self.stats.commands, cycle: input.cycle, state_published_ns: input.published_ns, published_ns, rotor_speeds, saturated };
-        if !self.faults.active(DataFault::DropCommands, frame) {
-            self.stats.commands += 1;
-            if !io.send_command(&command) {
-                self.stats.send_failures += 1;
-            }
-        }
-        self.last.command = Some(SentCommand { cycle: input.cycle, rotor_speeds, saturated, setpoint: *self.attitude.setpoint(), failsafe: self.failsafe.acting() });
-    }
-
-    fn run_estimator<Io: FlightIo>(&mut self, task: TaskId, frame: u64, io: &mut Io) {
-        let before = self.last.estimate;
-        if task == POSITION_ESTIMATOR_TASK {
-            if let Some(estimation) = self.estimation.as_mut() {
-                estimation.position_step();
-                self.last.estimate = estimation.estimate();
-            }
-        } else if let Some(s) = io.newest_state(&mut self.estimator_seen) {
-            let s = self.input(s, frame);
-            // The acceleration the vehicle is meant to have: the reference's at the state's tick.
-            // Not the position law's command (it grows with the error it corrects, and an
-            // attitude error then feeds itself) nor the position estimate's (it comes from this
-            // very attitude).
-            let meant = self.timeline.reference_at(s.cycle).acceleration;
-            if let Some(estimation) = self.estimation.as_mut() {
-                estimation.attitude_step(&s, Some(meant));
-                self.last.estimate = estimation.estimate();
-            }
-            if self.last.estimate.map(|e| e.attitude_cycle) != before.map(|e| e.attitude_cycle) {
-                self.estimated_state_published_ns = s.published_ns;
-            }
-        }
-        if let Some(e) = self.last.estimate.filter(|e| Some(*e) != before) {
-            io.publish_estimate(&e, self.estimated_state_published_ns);
-        }
-    }
-
-    fn run_user<Io: FlightIo>(&mut self, index: usize, frame: u64, io: &mut Io) {
-        let signals = FrameSignals {
-            frame,
-            t: self.timeline.time_of(frame),
-            states: io,
-            seen: &mut self.user_seen[index],
-            reference: self.timeline.reference_at(frame),
-            setpoint: *self.attitude.setpoint(),
-            command: self.last.command.map(|c| c.rotor_speeds),
-            estimate: self.last.estimate,
-            slots: &mut self.user_signals,
-        };
-        self.user[index].0.run_in(signals);
+        (sink, self.shared.stats, self.shared.failsafe, states)
     }
 }
 
@@ -474,22 +335,19 @@ impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
 
     #[inline]
     fn run(&mut self, task: TaskId, frame: u64, io: &mut Io) {
-        match task {
-            POSITION_TASK => self.run_position(frame, io),
-            ATTITUDE_TASK => self.run_attitude(frame, io),
-            ESTIMATOR_TASK | POSITION_ESTIMATOR_TASK if self.estimators.is_some() => self.run_estimator(task, frame, io),
-            user => self.run_user(user - self.built_ins(), frame, io),
-        }
+        let signals = FrameSignals { frame, world: io, seen: &mut self.seen[task], slots: &mut self.slots, shared: &mut self.shared };
+        self.tasks[task].run_in(signals);
     }
 
     fn end_frame(&mut self, frame: u64, io: &mut Io) -> Result<(), Io::Stop> {
-        self.monitor.drain(io, frame, &self.last, &mut self.failsafe, &mut self.stats);
+        let shared = &mut self.shared;
+        self.monitor.drain(io, frame, &shared.last, &mut shared.failsafe, &mut shared.stats);
         let world = io.end_frame(frame);
         if !self.disturbance_lost_noted
             && let Some(cycle) = io.disturbance_lost_at()
         {
             self.disturbance_lost_noted = true;
-            self.failsafe.raise(Cause::DisturbanceLost, cycle);
+            shared.failsafe.raise(Cause::DisturbanceLost, cycle);
         }
         world
     }
@@ -497,18 +355,19 @@ impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
     /// A participant lost ends the run: the failsafe's own trip, at the cycle of the loss.
     fn stopped(&mut self, _frame: u64, stop: &Io::Stop, io: &mut Io) {
         if let Some(cycle) = io.lost_at(stop) {
-            self.failsafe.raise(Cause::ParticipantLost, cycle);
+            self.shared.failsafe.raise(Cause::ParticipantLost, cycle);
         }
     }
 
     #[inline]
     fn timed(&mut self, records: &[ReleaseRecord]) {
-        if self.count_misses {
+        let shared = &mut self.shared;
+        if shared.count_misses {
             for r in records {
                 if r.late() {
-                    self.misses.0 = self.misses.0.saturating_add(1);
+                    shared.misses.0 = shared.misses.0.saturating_add(1);
                 } else {
-                    self.misses.1 = self.misses.1.saturating_add(1);
+                    shared.misses.1 = shared.misses.1.saturating_add(1);
                 }
             }
         }
@@ -518,6 +377,7 @@ impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::signals::{Command, Setpoint};
 
     fn release(every: u32, order: u8) -> Release {
         Release { period: crate::plan::Period::Frames(every), deadline_us: 500, order, budget_us: 50 }
@@ -527,10 +387,13 @@ mod tests {
         Declared { name, release: release(every, order), reads: reads.to_vec(), writes: writes.to_vec() }
     }
 
+    /// The built-in truth-fed pair, as the list declares it.
     fn built_in() -> Vec<Declared> {
-        super::built_in(release(5, 10), release(1, 20), None)
+        vec![
+            declared("position", 5, 10, &[State::NAME, Reference::NAME], &[Setpoint::NAME]),
+            declared("attitude", 1, 20, &[State::NAME, Setpoint::NAME], &[Command::NAME]),
+        ]
     }
-
     #[test]
     fn a_third_task_at_its_own_rate_takes_its_place_in_the_frame() {
         let mut tasks = built_in();

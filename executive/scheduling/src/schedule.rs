@@ -131,6 +131,11 @@ impl ScheduleTable {
         &self.tasks
     }
 
+    /// The id of the task named `name`, if the table has it.
+    pub fn task_id(&self, name: &str) -> Option<TaskId> {
+        self.tasks.iter().position(|t| t.name == name)
+    }
+
     pub fn minor_us(&self) -> u32 {
         self.minor_us
     }

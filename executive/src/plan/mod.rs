@@ -203,8 +203,9 @@ mod tests {
     fn the_schedule_is_built_with_position_first() {
         let p = Plan::new(Config::default()).unwrap();
         let t = p.schedule(&flight::tasks::BuiltIn).unwrap();
-        assert_eq!(t.frame(0), &[flight::POSITION_TASK, flight::ATTITUDE_TASK]);
-        assert_eq!(t.frame(1), &[flight::ATTITUDE_TASK]);
+        let (position, attitude) = (t.task_id("position").unwrap(), t.task_id("attitude").unwrap());
+        assert_eq!(t.frame(0), &[position, attitude]);
+        assert_eq!(t.frame(1), &[attitude]);
         assert_eq!(t.major_us(), 5000);
     }
 

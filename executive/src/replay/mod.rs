@@ -87,7 +87,7 @@ impl Run {
         let trace = (answers == Answers::Recorded).then(|| Trace::for_plan(&plan.flight));
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), trace));
         let replayed = replay(&plan.flight, self.custom.as_ref(), sinks, self.faults.clone(), script, answers, plan.realtime.overrun_policy).expect("the run's own schedule was valid");
-        let failsafe = replayed.tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
+        let failsafe = replayed.tasks.failsafe().trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = replayed.tasks.into_parts();
         Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: replayed.divergence, answered: replayed.answered }
     }
@@ -97,7 +97,7 @@ impl Run {
         let plan = &self.plan;
         let sinks = (TrajectoryDigest::default(), (CostMeter::new(plan.flight.scenario.steady_from_s, plan.tick_s()), None));
         let tasks = flight::simulate_with(&plan.flight, self.custom.as_ref(), sinks, self.faults.clone(), &mut ()).expect("the run's own schedule was valid");
-        let failsafe = tasks.failsafe.trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
+        let failsafe = tasks.failsafe().trip().map(|t| Trip { cause: t.cause.name(), cycle: t.cycle });
         let ((digest, (meter, trace)), ..) = tasks.into_parts();
         Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: None, answered: None }
     }

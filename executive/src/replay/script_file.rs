@@ -240,7 +240,7 @@ mod tests {
             not_kept: 0,
             states_unrecorded: 0,
         };
-        let flown_by = FlownBy { program: "user_controller".into(), tasks: vec!["position".into(), "attitude".into()], position_law: "pd-ff".into(), attitude_law: "cascade-pid".into(), task_set: "0123456789abcdef".into() };
+        let flown_by = FlownBy { program: "user_controller".into(), tasks: vec!["position".into(), "attitude".into()], position_law: "pd-ff".into(), attitude_law: "cascade-pid".into(), mixer: "x-quad".into(), task_set: "0123456789abcdef".into() };
         let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: "ab".into(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
         let bytes = file.to_bytes();
         assert_eq!(ScriptFile::from_bytes(&bytes).unwrap(), file);

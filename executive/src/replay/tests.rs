@@ -29,7 +29,8 @@ fn run_with(late: &[u64], overrun: Option<u64>, faults: DataFaults) -> Run {
     let frames: Vec<&[usize]> = (0..u64::from(table.major_us() / table.minor_us())).map(|f| table.frame(f)).collect();
     let header = TimingScript { nominal: Some(Nominal { epoch_ns: EPOCH, minor_ns: MS, offset_ns: 0, by_state: true }), actuation_delay_ns: 200_000, ..TimingScript::default() };
     let mut script = header.on_time(plan.ticks(), &frames, &[500_000, 500_000]);
-    for r in script.releases.iter_mut().filter(|r| r.task == flight::ATTITUDE_TASK && late.contains(&r.frame)) {
+    let attitude = table.task_id("attitude").unwrap();
+    for r in script.releases.iter_mut().filter(|r| r.task == attitude && late.contains(&r.frame)) {
         (r.start_ns, r.end_ns) = (r.release_ns + 290_000, r.release_ns + 300_000);
     }
     for (frame, end) in script.frame_ends.iter_mut() {
@@ -86,7 +87,8 @@ fn putting_every_late_release_on_time_gives_the_ideal_flight() {
     let late = [300, 301, 900];
     let mut run = run_with(&late, None, DataFaults::default());
     run.file.script.causes = vec!["known".into()];
-    run.file.script.late = late.iter().map(|&frame| flight::script::LateEvent { frame, task: flight::ATTITUDE_TASK, cause: 0 }).collect();
+    let attitude = run.plan.schedule(&BuiltIn).unwrap().task_id("attitude").unwrap();
+    run.file.script.late = late.iter().map(|&frame| flight::script::LateEvent { frame, task: attitude, cause: 0 }).collect();
     let ideal = run.ideal();
     let b = by_cause::by_cause(&run, &ideal.cost);
     assert!(b.total_m != 0.0, "the late commands cost something: {b:?}");

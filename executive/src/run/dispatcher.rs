@@ -312,8 +312,8 @@ impl Flying {
         for f in &job.faults {
             events.send(event::FAULT, None, &format!("fault {} injected over cycles {}..{}", f.kind.name(), f.from_cycle, f.until_cycle));
         }
-        if let Some(trip) = self.tasks.failsafe.trip() {
-            let ended_in = self.tasks.failsafe.worst_action().map_or("?", |a| a.name());
+        if let Some(trip) = self.tasks.failsafe().trip() {
+            let ended_in = self.tasks.failsafe().worst_action().map_or("?", |a| a.name());
             events.send(event::FAILSAFE, None, &format!("failsafe: {} at cycle {}: {}, ended in {ended_in}", trip.cause.name(), trip.cycle, trip.action.name()));
         }
         let (position_law, attitude_law) = (self.tasks.position_law(), self.tasks.attitude_law());

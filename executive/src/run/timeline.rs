@@ -11,7 +11,6 @@
 //! `states_log`).
 
 use super::dispatcher::DispatchOutcome;
-use flight::ATTITUDE_TASK;
 use flight::monitor::StateSeen;
 use scheduling::dispatch::{ReleaseRecord, flags};
 use bus::msg::{NO_CYCLE, Role};
@@ -87,7 +86,7 @@ impl TraceWriter {
                 "ph": "X", "name": task, "cat": "task", "ts": self.us(r.start_ns), "dur": r.end_ns.saturating_sub(r.start_ns) as f64 / 1000.0, "pid": pid, "tid": tid,
                 "args": {"frame": r.frame, "release_latency_us": latency_us, "deadline_miss": r.flags & flags::DEADLINE_MISS != 0, "overrun": r.flags & flags::OVERRUN != 0},
             }))?;
-            if r.task == ATTITUDE_TASK {
+            if task == "attitude" {
                 attitude_of_frame.insert(r.frame, r);
             }
         }
