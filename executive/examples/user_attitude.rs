@@ -14,7 +14,15 @@
 //! ω = 8 rad/s in roll and pitch and 2 rad/s in yaw: a little stiffer than the cascade PID of the
 //! paper's Table 3 (≈ 5.2 rad/s, ζ ≈ 0.58 in roll and pitch), and with no integrator.
 //!
-//! It is the `executive` with this change, every subcommand included; its runs are replayed,
+//! Beside it, a user's position estimator in place of the plan's: an α-β filter that takes only
+//! the state's position (as a position sensor would give it) and the reference's acceleration,
+//! and estimates the velocity the position task flies on, with no use of the plant's own
+//! velocity. Per step of `h` (5 ms, the position task's period), on the position residual `r = p − p̂` after the prediction
+//! `p̂ += v̂ h + ½ a h²`, `v̂ += a h`: `p̂ += α r`, `v̂ += (β / h) r`, with α = 0.6 and β = α² / (2 − α)
+//! (the critically damped pair of Kalata's tracking index). It writes the position estimate the
+//! position task reads, and reports how far its velocity was from the truth.
+//!
+//! It is the `executive` with these changes, every subcommand included; its runs are replayed,
 //! priced and margined by this program (`flown_by` in a run's folder names it):
 //!
 //! ```sh
@@ -62,12 +70,72 @@ impl AttitudeLaw for Geometric {
     }
 }
 
-/// This program's change to the flight.
+/// The α-β position estimator (see the module header), at the position task's rate, right before it.
+struct AlphaBeta {
+    period_us: u32,
+    /// The estimate, from the first state on.
+    belief: Option<PositionBelief>,
+    /// The sum of squared velocity errors against the truth (m²/s²), and their count.
+    velocity_error_sq: f64,
+    steps: u64,
+}
+
+const ALPHA: f64 = 0.6;
+const BETA: f64 = ALPHA * ALPHA / (2.0 - ALPHA);
+
+impl AlphaBeta {
+    fn new(plan: &FlightPlan) -> Self {
+        let period_us = plan.control.position_release.period.us(plan.minor_us());
+        Self { period_us, belief: None, velocity_error_sq: 0.0, steps: 0 }
+    }
+}
+
+impl Task for AlphaBeta {
+    type Reads = (State, Reference);
+    type Writes = (PositionEstimate,);
+
+    fn name(&self) -> &'static str {
+        "alpha-beta"
+    }
+
+    fn release(&self) -> Release {
+        Release::every_us(self.period_us, 1_000).before(POSITION).budget_us(20)
+    }
+
+    fn run(&mut self, cx: &mut Cx<'_, Self::Reads, Self::Writes>) {
+        let Some(s) = cx.read(State) else { return };
+        let measured = s.state.position;
+        let a = cx.reference_at(s.cycle).acceleration;
+        let belief = match self.belief {
+            None => PositionBelief { cycle: s.cycle, position: measured, velocity: Vec3::zeros() },
+            Some(b) => {
+                let h = (s.cycle - b.cycle) as f64 * cx.tick_s();
+                let (p, v) = (b.position + b.velocity * h + a * (0.5 * h * h), b.velocity + a * h);
+                let r = measured - p;
+                PositionBelief { cycle: s.cycle, position: p + r * ALPHA, velocity: v + r * (BETA / h) }
+            }
+        };
+        self.velocity_error_sq += (belief.velocity - s.state.velocity).norm_squared();
+        self.steps += 1;
+        self.belief = Some(belief);
+        cx.write(PositionEstimate, belief);
+    }
+
+    fn figures(&self) -> Vec<(&'static str, f64)> {
+        vec![("velocity_error_rms_mps", (self.velocity_error_sq / self.steps.max(1) as f64).sqrt())]
+    }
+}
+
+/// This program's changes to the flight.
 struct UserFlight;
 
 impl Customisation for UserFlight {
     fn attitude_law(&self, plan: &FlightPlan) -> Option<Box<dyn AttitudeLaw>> {
         Some(Box::new(Geometric::new(plan)))
+    }
+
+    fn position_estimator(&self, plan: &FlightPlan) -> Option<UserTask> {
+        Some(UserTask::new(AlphaBeta::new(plan)))
     }
 }
 
