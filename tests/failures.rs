@@ -552,3 +552,36 @@ fn a_participant_waiting_to_join_leaves_on_sigterm_at_once() {
         assert!(took < Duration::from_secs(1), "{who} took {took:?}");
     }
 }
+
+/// `kill -9` of the executive part way through a real-time run with `--out`: the folder exists
+/// from the first tick, holds the run's config.toml and a manifest that says the run never ended,
+/// and the readers say that (not that a file is missing); nothing of the run is left running.
+#[test]
+fn a_run_killed_part_way_leaves_a_folder_that_says_it_did_not_finish() {
+    let _machine = exclusive();
+    let name = run_name("killed-out");
+    let dir = temp_dir(&name);
+    let out = dir.to_str().unwrap();
+    let child = spawn_executive(&["run", "--json", "--run", &name, "--duration", "20", "--out", out]);
+    let executive_pid = child.id();
+    await_process("plant", &name, Duration::from_secs(10));
+    await_true("the manifest, before the flight's end", Duration::from_secs(10), || dir.join("manifest.json").is_file());
+    std::thread::sleep(Duration::from_secs(2));
+    signal(executive_pid, "KILL");
+    let (ended, _) = wait_for(child, Duration::from_secs(5));
+    assert_eq!(ended.status.code(), None, "killed by a signal");
+    await_true("the run's processes to leave", Duration::from_secs(5), || pids_of("plant", &name).is_empty() && pids_of("disturbance", &name).is_empty());
+    let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!((manifest["status"].as_str(), manifest["mode"].as_str(), manifest["pid"].as_u64()), (Some("flying"), Some("realtime"), Some(u64::from(executive_pid))), "{manifest}");
+    assert!(dir.join("config.toml").is_file(), "the run's configuration is there from the first tick");
+    for args in [&["replay", out][..], &["margin", "--from", out], &["compare", out, out]] {
+        let read = executive(args);
+        assert_eq!(read.status.code(), Some(2), "{args:?}: {}", failure(&read));
+        assert!(stderr(&read).contains("the run did not finish"), "{args:?}: {}", stderr(&read));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    // The next run of the name clears what the killed executive left in shared memory.
+    let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "0.2"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(iceoryx_nodes_of(&name).is_empty(), "stale nodes: {:?}", iceoryx_nodes_of(&name));
+}

@@ -243,6 +243,12 @@ fn every_report_is_documented_field_by_field_in_report_schema_md() {
     report_of(&["run", "--mode", "lockstep", "--duration", "0.5", "--json", "--out", lockstep.to_str().expect("a UTF-8 path")]);
     assert_matches("replay", "replay of a lockstep run", &report_of(&["replay", lockstep.to_str().expect("a UTF-8 path"), "--json"]));
     assert_matches("worst", "replay --worst 4", &report_of(&["replay", realtime_out, "--worst", "4", "--json"]));
+    let manifest = |dir: &std::path::Path| serde_json::from_str::<Value>(&std::fs::read_to_string(dir.join("manifest.json")).expect("a manifest")).expect("JSON");
+    assert_matches("manifest", "manifest.json of a sim", &manifest(&setpoint));
+    let realtime_manifest = manifest(&realtime);
+    assert_matches("manifest", "manifest.json of a real-time run", &realtime_manifest);
+    assert_eq!(realtime_manifest["status"], "complete", "{realtime_manifest}");
+    assert!(realtime_manifest["outputs"].as_array().unwrap().iter().any(|o| o == "timing-script.bin"), "{realtime_manifest}");
 }
 
 #[test]

@@ -8,6 +8,7 @@ use crate::{
     config::{Config, ControllerKind, DEFAULT_TOML, ScenarioKind},
     jitter,
     run::{Mode, RunOptions, report::{RunReport, summary as run_summary}, telemetry_children::TelemetryOptions},
+    run_folder::RunFolder,
     sim::SimReport,
     plan::Plan,
     plots::{Labelled, write_run_plots},
@@ -421,7 +422,14 @@ fn write_flight_outputs(dir: &Path, plan: &Plan, json: &str, r: &SimReport, trac
 
 fn run_sim(args: SimArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
     let plan = plan_of(&args.flight)?;
-    let outcome = simulate_custom(&plan, custom, args.out.is_some()).map_err(|e| CliError::Input(e.to_string()))?;
+    plan.schedule(custom).map_err(|e| CliError::Input(e.to_string()))?;
+    let folder = begin_folder(args.out.as_deref(), "sim", "sim", &plan)?;
+    finish_folder(folder, fly_sim(&args, &plan, custom))
+}
+
+/// A flight simulated, reported and its outputs written.
+fn fly_sim(args: &SimArgs, plan: &Plan, custom: &dyn Customisation) -> Result<i32, CliError> {
+    let outcome = simulate_custom(plan, custom, args.out.is_some()).map_err(|e| CliError::Input(e.to_string()))?;
     let json = serde_json::to_string(&outcome.report).expect("report serialises");
     if args.json {
         println!("{json}");
@@ -429,12 +437,32 @@ fn run_sim(args: SimArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
         print!("{}", summary(&outcome.report));
     }
     if let (Some(dir), Some(trace)) = (&args.out, &outcome.trace) {
-        write_flight_outputs(dir, &plan, &json, &outcome.report, trace)?;
+        write_flight_outputs(dir, plan, &json, &outcome.report, trace)?;
         if !args.json {
             println!("  wrote report.json, config.toml, trace.csv and plots to {}", dir.display());
         }
     }
     Ok(0)
+}
+
+/// The run folder `dir` (if the run has one) begun: its config.toml and a manifest that says the
+/// run is flying, before the first tick.
+fn begin_folder(dir: Option<&Path>, command: &str, mode: &str, plan: &Plan) -> Result<Option<RunFolder>, CliError> {
+    dir.map(|d| RunFolder::begin(d, &crate::flown_by::this_program(), command, mode, plan.duration_s(), &plan.config.to_toml()).map_err(|e| failed(d, e))).transpose()
+}
+
+/// The run's folder marked complete, or failed with the run's error; the run's result passed on.
+fn finish_folder(folder: Option<RunFolder>, result: Result<i32, CliError>) -> Result<i32, CliError> {
+    let Some(folder) = folder else { return result };
+    let dir = folder.dir().to_owned();
+    let ended = match &result {
+        Ok(_) => folder.complete(),
+        Err(e) => folder.fail(&e.to_string()),
+    };
+    match (result, ended) {
+        (Ok(_), Err(e)) => Err(failed(&dir.join(crate::run_folder::MANIFEST_FILE), e)),
+        (result, _) => result,
+    }
 }
 
 fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
@@ -469,8 +497,14 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
     }
     let readiness = doctor::examine(&doctor::ThisMachine, &doctor_target(&plan), &bus::Bus::dead_nodes(false));
     realtime::diag!("executive: {}", readiness.one_line());
-    let mut outcome = crate::run::run(&plan, custom, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
-    let mut report = RunReport::new(&plan, &outcome);
+    let folder = begin_folder(args.out.as_deref(), "run", args.mode.name(), &plan)?;
+    finish_folder(folder, fly_run(&args, &plan, custom, &opts, flown_by, readiness))
+}
+
+/// A run flown, reported and its outputs written.
+fn fly_run(args: &RunArgs, plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions, flown_by: FlownBy, readiness: doctor::Readiness) -> Result<i32, CliError> {
+    let mut outcome = crate::run::run(plan, custom, opts).map_err(|e| CliError::Failed(e.to_string()))?;
+    let mut report = RunReport::new(plan, &outcome);
     report.readiness = Some(readiness);
     report.flown_by = Some(flown_by.clone());
     report.telemetry = outcome.finish_telemetry(&serde_json::to_string(&report).expect("report serialises"));
@@ -481,7 +515,7 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
         print!("{}", run_summary(&report));
     }
     if let Some(dir) = &args.out {
-        write_flight_outputs(dir, &plan, &json, &report.flight, &outcome.dispatch.trace)?;
+        write_flight_outputs(dir, plan, &json, &report.flight, &outcome.dispatch.trace)?;
         jitter::write_histogram(&dir.join("histogram.txt"), &outcome.dispatch.timing, &outcome.dispatch.table)
             .map_err(|e| failed(&dir.join("histogram.txt"), e))?;
         jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &outcome.dispatch.table)

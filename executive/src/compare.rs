@@ -29,6 +29,9 @@ impl Side {
     /// Reads `path`: a `report.json`, or a run folder holding one (replayed with `custom`'s
     /// changes to the flight: this program's).
     pub fn load(label: &str, path: &Path, custom: &Arc<dyn Customisation>) -> Result<Self, String> {
+        if path.is_dir() {
+            crate::run_folder::check_complete(path).map_err(|why| format!("{label}: {why}"))?;
+        }
         let report_path = if path.is_dir() { path.join("report.json") } else { path.to_path_buf() };
         let text = std::fs::read_to_string(&report_path).map_err(|e| format!("{label}: cannot read {}: {e}", report_path.display()))?;
         let report: Value = serde_json::from_str(&text).map_err(|e| format!("{label}: {} is not JSON: {e}", report_path.display()))?;

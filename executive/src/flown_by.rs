@@ -85,7 +85,7 @@ pub fn attitude_law_name(plan: &Plan, custom: &dyn Customisation) -> &'static st
 }
 
 /// This program's name: its executable's file name.
-fn this_program() -> String {
+pub fn this_program() -> String {
     std::env::current_exe().ok().and_then(|p| Some(p.file_name()?.to_str()?.to_owned())).unwrap_or_else(|| "executive".into())
 }
 

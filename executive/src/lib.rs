@@ -27,5 +27,6 @@ pub mod replay;
 pub mod reproduce;
 pub mod round_trip;
 pub mod run;
+pub mod run_folder;
 pub mod sim;
 pub mod telemetry_out;

@@ -56,6 +56,7 @@ impl Run {
     /// of the program that flew it, or the run is refused, naming that program.
     pub fn load(dir: &Path, custom: Arc<dyn Customisation>) -> Result<Self, ReplayRunError> {
         let bad = |e: String| ReplayRunError::Input(e);
+        crate::run_folder::check_complete(dir).map_err(bad)?;
         let config_path = dir.join("config.toml");
         if !config_path.is_file() {
             return Err(bad(format!("{}: no config.toml: not the folder of a run (`executive run --out DIR`)", dir.display())));
