@@ -1,5 +1,8 @@
 //! SVG plots of runs: trajectory against reference, error per axis, sliding variables, and the
 //! commanded thrust and angles. Several runs (e.g. NTSMC and SMC) overlay in one figure.
+//!
+//! A series longer than the plot is wide is drawn as its minimum and maximum in each pixel
+//! column ([`decimate`]): every spike stays visible, and a day's plot is the size of a minute's.
 
 use flight::sinks::Trace;
 use plotters::prelude::*;
@@ -23,11 +26,44 @@ struct Panel {
     series: Vec<Series>,
 }
 
+/// The plot's width (px), and the pixel columns a series is decimated to (the width less the
+/// axis's labels and margins, rounded up).
+const WIDTH: u32 = 960;
+const COLUMNS: usize = 900;
+
+/// `points` (in time order) as at most two per column of `columns` equal spans of time (the
+/// lowest and the highest of each, in their order), and the first and the last point, so the
+/// plot spans the same time. Shorter series are kept whole.
+fn decimate(points: &[(f64, f64)], columns: usize) -> Vec<(f64, f64)> {
+    let (Some(&(t0, _)), Some(&(t1, _))) = (points.first(), points.last()) else { return Vec::new() };
+    if points.len() <= 2 * columns || t1 <= t0 {
+        return points.to_vec();
+    }
+    let width = (t1 - t0) / columns as f64;
+    let column_of = |t: f64| ((t - t0) / width).floor() as usize;
+    let mut out = Vec::with_capacity(2 * columns + 3);
+    out.push(points[0]);
+    for span in points.chunk_by(|a, b| column_of(a.0) == column_of(b.0)) {
+        let lowest = span.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1)).expect("a span is never empty");
+        let highest = span.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1)).expect("a span is never empty");
+        if lowest.0 <= highest.0 {
+            out.extend([lowest, highest]);
+        } else {
+            out.extend([highest, lowest]);
+        }
+        out.dedup();
+    }
+    if out.last() != points.last() {
+        out.extend(points.last());
+    }
+    out
+}
+
 const COLORS: [RGBColor; 4] = [RGBColor(0, 90, 181), RGBColor(220, 50, 32), RGBColor(0, 150, 90), RGBColor(150, 80, 170)];
 const REFERENCE: RGBColor = RGBColor(60, 60, 60);
 
 fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
-    let root = SVGBackend::new(path, (960, 260 * panels.len() as u32)).into_drawing_area();
+    let root = SVGBackend::new(path, (WIDTH, 260 * panels.len() as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(|e| e.to_string())?;
     for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
@@ -72,7 +108,7 @@ fn per_run(runs: &[Labelled<'_>], value: impl Fn(&flight::sinks::TraceRow) -> f6
         .map(|(i, r)| Series {
             label: r.label.to_owned(),
             color: COLORS[i % COLORS.len()],
-            points: r.trace.rows.iter().map(|row| (row.t, value(row))).collect(),
+            points: decimate(&r.trace.rows.iter().map(|row| (row.t, value(row))).collect::<Vec<_>>(), COLUMNS),
         })
         .collect()
 }
@@ -89,7 +125,7 @@ pub fn write_run_plots(dir: &Path, stem: &str, title: &str, runs: &[Labelled<'_>
             series.push(Series {
                 label: "reference".into(),
                 color: REFERENCE,
-                points: first.trace.rows.iter().map(|r| (r.t, r.reference[i])).collect(),
+                points: decimate(&first.trace.rows.iter().map(|r| (r.t, r.reference[i])).collect::<Vec<_>>(), COLUMNS),
             });
             Panel { y_label: AXES[i], series }
         })
@@ -119,4 +155,25 @@ pub fn write_run_plots(dir: &Path, stem: &str, title: &str, runs: &[Labelled<'_>
         written.push(path);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_days_series_is_decimated_to_two_points_a_column_keeping_every_extreme() {
+        // A day at 200 Hz: a slow wave with one spike up and one down, each a single sample.
+        let n = 86_400 * 200;
+        let mut points: Vec<(f64, f64)> = (0..n).map(|i| (i as f64 / 200.0, (i as f64 / 1e5).sin())).collect();
+        (points[1_234_567].1, points[9_876_543].1) = (5.0, -7.0);
+        let d = decimate(&points, COLUMNS);
+        assert!(d.len() <= 2 * COLUMNS + 3, "{} points", d.len());
+        assert!(d.contains(&points[1_234_567]) && d.contains(&points[9_876_543]), "both spikes drawn");
+        assert_eq!((d.first(), d.last()), (points.first(), points.last()), "the span whole");
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0), "in time order");
+        let minute = &points[..200 * 60];
+        assert!(decimate(minute, COLUMNS).len() <= 2 * COLUMNS + 3);
+        assert_eq!(decimate(&points[..1000], COLUMNS), points[..1000].to_vec(), "a short series is kept whole");
+    }
 }

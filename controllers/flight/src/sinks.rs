@@ -100,7 +100,9 @@ pub struct TraceRow {
     pub estimate: Option<crate::estimation::Estimate>,
 }
 
-/// The run at the position rate, for plots and CSV. Capacity is reserved up front.
+/// The run at the position rate, for plots and CSV. Capacity is reserved up front, and rows are
+/// kept only up to it, so the trace never allocates in the cycle: `Trace::default()` (none
+/// reserved) is the trace off, and keeps nothing.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
     pub rows: Vec<TraceRow>,
@@ -116,6 +118,9 @@ impl FlightSink for Trace {
     fn record(&mut self, sample: &Sample<'_>) {
         let Some(control) = sample.control else { return };
         let Some(out) = control.position else { return };
+        if self.rows.len() == self.rows.capacity() {
+            return;
+        }
         self.rows.push(TraceRow {
             t: sample.t,
             position: sample.state.position,
