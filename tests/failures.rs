@@ -554,31 +554,44 @@ fn a_participant_waiting_to_join_leaves_on_sigterm_at_once() {
 }
 
 /// `kill -9` of the executive part way through a real-time run with `--out`: the folder exists
-/// from the first tick, holds the run's config.toml and a manifest that says the run never ended,
-/// and the readers say that (not that a file is missing); nothing of the run is left running.
+/// from the first tick, its manifest says the run never ended, and its flight record holds the
+/// flight up to a checkpoint at most 10 s before the kill, which `replay` flies bit for bit;
+/// the readers that need the run's end say it did not finish; nothing of the run is left
+/// running.
 #[test]
-fn a_run_killed_part_way_leaves_a_folder_that_says_it_did_not_finish() {
+fn a_run_killed_part_way_leaves_a_folder_whose_record_replays_bit_for_bit() {
     let _machine = exclusive();
     let name = run_name("killed-out");
     let dir = temp_dir(&name);
     let out = dir.to_str().unwrap();
-    let child = spawn_executive(&["run", "--json", "--run", &name, "--duration", "20", "--out", out]);
+    let config = config_file("killed-out", FAILSAFE_OFF);
+    let child = spawn_executive(&["run", "--json", "--run", &name, "--duration", "30", "--config", &config, "--out", out]);
     let executive_pid = child.id();
-    await_process("plant", &name, Duration::from_secs(10));
     await_true("the manifest, before the flight's end", Duration::from_secs(10), || dir.join("manifest.json").is_file());
+    // The second segment closes 10 s into the flight; two more seconds, and the kill.
+    await_true("the record's second segment", Duration::from_secs(30), || dir.join("record/segment-000001.bin").is_file());
     std::thread::sleep(Duration::from_secs(2));
     signal(executive_pid, "KILL");
+    let killed_at = Instant::now();
     let (ended, _) = wait_for(child, Duration::from_secs(5));
     assert_eq!(ended.status.code(), None, "killed by a signal");
-    await_true("the run's processes to leave", Duration::from_secs(5), || pids_of("plant", &name).is_empty() && pids_of("disturbance", &name).is_empty());
+    await_true("the run's processes to leave", Duration::from_secs(5), || ["plant", "disturbance", "executive"].iter().all(|p| pids_of(p, &name).is_empty()));
+    eprintln!("the run's processes (its flight recorder among them) left {:?} after the kill", killed_at.elapsed());
     let manifest: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
     assert_eq!((manifest["status"].as_str(), manifest["mode"].as_str(), manifest["pid"].as_u64()), (Some("flying"), Some("realtime"), Some(u64::from(executive_pid))), "{manifest}");
     assert!(dir.join("config.toml").is_file(), "the run's configuration is there from the first tick");
-    for args in [&["replay", out][..], &["margin", "--from", out], &["compare", out, out]] {
-        let read = executive(args);
-        assert_eq!(read.status.code(), Some(2), "{args:?}: {}", failure(&read));
-        assert!(stderr(&read).contains("the run did not finish"), "{args:?}: {}", stderr(&read));
-    }
+    let replayed = executive(&["replay", out, "--json"]);
+    assert_eq!(replayed.status.code(), Some(0), "{}", failure(&replayed));
+    let replay = json(&replayed);
+    assert_eq!((replay["complete"].as_bool(), replay["digest_matches"].as_bool()), (Some(false), Some(true)), "the recorded span, bit for bit: {replay}");
+    let recorded_s = replay["recorded_s"].as_f64().unwrap();
+    // Killed about 12 s in: the span ends on a checkpoint, every 5 s of flight.
+    assert!((10.0..30.0).contains(&recorded_s), "the record holds {recorded_s} s");
+    let summary = executive(&["replay", out]);
+    assert!(String::from_utf8_lossy(&summary.stdout).contains(&format!("the run did not finish: its flight record holds its first {recorded_s:.1} s")), "{}", failure(&summary));
+    let compared = executive(&["compare", out, out]);
+    assert_eq!(compared.status.code(), Some(2), "{}", failure(&compared));
+    assert!(stderr(&compared).contains("the run did not finish"), "{}", stderr(&compared));
     std::fs::remove_dir_all(&dir).unwrap();
     // The next run of the name clears what the killed executive left in shared memory.
     let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "0.2"]);

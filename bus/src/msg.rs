@@ -570,6 +570,59 @@ impl RunEventMsg {
     }
 }
 
+/// One entry of a run's flight record: `kind` says what it is and how `task` and `words` are
+/// read (see [`record`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+pub struct RecordEntry {
+    pub kind: u32,
+    pub task: u32,
+    pub words: [u64; 7],
+}
+
+/// The kinds of [`RecordEntry`], and what their words hold.
+pub mod record {
+    /// A release: `task`; frame, release count, release, start, end and deadline instants, flags.
+    pub const RELEASE: u32 = 1;
+    /// A frame run: frame, the dispatcher's instant after it.
+    pub const FRAME_END: u32 = 2;
+    /// A read of the newest state: the cycle it returned ([`super::NO_CYCLE`]: nothing new).
+    pub const READ: u32 = 3;
+    /// At a frame's end, the newest state the monitor had taken.
+    pub const DRAINED: u32 = 4;
+    /// A command sent: its state's cycle, when it was sent.
+    pub const COMMAND: u32 = 5;
+    /// A state the monitor recorded: cycle, published, the command cycle applied, late draws.
+    pub const STATE: u32 = 6;
+    /// The trajectory digest after the monitor drained a frame: frame, states hashed, then
+    /// the 32 bytes of the digest in four little-endian words.
+    pub const CHECKPOINT: u32 = 7;
+    /// Real time: cycle 0's instant (CLOCK_MONOTONIC, ns).
+    pub const EPOCH: u32 = 8;
+    /// The flight is over: nothing follows.
+    pub const END: u32 = 9;
+}
+
+/// Entries in one [`FlightRecordMsg`].
+pub const RECORD_BATCH: usize = 64;
+
+/// A batch of a run's flight record, in the order the cycle logged it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::FlightRecord")]
+pub struct FlightRecordMsg {
+    /// Batches sent so far: consecutive unless the recorder lost some.
+    pub seq: u64,
+    pub len: u64,
+    pub entries: [RecordEntry; RECORD_BATCH],
+}
+
+impl Default for FlightRecordMsg {
+    fn default() -> Self {
+        Self { seq: 0, len: 0, entries: [RecordEntry::default(); RECORD_BATCH] }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -586,6 +639,7 @@ mod tests {
         assert_eq!(size_of::<ControlMsg>(), 32);
         assert_eq!(size_of::<JoinMsg>(), 24);
         assert_eq!(size_of::<TaskTimingMsg>(), 64 + TASK_NAME);
+        assert_eq!(size_of::<FlightRecordMsg>(), 16 + RECORD_BATCH * 64);
         assert_eq!(size_of::<EstimateMsg>(), 5 * 8 + 13 * 8);
         assert_eq!(size_of::<ReferenceMsg>(), 4 * 8 + 10 * 8);
         assert_eq!(size_of::<TimingSummaryMsg>(), 17 * 8 + 4 * 4 + TASK_NAME);

@@ -113,10 +113,15 @@ impl Bus {
             .history_size(topic.history())
             .enable_safe_overflow(true)
             .max_publishers(4)
-            .max_subscribers(8)
+            .max_subscribers(topic.max_subscribers())
             .max_nodes(8)
             .open_or_create()
             .map_err(|e| iox(format!("open service {name}"))(&e))
+    }
+
+    /// Subscribers connected to `topic` now.
+    pub fn subscribers_of<T: Debug + Copy + ZeroCopySend + 'static>(&self, topic: Topic) -> Result<usize, BusError> {
+        Ok(self.service::<T>(topic)?.dynamic_config().number_of_subscribers())
     }
 
     pub fn publisher<T: Debug + Copy + ZeroCopySend + 'static>(&self, topic: Topic) -> Result<Pub<T>, BusError> {

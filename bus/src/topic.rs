@@ -29,6 +29,9 @@ pub enum Topic {
     RunEvent,
     /// Event: wakes the disturbance generator on lockstep ticks where a draw is due.
     DisturbanceWake,
+    /// [`crate::msg::FlightRecordMsg`], executive → its flight recorder: what a run keeps for
+    /// its timing script, in batches.
+    FlightRecord,
 }
 
 impl Topic {
@@ -48,6 +51,7 @@ impl Topic {
             Self::Estimate => "executive/estimate",
             Self::RunEvent => "run/event",
             Self::DisturbanceWake => "disturbance/wake",
+            Self::FlightRecord => "executive/flight_record",
         }
     }
 
@@ -69,6 +73,19 @@ impl Topic {
             Self::TimingSummary | Self::Reference => 256,
             Self::RunEvent => 32,
             Self::DisturbanceWake => 1,
+            // About a hundred batches a second: the recorder may fall 10 s behind before the
+            // oldest go (and are counted, by their sequence numbers).
+            Self::FlightRecord => 1024,
+        }
+    }
+
+    /// Subscribers a service admits. The flight record's has one reader (and room for one
+    /// more), so its shared memory (every subscriber's queue) stays small: it is locked into
+    /// the executive's memory with the rest.
+    pub fn max_subscribers(self) -> usize {
+        match self {
+            Self::FlightRecord => 2,
+            _ => 8,
         }
     }
 

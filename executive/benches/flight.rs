@@ -74,7 +74,7 @@ fn replays(c: &mut Criterion) {
     let script = header.on_time(plan.ticks(), &frames, &deadlines);
     let flown_by = executive::flown_by::FlownBy::of(&plan, &flight::tasks::BuiltIn).unwrap();
     let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: deadlines.iter().map(|d| d / 1000).collect(), script };
-    let run = Run { dir: std::path::PathBuf::new(), plan, file, faults: Default::default(), custom: std::sync::Arc::new(flight::tasks::BuiltIn) };
+    let run = Run { dir: std::path::PathBuf::new(), plan, file, faults: Default::default(), custom: std::sync::Arc::new(flight::tasks::BuiltIn), recorded: None };
     let recorded = run.fly(run.script(), Answers::Derived).answered.unwrap();
     let mut g = c.benchmark_group("replay of a 30 s helix");
     g.sample_size(20);

@@ -9,6 +9,7 @@ use crate::{
     jitter,
     run::{Mode, RunOptions, report::{RunReport, summary as run_summary}, telemetry_children::TelemetryOptions},
     run_folder::RunFolder,
+    flight_record::{RECORD_DIR, RecordHeader},
     sim::SimReport,
     plan::Plan,
     plots::{Labelled, write_run_plots},
@@ -68,6 +69,18 @@ pub enum Command {
     /// by them, tied to their life).
     #[command(hide = true)]
     Echo(EchoArgs),
+    /// The flight recorder of a run with `--out` (started by it, tied to its life): writes the
+    /// cycle's record into the run folder's `record/`.
+    #[command(hide = true)]
+    FlightRecorder(FlightRecorderArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FlightRecorderArgs {
+    #[arg(long)]
+    pub run: String,
+    #[arg(long)]
+    pub dir: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -484,7 +497,7 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
             foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
         });
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some() };
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some(), record_dir: None };
     if !args.json {
         realtime::diag!(
             "executive: {} run of {} s ({} / {} over {}), starting plant and disturbance ...",
@@ -503,7 +516,14 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
 
 /// A run flown, reported and its outputs written.
 fn fly_run(args: &RunArgs, plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions, flown_by: FlownBy, readiness: doctor::Readiness) -> Result<i32, CliError> {
-    let mut outcome = crate::run::run(plan, custom, opts).map_err(|e| CliError::Failed(e.to_string()))?;
+    let mut opts = opts.clone();
+    if let Some(dir) = &args.out {
+        let deadlines_us = plan.schedule(custom.as_ref()).map_err(|e| CliError::Input(e.to_string()))?.tasks().iter().map(|t| u64::from(t.deadline_us)).collect();
+        let header = RecordHeader { mode: args.mode.name().to_owned(), flown_by: flown_by.clone(), faults: opts.faults.clone(), deadlines_us };
+        header.write(dir).map_err(|e| failed(&dir.join(RECORD_DIR), e))?;
+        opts.record_dir = Some(dir.join(RECORD_DIR));
+    }
+    let mut outcome = crate::run::run(plan, custom, &opts).map_err(|e| CliError::Failed(e.to_string()))?;
     let mut report = RunReport::new(plan, &outcome);
     report.readiness = Some(readiness);
     report.flown_by = Some(flown_by.clone());
@@ -531,6 +551,9 @@ fn fly_run(args: &RunArgs, plan: &Plan, custom: Arc<dyn Customisation>, opts: &R
             let path = dir.join(crate::replay::SCRIPT_FILE);
             let file = crate::replay::script_file::ScriptFile { mode: args.mode.name().to_owned(), flown_by, trajectory_digest: report.flight.trajectory_digest.clone(), faults: outcome.dispatch.faults.clone(), deadlines_us: outcome.dispatch.table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect(), script: script.clone() };
             file.write(&path).map_err(|e| CliError::Failed(e.to_string()))?;
+            // The script holds the whole record now.
+            let record = dir.join(RECORD_DIR);
+            std::fs::remove_dir_all(&record).map_err(|e| failed(&record, e))?;
         }
         let timeline = dir.join("trace.json");
         let kept = crate::run::timeline::write_trace_json(&timeline, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
@@ -795,6 +818,7 @@ pub fn run(cli: Cli, custom: Arc<dyn Customisation>) -> Result<i32, CliError> {
             Ok(0)
         }
         Command::Echo(a) => crate::round_trip::echo(&a.run).map(|()| 0).map_err(CliError::Failed),
+        Command::FlightRecorder(a) => crate::flight_record::writer::record(&a.run, &a.dir).map(|()| 0).map_err(CliError::Failed),
     }
 }
 

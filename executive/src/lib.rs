@@ -15,6 +15,7 @@ pub mod cli;
 pub mod compare;
 pub mod config;
 pub mod doctor;
+pub mod flight_record;
 pub mod flown_by;
 pub mod jitter;
 pub mod parallel;

@@ -125,6 +125,13 @@ pub trait FlightIo: StateSource {
     fn at_frame(&mut self, _frame: u64) {}
     /// After each frame's tasks and monitor: whatever outside the flight ends the run.
     fn end_frame(&mut self, frame: u64) -> Result<(), Self::Stop>;
+    /// Whether the world keeps the trajectory digest after frame `frame` (a run's recorder,
+    /// every few seconds of flight): then [`FlightIo::checkpoint`] is given it.
+    fn checkpoint_due(&self, _frame: u64) -> bool {
+        false
+    }
+    /// The trajectory digest after the monitor drained frame `frame`, over `states` states.
+    fn checkpoint(&mut self, _frame: u64, _states: u64, _digest: [u8; 32]) {}
     /// The cycle a participant was lost at, where `stop` (what ended the run) is that loss: a
     /// run's, and a replay's on the run's own answers. In-process: never.
     fn lost_at(&self, _stop: &Self::Stop) -> Option<u64> {

@@ -61,6 +61,10 @@ impl<S: FlightSink> Monitor<S> {
     }
 
     /// Keeps the first `capacity` states seen, for a run's trace (allocated now, before the cycle).
+    pub fn sink(&self) -> &S {
+        &self.sink
+    }
+
     pub fn keep_states(&mut self, capacity: usize) {
         self.states_seen = BoundedLog::with_capacity(capacity);
     }

@@ -42,6 +42,10 @@ pub struct Sample<'a> {
 /// Receives every sample of a run, in order. Implementations must not allocate per sample.
 pub trait FlightSink {
     fn record(&mut self, sample: &Sample<'_>);
+    /// The trajectory digest so far, and the states it hashed, where this sink keeps one.
+    fn digest_so_far(&self) -> Option<(u64, [u8; 32])> {
+        None
+    }
 }
 
 impl<A: FlightSink, B: FlightSink> FlightSink for (A, B) {
@@ -49,11 +53,17 @@ impl<A: FlightSink, B: FlightSink> FlightSink for (A, B) {
         self.0.record(sample);
         self.1.record(sample);
     }
+    fn digest_so_far(&self) -> Option<(u64, [u8; 32])> {
+        self.0.digest_so_far().or_else(|| self.1.digest_so_far())
+    }
 }
 
 impl<S: FlightSink + ?Sized> FlightSink for &mut S {
     fn record(&mut self, sample: &Sample<'_>) {
         (**self).record(sample);
+    }
+    fn digest_so_far(&self) -> Option<(u64, [u8; 32])> {
+        (**self).digest_so_far()
     }
 }
 

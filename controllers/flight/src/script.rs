@@ -85,8 +85,8 @@ pub struct TimingScript {
     /// The names of the causes, and the late releases they explain.
     pub causes: Vec<String>,
     pub late: Vec<LateEvent>,
-    /// Entries the run's logs could not keep, and states dropped before the monitor saw them:
-    /// a script with either is incomplete.
+    /// Batches of the run's flight record lost on their way to its recorder, and states dropped
+    /// before the monitor saw them: a script with either is incomplete.
     pub not_kept: u64,
     pub states_unrecorded: u64,
 }
@@ -101,7 +101,7 @@ impl TimingScript {
     /// Why this script cannot replay its run exactly, if it cannot.
     pub fn incomplete(&self) -> Option<String> {
         if self.not_kept > 0 {
-            return Some(format!("{} entries of the run's logs were not kept (the run was longer than they hold)", self.not_kept));
+            return Some(format!("{} batches of the run's flight record were lost on the way to its recorder (it fell more than its queue behind)", self.not_kept));
         }
         (self.states_unrecorded > 0).then(|| format!("{} states were dropped before the monitor saw them", self.states_unrecorded))
     }

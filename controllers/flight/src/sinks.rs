@@ -43,6 +43,9 @@ impl FlightSink for TrajectoryDigest {
     fn record(&mut self, sample: &Sample<'_>) {
         self.push(sample.state);
     }
+    fn digest_so_far(&self) -> Option<(u64, [u8; 32])> {
+        Some((self.states, self.hasher.clone().finalize().into()))
+    }
 }
 
 /// Settling time (set-point) and error statistics (whole run and steady window), sampled at

@@ -342,6 +342,11 @@ impl<S: FlightSink, Io: FlightIo> TaskSet<Io> for FlightTasks<S> {
     fn end_frame(&mut self, frame: u64, io: &mut Io) -> Result<(), Io::Stop> {
         let shared = &mut self.shared;
         self.monitor.drain(io, frame, &shared.last, &mut shared.failsafe, &mut shared.stats);
+        if io.checkpoint_due(frame)
+            && let Some((states, digest)) = self.monitor.sink().digest_so_far()
+        {
+            io.checkpoint(frame, states, digest);
+        }
         let world = io.end_frame(frame);
         if !self.disturbance_lost_noted
             && let Some(cycle) = io.disturbance_lost_at()

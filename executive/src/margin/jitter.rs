@@ -299,7 +299,7 @@ mod tests {
         let deadlines_us = table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect();
         let flown_by = crate::flown_by::FlownBy::of(&plan, &BuiltIn).unwrap();
         let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us, script };
-        Run { dir: "(in-process)".into(), plan, file, faults: DataFaults::default(), custom: std::sync::Arc::new(BuiltIn) }
+        Run { dir: "(in-process)".into(), plan, file, faults: DataFaults::default(), custom: std::sync::Arc::new(BuiltIn), recorded: None }
     }
 
     /// The commands the plant did not apply (held the previous) when `script` is flown on derived

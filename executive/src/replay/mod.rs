@@ -18,6 +18,7 @@ use flight::faults::DataFaults;
 use flight::replay::{Answers, Divergence, replay};
 use flight::script::TimingScript;
 use flight::sinks::{Trace, TrajectoryDigest};
+use crate::flight_record::RECORD_DIR;
 use crate::flown_by::FlownBy;
 use flight::tasks::Customisation;
 use script_file::ScriptFile;
@@ -43,6 +44,19 @@ pub struct Run {
     pub file: ScriptFile,
     pub faults: DataFaults,
     pub custom: Arc<dyn Customisation>,
+    /// A run that never ended, read from its flight record: the span it holds (the plan then
+    /// flies that span only). `None`: the whole run.
+    pub recorded: Option<RecordedSpan>,
+}
+
+/// The part of a run its flight record holds up to the last checkpoint of its digest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordedSpan {
+    /// Its last frame, and the flight time it covers (s).
+    pub through_frame: u64,
+    pub recorded_s: f64,
+    /// The flight the run was planned to be (s).
+    pub planned_s: f64,
 }
 
 impl std::fmt::Debug for Run {
@@ -56,25 +70,66 @@ impl Run {
     /// of the program that flew it, or the run is refused, naming that program.
     pub fn load(dir: &Path, custom: Arc<dyn Customisation>) -> Result<Self, ReplayRunError> {
         let bad = |e: String| ReplayRunError::Input(e);
-        crate::run_folder::check_complete(dir).map_err(bad)?;
-        let config_path = dir.join("config.toml");
-        if !config_path.is_file() {
-            return Err(bad(format!("{}: no config.toml: not the folder of a run (`executive run --out DIR`)", dir.display())));
+        if let Err(why) = crate::run_folder::check_complete(dir) {
+            return match dir.join(RECORD_DIR).join(crate::flight_record::HEADER_FILE).is_file() {
+                true => Self::load_recorded(dir, custom),
+                false => Err(bad(why)),
+            };
         }
-        let config = Config::from_file(&config_path).map_err(|e| bad(e.to_string()))?;
-        let plan = Plan::new(config).map_err(|e| bad(format!("{}: {e}", config_path.display())))?;
+        let plan = plan_of(dir)?;
         let script_path = dir.join(SCRIPT_FILE);
         if !script_path.is_file() {
             return Err(bad(format!("{}: no {SCRIPT_FILE}: the run was made before runs wrote their timing script, or without --out", dir.display())));
         }
         let file = ScriptFile::read(&script_path).map_err(|e| bad(e.to_string()))?;
+        Self::checked(dir, plan, file, custom, None)
+    }
+
+    /// A run that never ended, from its flight record: the frames up to the record's last
+    /// checkpoint, and the digest there.
+    fn load_recorded(dir: &Path, custom: Arc<dyn Customisation>) -> Result<Self, ReplayRunError> {
+        let bad = |e: String| ReplayRunError::Input(e);
+        let mut plan = plan_of(dir)?;
+        let header = crate::flight_record::RecordHeader::read(dir).map_err(bad)?;
+        let recorded = crate::flight_record::read(&dir.join(RECORD_DIR)).map_err(bad)?;
+        let Some((logs, checkpoint)) = recorded.through_checkpoint() else {
+            return Err(bad(format!("{}: the run did not finish, and its flight record holds no span to replay yet ({} segments; the first closes {} s into the flight)", dir.display(), recorded.segments, crate::run::record::SEGMENT_S)));
+        };
+        let span = RecordedSpan { through_frame: checkpoint.frame, recorded_s: (checkpoint.frame + 1) as f64 * plan.tick_s(), planned_s: plan.duration_s() };
+        // The span is the flight: its ideal twin and its costs end where it ends.
+        plan.flight.ticks = checkpoint.frame + 1;
+        let (offset_ns, by_state) = match plan.realtime.release {
+            crate::plan::ReleasePlan::Time { offset_ns } => (offset_ns, false),
+            crate::plan::ReleasePlan::Sensor { .. } => (0, true),
+        };
+        let minor_ns = u64::from(plan.flight.minor_us()) * 1000;
+        let script = TimingScript {
+            nominal: recorded.epoch_ns.map(|epoch_ns| flight::script::Nominal { epoch_ns, minor_ns, offset_ns, by_state }),
+            actuation_delay_ns: (plan.flight.vehicle.actuation_delay_s * 1e9).round() as u64,
+            releases: logs.releases,
+            frame_ends: logs.frame_ends,
+            reads: logs.reads,
+            drained: logs.drained,
+            commands: logs.commands,
+            states: logs.states,
+            not_kept: recorded.batches_lost,
+            ..TimingScript::default()
+        };
+        let file = ScriptFile { mode: header.mode, flown_by: header.flown_by, trajectory_digest: hex::encode(checkpoint.digest), faults: header.faults, deadlines_us: header.deadlines_us, script };
+        Self::checked(dir, plan, file, custom, Some(span))
+    }
+
+    /// `file` of `plan`, if this program flies what flew it.
+    fn checked(dir: &Path, plan: Plan, file: ScriptFile, custom: Arc<dyn Customisation>, recorded: Option<RecordedSpan>) -> Result<Self, ReplayRunError> {
+        let bad = |e: String| ReplayRunError::Input(e);
+        let config_path = dir.join("config.toml");
         if plan.flight.vehicle.actuation_delay_s <= 0.0 {
             return Err(bad(format!("{}: the run used latest actuation (the newest command at each tick, whenever it came): only scheduled actuation can be replayed", config_path.display())));
         }
         let this = FlownBy::of(&plan, custom.as_ref()).map_err(|e| bad(format!("{}: {e}", config_path.display())))?;
         this.can_fly(&file.flown_by).map_err(|why| bad(format!("{}: {why}", dir.display())))?;
         let faults = data_faults(&file.faults);
-        Ok(Self { dir: dir.to_owned(), plan, file, faults, custom })
+        Ok(Self { dir: dir.to_owned(), plan, file, faults, custom, recorded })
     }
 
     pub fn script(&self) -> &TimingScript {
@@ -102,6 +157,17 @@ impl Run {
         let ((digest, (meter, trace)), ..) = tasks.into_parts();
         Flown { digest: digest.hex(), cost: meter.cost(), trace, failsafe, divergence: None, answered: None }
     }
+}
+
+/// The plan of the run in `dir`, from its `config.toml`.
+fn plan_of(dir: &Path) -> Result<Plan, ReplayRunError> {
+    let bad = |e: String| ReplayRunError::Input(e);
+    let config_path = dir.join("config.toml");
+    if !config_path.is_file() {
+        return Err(bad(format!("{}: no config.toml: not the folder of a run (`executive run --out DIR`)", dir.display())));
+    }
+    let config = Config::from_file(&config_path).map_err(|e| bad(e.to_string()))?;
+    Plan::new(config).map_err(|e| bad(format!("{}: {e}", config_path.display())))
 }
 
 /// A failsafe trip.
@@ -190,6 +256,11 @@ pub struct ReplayReport {
     pub first_difference: Option<Difference>,
     /// Why the script cannot replay the run exactly (`null`: it is complete).
     pub incomplete: Option<String>,
+    /// Whether the run ended with its outputs written; where not (killed, a power cut), the span
+    /// its flight record holds was replayed, and `digest_matches` is over that span.
+    pub complete: bool,
+    /// The flight time replayed (s): the whole run's, or the recorded span's.
+    pub recorded_s: f64,
     pub script: ScriptCounts,
     pub failsafe: Option<Trip>,
     pub cost: CostOfTiming,
@@ -240,6 +311,8 @@ pub fn replay_run(dir: &Path, custom: Arc<dyn Customisation>, by_cause: bool, mu
         trajectory_digest: Digests { run: run.file.trajectory_digest.clone(), replayed: measured.digest.clone(), ideal: ideal.digest.clone() },
         first_difference,
         incomplete: run.script().incomplete(),
+        complete: run.recorded.is_none(),
+        recorded_s: run.recorded.map_or(run.plan.duration_s(), |r| r.recorded_s),
         script: ScriptCounts::of(run.script(), bytes),
         failsafe: measured.failsafe,
         cost: CostOfTiming { ideal: ideal.cost, measured: measured.cost, delta: measured.cost.minus(&ideal.cost) },
@@ -255,6 +328,9 @@ pub fn summary(r: &ReplayReport) -> String {
     let s = &r.script;
     let f = &r.flown_by;
     let _ = writeln!(out, "replay of {} ({} run of `{}`: {})", r.run_dir, r.mode, f.program, f.describe());
+    if !r.complete {
+        let _ = writeln!(out, "  the run did not finish: its flight record holds its first {:.1} s, replayed here", r.recorded_s);
+    }
     let _ = writeln!(out, "  {} releases, {} deadline misses, {} skipped, {} late commands, {} stale reads, {} late disturbance draws", s.releases, s.deadline_misses, s.skipped, s.late_commands, s.stale_reads, s.late_disturbances);
     let verdict = if r.digest_matches { "the run's, bit for bit".to_owned() } else { format!("NOT the run's ({} vs {})", &r.trajectory_digest.replayed[..12], &r.trajectory_digest.run[..12.min(r.trajectory_digest.run.len())]) };
     let _ = writeln!(out, "  trajectory digest: {verdict}");

@@ -66,7 +66,7 @@ fn unzigzag(z: u64) -> i64 {
     ((z >> 1) as i64) ^ -((z & 1) as i64)
 }
 
-fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+pub(crate) fn put_varint(out: &mut Vec<u8>, mut v: u64) {
     while v >= 0x80 {
         out.push((v as u8) | 0x80);
         v >>= 7;
@@ -75,7 +75,7 @@ fn put_varint(out: &mut Vec<u8>, mut v: u64) {
 }
 
 /// Writes `rows` column by column (see the module header).
-fn put_table<const N: usize>(out: &mut Vec<u8>, rows: &[[u64; N]]) {
+pub(crate) fn put_table<const N: usize>(out: &mut Vec<u8>, rows: &[[u64; N]]) {
     put_varint(out, rows.len() as u64);
     for column in 0..N {
         let mut before = 0u64;
@@ -87,13 +87,13 @@ fn put_table<const N: usize>(out: &mut Vec<u8>, rows: &[[u64; N]]) {
 }
 
 /// Reads what [`put_table`] wrote.
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
+pub(crate) struct Reader<'a> {
+    pub(crate) bytes: &'a [u8],
+    pub(crate) at: usize,
 }
 
 impl Reader<'_> {
-    fn varint(&mut self) -> Result<u64, String> {
+    pub(crate) fn varint(&mut self) -> Result<u64, String> {
         let mut v = 0u64;
         for shift in (0..64).step_by(7) {
             let b = *self.bytes.get(self.at).ok_or("it ends in the middle of a table")?;
@@ -106,7 +106,7 @@ impl Reader<'_> {
         Err("a number is longer than 64 bits".into())
     }
 
-    fn table<const N: usize>(&mut self) -> Result<Vec<[u64; N]>, String> {
+    pub(crate) fn table<const N: usize>(&mut self) -> Result<Vec<[u64; N]>, String> {
         let len = self.varint()? as usize;
         if len > self.bytes.len() {
             return Err(format!("a table of {len} rows is longer than the file"));

@@ -8,6 +8,7 @@ use super::clocks::{LockstepClock, LockstepPorts, RealtimeClock, SensorClock};
 use super::faults::{self, Fault, FaultTargets, Faults};
 use super::flags::RunFlags;
 use super::io::{AnswerLogs, Ports, RunIo, Watch};
+use super::record::{FlightRecorder, Recording, segment_frames};
 use super::sampler;
 use super::sinks::TimingSinks;
 use super::tail::SeriesLog;
@@ -91,6 +92,8 @@ pub struct DispatchOutcome {
     pub series: SeriesLog,
     /// The run's timing script, when the run keeps its timeline.
     pub script: Option<flight::script::TimingScript>,
+    /// Batches of the flight record that could not be sent to the recorder.
+    pub record_send_failures: u64,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -111,6 +114,8 @@ pub struct DispatchJob {
     pub faults: Vec<Fault>,
     pub bridge_pid: u32,
     pub timeline: bool,
+    /// The run has a flight recorder: the timing script's logs go to it, not to memory.
+    pub record: bool,
 }
 
 impl std::fmt::Debug for DispatchJob {
@@ -170,6 +175,7 @@ struct Flying {
     rt: setup::RtSetup,
     policy: (&'static str, i32),
     lockstep: Option<LockstepPorts>,
+    recording: Option<Recording>,
 }
 
 /// What the cycle gave.
@@ -219,16 +225,27 @@ impl Flying {
         // The states the final release finds may run a few past the last tick: room for a queue's worth.
         let frames_kept = if job.timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) + bus::Topic::PlantState.queue_depth() } else { 0 };
         tasks.keep_states(frames_kept);
-        let io = RunIo::new(ports, job.flags.clone(), watch, Faults::new(job.faults.clone(), targets), AnswerLogs::with_capacity(frames_kept, kept));
+        let script_frames = if job.record { 0 } else { frames_kept };
+        let mut io = RunIo::new(ports, job.flags.clone(), watch, Faults::new(job.faults.clone(), targets), AnswerLogs::with_capacity(script_frames, if job.record { 0 } else { kept }));
+        let recording = match job.record {
+            true => {
+                let publisher = bus.publisher(Topic::FlightRecord).map_err(err)?;
+                bus::port::connect(&publisher);
+                Some(FlightRecorder::new(publisher, segment_frames(plan.tick_s())))
+            }
+            false => None,
+        };
+        io.recording = recording.clone();
         let sinks = TimingSinks {
             stats: TimingStats::new(table.tasks().len()),
             publisher,
             releases: BoundedLog::with_capacity(kept),
             late: causes::LateLog { log: BoundedLog::with_capacity(if job.mode == Mode::Realtime { 20_000 } else { 0 }), threshold_ns: plan.realtime.late_threshold_ns },
             series: SeriesLog::new(&table, ticks, job.mode == Mode::Realtime),
-            frame_ends: BoundedLog::with_capacity(frames_kept),
+            frame_ends: BoundedLog::with_capacity(script_frames),
+            recording: recording.clone(),
         };
-        Ok(Self { tasks, table, io, sinks, control, admitted, rt, policy, lockstep })
+        Ok(Self { tasks, table, io, sinks, control, admitted, rt, policy, lockstep, recording })
     }
 
     /// The cycle proper, on the mode's clock, counted by the allocation guard from the first
@@ -252,6 +269,9 @@ impl Flying {
         } else {
             self.fly_realtime(job, &mut dispatcher, &mut flown);
         }
+        if let Some(r) = &self.recording {
+            r.borrow_mut().end();
+        }
         self.io.end_faults();
         stop_participants(&self.control, self.admitted);
         flown.summary = dispatcher.summary();
@@ -270,6 +290,9 @@ impl Flying {
         let epoch_ns = now_ns() + 50_000_000;
         send(&self.control, ControlMsg::start(epoch_ns).admitting(self.admitted));
         flown.epoch_ns = Some(epoch_ns);
+        if let Some(r) = &self.recording {
+            r.borrow_mut().epoch(epoch_ns);
+        }
         let minor_ns = u64::from(self.table.minor_us()) * 1000;
         let stop_sampling = Arc::new(AtomicBool::new(false));
         let sampling = self.rt.pinned_cpu().filter(|_| plan.realtime.cause_sampler).and_then(|cpu| sampler::spawn(cpu, self.admitted[0], stop_sampling.clone()));
@@ -333,6 +356,7 @@ impl Flying {
             super::script::script_of(&job.plan, &self.table, epoch, &logged, finished, (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
         });
         stats.send_failures += self.io.copy_send_failures;
+        let record_send_failures = self.recording.as_ref().map_or(0, |r| r.borrow().send_failures);
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());
         DispatchOutcome {
             digest,
@@ -372,6 +396,7 @@ impl Flying {
             states_log,
             causes: flown.causes,
             script,
+            record_send_failures,
         }
     }
 }

@@ -11,6 +11,7 @@
 //! states the monitor has not recorded yet, as deep as the subscriber's queue; it is allocated
 //! once, before the cycle.
 
+use super::record::Recording;
 use super::faults::Faults;
 use super::flags::RunFlags;
 use super::stop::{LostReason, Stop};
@@ -254,6 +255,8 @@ pub struct RunIo {
     last_new_state_ns: u64,
     last_disturbance_ns: u64,
     pub answers: AnswerLogs,
+    /// The flight recorder, where the run keeps its timing script (`--out`).
+    pub recording: Option<Recording>,
 }
 
 impl RunIo {
@@ -273,6 +276,7 @@ impl RunIo {
             last_new_state_ns: now,
             last_disturbance_ns: now,
             answers,
+            recording: None,
         }
     }
 
@@ -310,7 +314,11 @@ impl StateSource for RunIo {
     #[inline]
     fn newest_state(&mut self, seen: &mut Seen) -> Option<StateSample> {
         let newest = self.ports.states.newest_since(seen);
-        self.answers.reads.push(newest.map_or(NO_CYCLE, |m| m.cycle));
+        let cycle = newest.map_or(NO_CYCLE, |m| m.cycle);
+        self.answers.reads.push(cycle);
+        if let Some(r) = &self.recording {
+            r.borrow_mut().read(cycle);
+        }
         newest.map(|m| state_sample(&m))
     }
 }
@@ -323,7 +331,11 @@ impl FlightIo for RunIo {
         let m = self.ports.states.take_unread(up_to)?;
         self.last_new_state_ns = now_ns();
         self.answers.last_taken = m.cycle;
-        Some(state_sample(&m))
+        let s = state_sample(&m);
+        if let Some(r) = &self.recording {
+            r.borrow_mut().state(s.cycle, s.published_ns, s.applied_command_cycle, s.late_disturbances);
+        }
+        Some(s)
     }
 
     #[inline]
@@ -391,6 +403,9 @@ impl FlightIo for RunIo {
         };
         let sent = send(&self.ports.command_out, msg);
         self.answers.commands.push((c.cycle, c.published_ns));
+        if let Some(r) = &self.recording {
+            r.borrow_mut().command(c.cycle, c.published_ns);
+        }
         if sent {
             self.last_command = Some((c.cycle, c.published_ns));
         }
@@ -407,11 +422,25 @@ impl FlightIo for RunIo {
         self.faults.at_frame(frame);
     }
 
+    #[inline]
+    fn checkpoint_due(&self, frame: u64) -> bool {
+        self.recording.as_ref().is_some_and(|r| r.borrow().checkpoint_due(frame))
+    }
+
+    fn checkpoint(&mut self, frame: u64, states: u64, digest: [u8; 32]) {
+        if let Some(r) = &self.recording {
+            r.borrow_mut().checkpoint(frame, states, digest);
+        }
+    }
+
     /// The participants' liveness: a plant silent past its bound ends the run; in real time a
     /// disturbance generator the supervisor found dead, or silent past its bound, is declared
     /// lost at this frame; then the run's flags (a signal, a lost plant).
     fn end_frame(&mut self, frame: u64) -> Result<(), Stop> {
         self.answers.drained.push(self.answers.last_taken);
+        if let Some(r) = &self.recording {
+            r.borrow_mut().drained(self.answers.last_taken);
+        }
         if let Some((setpoint, flown)) = self.setpoint_outbox.take()
             && !(send(&self.ports.setpoint_out, setpoint) & send(&self.ports.reference_out, flown))
         {

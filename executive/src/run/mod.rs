@@ -13,6 +13,8 @@ pub mod faults;
 pub mod flags;
 pub mod io;
 pub mod participants;
+pub mod record;
+pub mod recorder;
 pub mod report;
 pub mod sampler;
 pub mod script;
@@ -71,6 +73,8 @@ pub struct RunOptions {
     pub faults: Vec<faults::Fault>,
     /// Keep every release and every state (up to [`TIMELINE_RELEASES`]) for `trace.json`.
     pub timeline: bool,
+    /// Where the flight recorder writes the cycle's record (`--out`'s `record/`; `None`: none).
+    pub record_dir: Option<std::path::PathBuf>,
 }
 
 /// The most releases a run keeps for its trace (about 8 minutes of the default schedule, 38 MB);
@@ -236,6 +240,7 @@ pub fn run(plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions) -> Re
         Some(t) => Some(telemetry_children::Telemetry::start(&participants::binary_dir().map_err(RunError)?, run.as_str(), t).map_err(RunError)?),
         None => None,
     };
+    let recorder = opts.record_dir.as_deref().map(|dir| recorder::start(&run, dir)).transpose().map_err(RunError)?;
     let children = if opts.attach { Vec::new() } else { participants::spawn(&run, &participants::binary_dir().map_err(RunError)?, plan.lockstep.join_timeout).map_err(RunError)? };
     let supervisor = start_supervisor(plan, opts.mode, &run, children, &flags)?;
     let job = DispatchJob {
@@ -247,6 +252,7 @@ pub fn run(plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions) -> Re
         faults: opts.faults.clone(),
         bridge_pid: telemetry.as_ref().map_or(0, telemetry_children::Telemetry::bridge_pid),
         timeline: opts.timeline,
+        record: opts.record_dir.is_some(),
     };
     let dispatcher = std::thread::Builder::new()
         .name("dispatcher".into())
@@ -255,7 +261,11 @@ pub fn run(plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions) -> Re
         .map_err(|e| RunError(format!("cannot start the dispatcher: {e}")))?;
     let dispatched = await_dispatcher(dispatcher, plan, &flags, opts.progress);
     let (exits, losses) = wind_down(&run, supervisor, &flags, &dispatched);
-    let dispatch = dispatched.map_err(RunError)?;
+    let recorded = recorder.map(recorder::finish);
+    let mut dispatch = dispatched.map_err(RunError)?;
+    if let (Some(script), Some(recorded)) = (&mut dispatch.script, recorded) {
+        recorder::into_script(script, recorded.map_err(RunError)?);
+    }
     let round_trip = (opts.mode == Mode::Lockstep).then(crate::round_trip::measure);
     if let Some(Err(e)) = &round_trip {
         realtime::diag!("executive: warning: the round trip to compare the tick with was not measured: {e}");

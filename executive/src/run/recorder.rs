@@ -1,0 +1,87 @@
+//! The flight recorder's process, from the executive's side: started before the flight (this
+//! program again, `flight-recorder`, tied to its life), waited for after it, and its record
+//! read back into the run's timing script.
+
+use crate::flight_record::writer::READY;
+use crate::flight_record::{self, Recorded};
+use bus::RunId;
+use flight::script::TimingScript;
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// How long the recorder may take to subscribe, and to write its last segment once the flight
+/// has ended.
+const READY_WITHIN: Duration = Duration::from_secs(10);
+const DONE_WITHIN: Duration = Duration::from_secs(10);
+
+#[derive(Debug)]
+pub struct RecorderChild {
+    child: Child,
+    dir: PathBuf,
+}
+
+/// Starts the recorder of `run` writing into `dir`, once it is subscribed.
+pub fn start(run: &RunId, dir: &Path) -> Result<RecorderChild, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate this program to start its flight recorder: {e}"))?;
+    let mut cmd = Command::new(&exe);
+    cmd.args(["flight-recorder", "--run", run.as_str(), "--dir"]).arg(dir).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit()).process_group(0);
+    let mut child = realtime::signals::die_with_parent(&mut cmd).spawn().map_err(|e| format!("cannot start the flight recorder ({}): {e}", exe.display()))?;
+    let stdout = child.stdout.take().expect("stdout is piped");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let deadline = Instant::now() + READY_WITHIN;
+    loop {
+        match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            Ok(line) if line.trim() == READY => return Ok(RecorderChild { child, dir: dir.to_owned() }),
+            Ok(_) => {}
+            Err(e) => {
+                let _ = child.kill();
+                let status = child.wait().map_or_else(|e| e.to_string(), |s| super::participants::describe(&s));
+                return Err(format!("the flight recorder did not get ready ({e:?}; {status}); its error is above"));
+            }
+        }
+    }
+}
+
+/// Waits for the recorder to write its last segment and end (told to, where the flight ended
+/// without saying so), then reads its record.
+pub fn finish(mut r: RecorderChild) -> Result<Recorded, String> {
+    let deadline = Instant::now() + DONE_WITHIN;
+    let mut told = false;
+    let status = loop {
+        if let Some(status) = r.child.try_wait().map_err(|e| e.to_string())? {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = r.child.kill();
+            break r.child.wait().map_err(|e| e.to_string())?;
+        }
+        if !told && Instant::now() + DONE_WITHIN / 2 > deadline {
+            realtime::signals::signal(r.child.id(), libc::SIGTERM);
+            told = true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    if !status.success() {
+        realtime::diag!("executive: warning: the flight recorder ended {}: the record holds what it wrote before", super::participants::describe(&status));
+    }
+    flight_record::read(&r.dir)
+}
+
+/// `script` (put together from the run's own state) with its logs from the record, any length.
+pub fn into_script(script: &mut TimingScript, recorded: Recorded) {
+    let l = recorded.logs;
+    // The final release ran where the monitor ended one frame more than the dispatcher ran.
+    script.finished = l.drained.len() == l.frame_ends.len() + 1;
+    (script.releases, script.frame_ends, script.reads, script.drained, script.commands, script.states) = (l.releases, l.frame_ends, l.reads, l.drained, l.commands, l.states);
+    script.not_kept = recorded.batches_lost;
+}
