@@ -601,6 +601,8 @@ pub mod record {
     pub const EPOCH: u32 = 8;
     /// The flight is over: nothing follows.
     pub const END: u32 = 9;
+    /// A part of a row of the trace (`task`: which part, from 0): its words in order.
+    pub const TRACE: u32 = 10;
 }
 
 /// Entries in one [`FlightRecordMsg`].
@@ -615,6 +617,14 @@ pub struct FlightRecordMsg {
     pub seq: u64,
     pub len: u64,
     pub entries: [RecordEntry; RECORD_BATCH],
+}
+
+/// The flight recorder's progress: batches taken so far (the next sequence number it expects).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadexec::RecordAck")]
+pub struct RecordAckMsg {
+    pub taken: u64,
 }
 
 impl Default for FlightRecordMsg {

@@ -32,6 +32,9 @@ pub enum Topic {
     /// [`crate::msg::FlightRecordMsg`], executive → its flight recorder: what a run keeps for
     /// its timing script, in batches.
     FlightRecord,
+    /// [`crate::msg::RecordAckMsg`], flight recorder → executive: the batches it has taken, so
+    /// a lockstep run (virtual time) waits for it rather than outrun its queue.
+    FlightRecordAck,
 }
 
 impl Topic {
@@ -52,6 +55,7 @@ impl Topic {
             Self::RunEvent => "run/event",
             Self::DisturbanceWake => "disturbance/wake",
             Self::FlightRecord => "executive/flight_record",
+            Self::FlightRecordAck => "recorder/ack",
         }
     }
 
@@ -76,6 +80,8 @@ impl Topic {
             // About a hundred batches a second: the recorder may fall 10 s behind before the
             // oldest go (and are counted, by their sequence numbers).
             Self::FlightRecord => 1024,
+            // Only the newest counts.
+            Self::FlightRecordAck => 4,
         }
     }
 
@@ -84,7 +90,7 @@ impl Topic {
     /// the executive's memory with the rest.
     pub fn max_subscribers(self) -> usize {
         match self {
-            Self::FlightRecord => 2,
+            Self::FlightRecord | Self::FlightRecordAck => 2,
             _ => 8,
         }
     }

@@ -73,7 +73,7 @@ fn replays(c: &mut Criterion) {
     let header = TimingScript { nominal: Some(Nominal { epoch_ns: 1_000_000_000, minor_ns: 1_000_000, offset_ns: 0, by_state: true }), actuation_delay_ns: 200_000, ..TimingScript::default() };
     let script = header.on_time(plan.ticks(), &frames, &deadlines);
     let flown_by = executive::flown_by::FlownBy::of(&plan, &flight::tasks::BuiltIn).unwrap();
-    let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: deadlines.iter().map(|d| d / 1000).collect(), script };
+    let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: deadlines.iter().map(|d| d / 1000).collect(), span: None, script };
     let run = Run { dir: std::path::PathBuf::new(), plan, file, faults: Default::default(), custom: std::sync::Arc::new(flight::tasks::BuiltIn), recorded: None };
     let recorded = run.fly(run.script(), Answers::Derived).answered.unwrap();
     let mut g = c.benchmark_group("replay of a 30 s helix");

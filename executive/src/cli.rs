@@ -20,7 +20,7 @@ use crate::{
 use clap::{Args, Parser, Subcommand};
 use flight::sinks::Trace;
 use flight::tasks::Customisation;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -347,59 +347,6 @@ fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text).map_err(|e| failed(path, e))
 }
 
-/// `trace.csv`'s columns of the truth beside what the sensors read and the estimators believed:
-/// body rates (rad/s), gyroscope (rad/s) and accelerometer (m/s²) in the body frame, the true and
-/// the estimated Z-Y-X attitude (rad), the estimated position (m) and velocity (m/s), NED.
-const SENSOR_COLUMNS: &str = "p,q,r,gyro_x,gyro_y,gyro_z,accel_x,accel_y,accel_z,roll,pitch,yaw,x_est,y_est,z_est,vx_est,vy_est,vz_est,roll_est,pitch_est,yaw_est";
-
-/// A row's [`SENSOR_COLUMNS`]; empty cells where there is no sensor or estimate.
-fn sensor_cells(r: &flight::sinks::TraceRow) -> String {
-    let triple = |v: Option<plant::Vec3>| v.map_or_else(|| ",,".to_owned(), |v| format!("{},{},{}", v.x, v.y, v.z));
-    let e = r.estimate;
-    [
-        triple(Some(r.body_rates)),
-        triple(r.imu.map(|i| i.gyro)),
-        triple(r.imu.map(|i| i.accel)),
-        triple(Some(controllers::euler_zyx(&r.attitude))),
-        triple(e.and_then(|e| e.position_cycle.map(|_| e.position))),
-        triple(e.and_then(|e| e.position_cycle.map(|_| e.velocity))),
-        triple(e.map(|e| controllers::euler_zyx(&e.attitude))),
-    ]
-    .join(",")
-}
-
-fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), CliError> {
-    let file = std::fs::File::create(path).map_err(|e| failed(path, e))?;
-    let mut w = BufWriter::new(file);
-    let mut write = || -> std::io::Result<()> {
-        writeln!(w, "t,x,y,z,x_ref,y_ref,z_ref,s_x,s_y,s_z,thrust_cmd,roll_cmd,pitch_cmd,w1_cmd,w2_cmd,w3_cmd,w4_cmd,failsafe,{SENSOR_COLUMNS}")?;
-        for r in &trace.rows {
-            let (p, q, s, [w1, w2, w3, w4]) = (r.position, r.reference, r.sliding, r.rotor_cmd);
-            writeln!(
-                w,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{w1},{w2},{w3},{w4},{},{}",
-                r.t,
-                p.x,
-                p.y,
-                p.z,
-                q.x,
-                q.y,
-                q.z,
-                s.x,
-                s.y,
-                s.z,
-                r.thrust,
-                r.roll_cmd,
-                r.pitch_cmd,
-                r.failsafe.map_or("", flight::failsafe::Action::name),
-                sensor_cells(r)
-            )?;
-        }
-        w.flush()
-    };
-    write().map_err(|e| failed(path, e))
-}
-
 /// The configuration with the command line's overrides, validated.
 fn plan_of(args: &FlightArgs) -> Result<Plan, CliError> {
     let mut config = load_config(args.config.as_deref())?;
@@ -421,15 +368,16 @@ fn plan_of(args: &FlightArgs) -> Result<Plan, CliError> {
     Plan::new(config).map_err(|e| CliError::Input(e.to_string()))
 }
 
-/// Writes what every run folder holds: report.json, config.toml, trace.csv and the flight plots.
-fn write_flight_outputs(dir: &Path, plan: &Plan, json: &str, r: &SimReport, trace: &Trace) -> Result<(), CliError> {
+/// Writes report.json and config.toml.
+fn write_report(dir: &Path, plan: &Plan, json: &str) -> Result<(), CliError> {
     std::fs::create_dir_all(dir).map_err(|e| failed(dir, e))?;
     write_file(&dir.join("report.json"), &format!("{json}\n"))?;
-    write_file(&dir.join("config.toml"), &plan.config.to_toml())?;
-    write_trace_csv(&dir.join("trace.csv"), trace)?;
+    write_file(&dir.join("config.toml"), &plan.config.to_toml())
+}
+
+fn write_plots(dir: &Path, r: &SimReport, trace: &Trace) -> Result<(), CliError> {
     let title = format!("{} / {} ({})", r.scenario, r.controller, r.boundary);
-    write_run_plots(dir, r.scenario, &title, &[Labelled { label: r.controller, trace }])
-        .map_err(|e| CliError::Failed(format!("cannot draw a plot: {e}")))?;
+    write_run_plots(dir, r.scenario, &title, &[Labelled { label: r.controller, trace }]).map_err(|e| CliError::Failed(format!("cannot draw a plot: {e}")))?;
     Ok(())
 }
 
@@ -440,17 +388,23 @@ fn run_sim(args: SimArgs, custom: &dyn Customisation) -> Result<i32, CliError> {
     finish_folder(folder, fly_sim(&args, &plan, custom))
 }
 
-/// A flight simulated, reported and its outputs written.
+/// A flight simulated, reported and its outputs written (its trace streamed into trace.csv).
 fn fly_sim(args: &SimArgs, plan: &Plan, custom: &dyn Customisation) -> Result<i32, CliError> {
-    let outcome = simulate_custom(plan, custom, args.out.is_some()).map_err(|e| CliError::Input(e.to_string()))?;
-    let json = serde_json::to_string(&outcome.report).expect("report serialises");
+    let report = match &args.out {
+        Some(dir) => crate::sim::simulate_to_csv(plan, custom, &dir.join("trace.csv")).map_err(CliError::Failed)?,
+        None => simulate_custom(plan, custom, false).map_err(|e| CliError::Input(e.to_string()))?.report,
+    };
+    let json = serde_json::to_string(&report).expect("report serialises");
     if args.json {
         println!("{json}");
     } else {
-        print!("{}", summary(&outcome.report));
+        print!("{}", summary(&report));
     }
-    if let (Some(dir), Some(trace)) = (&args.out, &outcome.trace) {
-        write_flight_outputs(dir, plan, &json, &outcome.report, trace)?;
+    if let Some(dir) = &args.out {
+        write_report(dir, plan, &json)?;
+        let csv = dir.join("trace.csv");
+        let plotted = crate::plots::plotted_rows(&csv, plan.duration_s()).map_err(|e| CliError::Failed(format!("cannot read {}: {e}", csv.display())))?;
+        write_plots(dir, &report, &plotted)?;
         if !args.json {
             println!("  wrote report.json, config.toml, trace.csv and plots to {}", dir.display());
         }
@@ -497,7 +451,7 @@ fn run_run(args: RunArgs, custom: Arc<dyn Customisation>) -> Result<i32, CliErro
             foxglove_port: args.foxglove,
             wait_peers: args.telemetry_wait_peers,
         });
-    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, timeline: args.out.is_some(), record_dir: None };
+    let opts = RunOptions { mode: args.mode, run: args.run.clone(), attach: args.attach, progress: !args.json, telemetry, faults, record_dir: None };
     if !args.json {
         realtime::diag!(
             "executive: {} run of {} s ({} / {} over {}), starting plant and disturbance ...",
@@ -535,7 +489,11 @@ fn fly_run(args: &RunArgs, plan: &Plan, custom: Arc<dyn Customisation>, opts: &R
         print!("{}", run_summary(&report));
     }
     if let Some(dir) = &args.out {
-        write_flight_outputs(dir, plan, &json, &report.flight, &outcome.dispatch.trace)?;
+        write_report(dir, plan, &json)?;
+        let csv = dir.join("trace.csv");
+        crate::flight_record::concat_trace(&dir.join(RECORD_DIR), &csv).map_err(|e| failed(&csv, e))?;
+        let plotted = crate::plots::plotted_rows(&csv, plan.duration_s()).map_err(|e| CliError::Failed(format!("cannot read {}: {e}", csv.display())))?;
+        write_plots(dir, &report.flight, &plotted)?;
         jitter::write_histogram(&dir.join("histogram.txt"), &outcome.dispatch.timing, &outcome.dispatch.table)
             .map_err(|e| failed(&dir.join("histogram.txt"), e))?;
         jitter::write_plot(&dir.join("jitter.svg"), &outcome.dispatch.timing, &outcome.dispatch.table)
@@ -549,14 +507,15 @@ fn fly_run(args: &RunArgs, plan: &Plan, custom: Arc<dyn Customisation>, opts: &R
         }
         if let Some(script) = &outcome.dispatch.script {
             let path = dir.join(crate::replay::SCRIPT_FILE);
-            let file = crate::replay::script_file::ScriptFile { mode: args.mode.name().to_owned(), flown_by, trajectory_digest: report.flight.trajectory_digest.clone(), faults: outcome.dispatch.faults.clone(), deadlines_us: outcome.dispatch.table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect(), script: script.clone() };
+            let file = crate::replay::script_file::ScriptFile { mode: args.mode.name().to_owned(), flown_by, trajectory_digest: report.flight.trajectory_digest.clone(), faults: outcome.dispatch.faults.clone(), deadlines_us: outcome.dispatch.table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect(), span: outcome.dispatch.record_span.map(|c| crate::replay::script_file::Span { through_frame: c.frame, digest: hex::encode(c.digest) }), script: script.clone() };
             file.write(&path).map_err(|e| CliError::Failed(e.to_string()))?;
             // The script holds the whole record now.
             let record = dir.join(RECORD_DIR);
             std::fs::remove_dir_all(&record).map_err(|e| failed(&record, e))?;
         }
         let timeline = dir.join("trace.json");
-        let kept = crate::run::timeline::write_trace_json(&timeline, &outcome.dispatch).map_err(|e| failed(&timeline, e))?;
+        let script = outcome.dispatch.script.as_ref().expect("a run with --out keeps its timing script");
+        let kept = crate::run::timeline::write_trace_json(&timeline, &outcome.dispatch, script).map_err(|e| failed(&timeline, e))?;
         if kept.releases_not_kept > 0 {
             realtime::diag!("executive: trace.json holds the first {} releases; {} more were not kept", kept.releases, kept.releases_not_kept);
         }

@@ -212,7 +212,7 @@ impl<'a> Judge<'a> {
         };
         let sink = Judged { steady: ErrorStats::new(f.scenario.steady_from_s, f.duration_s()), non_finite_at: None };
         let tasks = flight::simulate_delayed(f, self.custom, sink, faults, delay, &mut ()).expect("the schedule was validated by Judge::new");
-        let (sink, _, failsafe, _) = tasks.into_parts();
+        let (sink, _, failsafe) = tasks.into_parts();
         let failure = if let Some(cycle) = sink.non_finite_at {
             Some(Failure::Diverged { cycle: Some(cycle), why: "non-finite state" })
         } else if let Some(t) = failsafe.trip() {

@@ -4,7 +4,8 @@
 //! A series longer than the plot is wide is drawn as its minimum and maximum in each pixel
 //! column ([`decimate`]): every spike stays visible, and a day's plot is the size of a minute's.
 
-use flight::sinks::Trace;
+use flight::sinks::{Trace, TraceRow};
+use plant::Vec3;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -155,6 +156,77 @@ pub fn write_run_plots(dir: &Path, stem: &str, title: &str, runs: &[Labelled<'_>
         written.push(path);
     }
     Ok(written)
+}
+
+/// The rows of the `trace.csv` at `path` (a flight of `duration_s`) that a plot draws: in each
+/// of its columns of time, the rows holding the lowest and the highest value of each plotted
+/// series, in order. Read as a stream: a day's file takes a minute's memory.
+pub fn plotted_rows(path: &Path, duration_s: f64) -> Result<Trace, String> {
+    use std::io::BufRead;
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let width = (duration_s / COLUMNS as f64).max(f64::MIN_POSITIVE);
+    let mut out = Trace::default();
+    let mut column: Option<usize> = None;
+    // Per plotted value: the lowest and highest row of the column so far.
+    let mut extremes: Vec<Option<(TraceRow, TraceRow)>> = vec![None; PLOTTED];
+    let flush = |extremes: &mut Vec<Option<(TraceRow, TraceRow)>>, out: &mut Trace| {
+        let mut rows: Vec<TraceRow> = extremes.iter_mut().filter_map(Option::take).flat_map(|(lo, hi)| [lo, hi]).collect();
+        rows.sort_by(|a, b| a.t.total_cmp(&b.t));
+        rows.dedup_by(|a, b| a.t == b.t);
+        out.rows.extend(rows);
+    };
+    for (n, line) in std::io::BufReader::new(file).lines().enumerate().skip(1) {
+        let line = line.map_err(|e| e.to_string())?;
+        let row = row_of(&line).ok_or_else(|| format!("line {}: not a row of trace.csv", n + 1))?;
+        let c = (row.t / width) as usize;
+        if column.is_some_and(|k| k != c) {
+            flush(&mut extremes, &mut out);
+        }
+        column = Some(c);
+        for (i, slot) in extremes.iter_mut().enumerate() {
+            let v = plotted(&row, i);
+            match slot {
+                None => *slot = Some((row, row)),
+                Some((lo, hi)) => {
+                    if v < plotted(lo, i) {
+                        *lo = row;
+                    }
+                    if v > plotted(hi, i) {
+                        *hi = row;
+                    }
+                }
+            }
+        }
+    }
+    flush(&mut extremes, &mut out);
+    Ok(out)
+}
+
+/// The values the plots draw of a row: position, reference, error, sliding variables and the
+/// commands.
+const PLOTTED: usize = 15;
+
+fn plotted(r: &TraceRow, i: usize) -> f64 {
+    match i {
+        0..3 => r.position[i],
+        3..6 => r.reference[i - 3],
+        6..9 => r.position[i - 6] - r.reference[i - 6],
+        9..12 => r.sliding[i - 9],
+        12 => r.thrust,
+        13 => r.roll_cmd,
+        _ => r.pitch_cmd,
+    }
+}
+
+/// The plotted fields of a `trace.csv` line (the others left at rest).
+fn row_of(line: &str) -> Option<TraceRow> {
+    let mut cells = line.split(',').map(|c| c.parse::<f64>().ok());
+    let mut next = || cells.next().flatten();
+    let t = next()?;
+    let mut triple = || Some(Vec3::new(next()?, next()?, next()?));
+    let (position, reference, sliding) = (triple()?, triple()?, triple()?);
+    let (thrust, roll_cmd, pitch_cmd) = (next()?, next()?, next()?);
+    Some(TraceRow { t, position, reference, sliding, thrust, roll_cmd, pitch_cmd, rotor_cmd: [0.0; 4], failsafe: None, attitude: nalgebra::UnitQuaternion::identity(), body_rates: Vec3::zeros(), imu: None, estimate: None })
 }
 
 #[cfg(test)]

@@ -3,10 +3,13 @@
 //! dispatcher and schedule as every run ([`flight::simulate`]).
 
 use crate::plan::Plan;
+use flight::sample::FlightSink;
 use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest, axes};
 use flight::tasks::{BuiltIn, Customisation, TaskSetError};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
 
 /// Settling time per axis and total (s); `None` ("null") for an axis that never settles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -157,13 +160,51 @@ pub fn simulate(plan: &Plan, with_trace: bool) -> SimOutcome {
 
 /// [`simulate`], with a user's position law and tasks.
 pub fn simulate_custom(plan: &Plan, custom: &dyn Customisation, with_trace: bool) -> Result<SimOutcome, TaskSetError> {
-    let tasks = flight::simulate(&plan.flight, custom, sinks_for(plan, with_trace), &mut ())?;
+    let trace = if with_trace { Trace::for_plan(&plan.flight) } else { Trace::default() };
+    let (report, trace) = simulate_into(plan, custom, trace)?;
+    Ok(SimOutcome { report, trace: with_trace.then_some(trace) })
+}
+
+/// [`simulate_custom`], its trace written row by row into `trace.csv` at `csv` as the flight
+/// goes: a flight of any length in a few megabytes.
+pub fn simulate_to_csv(plan: &Plan, custom: &dyn Customisation, csv: &Path) -> Result<SimReport, String> {
+    let file = std::fs::File::create(csv).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    writeln!(w, "{}", flight::trace_line::HEADER).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    let (report, out) = simulate_into(plan, custom, CsvTrace { w, error: None }).map_err(|e| e.to_string())?;
+    let CsvTrace { mut w, error } = out;
+    error.map_or_else(|| w.flush(), Err).map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    Ok(report)
+}
+
+/// Flies `plan` in-process with `trace` beside the digest and the metrics; the report and the
+/// trace.
+fn simulate_into<T: FlightSink>(plan: &Plan, custom: &dyn Customisation, trace: T) -> Result<(SimReport, T), TaskSetError> {
+    let sinks = (TrajectoryDigest::default(), (FlightMetrics::new(&plan.flight), trace));
+    let tasks = flight::simulate(&plan.flight, custom, sinks, &mut ())?;
     let laws = (tasks.position_law(), tasks.attitude_law());
     let task_figures = figures_of(&tasks.task_figures());
     let estimation = tasks.estimation().map(EstimationCounts::of);
-    let ((digest, (metrics, trace)), _, _, _) = tasks.into_parts();
-    let report = SimReport { task_figures, estimation, ..report_of(plan, laws, metrics_of(plan, &metrics), digest.hex()) };
-    Ok(SimOutcome { report, trace: with_trace.then_some(trace) })
+    let ((digest, (metrics, trace)), _, _) = tasks.into_parts();
+    Ok((SimReport { task_figures, estimation, ..report_of(plan, laws, metrics_of(plan, &metrics), digest.hex()) }, trace))
+}
+
+/// The trace's rows, printed into `trace.csv` as they come (the first write error kept, and no
+/// row after it).
+struct CsvTrace {
+    w: std::io::BufWriter<std::fs::File>,
+    error: Option<std::io::Error>,
+}
+
+impl FlightSink for CsvTrace {
+    fn record(&mut self, sample: &flight::sample::Sample<'_>) {
+        if self.error.is_none()
+            && let Some(row) = flight::sinks::TraceRow::of(sample)
+            && let Err(e) = flight::trace_line::TraceLine::of(&row).write_csv(&mut self.w)
+        {
+            self.error = Some(e);
+        }
+    }
 }
 
 fn secs(v: Option<f64>) -> String {

@@ -75,7 +75,7 @@ fn position_runs_every_fifth_tick_and_the_disturbance_every_hundredth() {
         c.scenario.duration_s = 1.0;
     });
     let tasks = flight::simulate(&p.flight, &BuiltIn, Schedule::default(), &mut ()).unwrap();
-    let (sut, _, _, _) = tasks.into_parts();
+    let (sut, _, _) = tasks.into_parts();
     assert_eq!(sut.samples, 1001);
     assert_eq!(sut.position_ticks, (0..1000).step_by(5).collect::<Vec<u64>>());
     assert_eq!(sut.disturbance_changes, (0..1000).step_by(100).collect::<Vec<u64>>());

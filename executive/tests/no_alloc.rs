@@ -174,7 +174,7 @@ fn flight_ticks_do_not_allocate() {
         let (tasks, allocated, frames) = fly_measured(&plan, &BuiltIn);
         assert_eq!(allocated, 0, "{frames} frames of {scenario:?} (sensors {sensed}) allocated {allocated} times");
         assert_eq!(frames, 4990);
-        let ((digest, _), _, _, _) = tasks.into_parts();
+        let ((digest, _), _, _) = tasks.into_parts();
         assert_eq!(digest.states(), 5000, "the initial state + one per frame so far");
     }
 }

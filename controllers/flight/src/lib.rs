@@ -39,6 +39,7 @@ pub mod script;
 pub mod sim;
 pub mod sinks;
 pub mod stats;
+pub mod trace_line;
 pub mod tasks;
 
 pub use fly::{fly, simulate, simulate_delayed, simulate_with};

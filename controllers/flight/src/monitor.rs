@@ -12,7 +12,6 @@ use crate::sample::{Control, FlightSink, Sample};
 use crate::stats::FlightStats;
 use controllers::{AttitudeSetpoint, PositionOutput};
 use plant::Vec3;
-use scheduling::bounded_log::BoundedLog;
 
 /// A state the monitor saw, for a run's trace and timing script: when the plant published it, the
 /// cycle of the command it had applied over the step that led to it ([`NO_CYCLE`]: none).
@@ -52,25 +51,19 @@ pub struct Monitor<S> {
     /// The disturbance draw in force, and the next one (a run may see a draw a little ahead of
     /// its cycle).
     disturbance: [DisturbanceSample; 2],
-    states_seen: BoundedLog<StateSeen>,
 }
 
 impl<S: FlightSink> Monitor<S> {
     pub fn new(sink: S, timeline: Timeline) -> Self {
-        Self { sink, timeline, disturbance: [DisturbanceSample::default(); 2], states_seen: BoundedLog::with_capacity(0) }
+        Self { sink, timeline, disturbance: [DisturbanceSample::default(); 2] }
     }
 
-    /// Keeps the first `capacity` states seen, for a run's trace (allocated now, before the cycle).
     pub fn sink(&self) -> &S {
         &self.sink
     }
 
-    pub fn keep_states(&mut self, capacity: usize) {
-        self.states_seen = BoundedLog::with_capacity(capacity);
-    }
-
-    pub fn into_parts(self) -> (S, BoundedLog<StateSeen>) {
-        (self.sink, self.states_seen)
+    pub fn into_sink(self) -> S {
+        self.sink
     }
 
     /// The disturbance in force at `cycle`, from the draws seen.
@@ -86,7 +79,6 @@ impl<S: FlightSink> Monitor<S> {
         }
         let mut got_new = false;
         while let Some(m) = io.take_unrecorded_state(frame) {
-            self.states_seen.push(StateSeen { cycle: m.cycle, published_ns: m.published_ns, applied_command_cycle: m.applied_command_cycle, late_disturbances: m.late_disturbances });
             got_new = true;
             stats.note_state(&m);
             if m.esc_timed_out_ticks > stats.esc_timed_out_ticks {

@@ -119,12 +119,21 @@ impl Trace {
 
 impl FlightSink for Trace {
     fn record(&mut self, sample: &Sample<'_>) {
-        let Some(control) = sample.control else { return };
-        let Some(out) = control.position else { return };
-        if self.rows.len() == self.rows.capacity() {
-            return;
+        if self.rows.len() < self.rows.capacity()
+            && let Some(row) = TraceRow::of(sample)
+        {
+            self.rows.push(row);
         }
-        self.rows.push(TraceRow {
+    }
+}
+
+impl TraceRow {
+    /// The row of `sample`, if it is a position tick's (the position task ran on its state).
+    #[inline]
+    pub fn of(sample: &Sample<'_>) -> Option<Self> {
+        let control = sample.control?;
+        let out = control.position?;
+        Some(Self {
             t: sample.t,
             position: sample.state.position,
             reference: sample.reference.position,
@@ -138,7 +147,7 @@ impl FlightSink for Trace {
             body_rates: sample.state.body_rates,
             imu: sample.sensors.map(|s| s.imu),
             estimate: sample.estimate.copied(),
-        });
+        })
     }
 }
 

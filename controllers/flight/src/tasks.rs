@@ -17,13 +17,12 @@ use crate::estimation::Estimation;
 use crate::failsafe::{Cause, Failsafe};
 use crate::faults::DataFaults;
 use crate::io::{FlightIo, Seen};
-use crate::monitor::{LastOutputs, Monitor, StateSeen};
+use crate::monitor::{LastOutputs, Monitor};
 use crate::plan::{FlightPlan, Release};
 use crate::sample::FlightSink;
 use crate::shared::Shared;
 use crate::signals::{Cx, FrameSignals, Reference, Signal, Signals, Slot, State};
 use crate::stats::FlightStats;
-use scheduling::bounded_log::BoundedLog;
 use scheduling::{ReleaseRecord, ScheduleError, ScheduleTable, TaskId, TaskSet, TaskSpec};
 
 /// A task: its name, when it is released, the signals it reads and writes (tuples of
@@ -313,15 +312,10 @@ impl<S: FlightSink> FlightTasks<S> {
         self.tasks.iter().map(|t| (t.name(), t.figures())).filter(|(_, f)| !f.is_empty()).collect()
     }
 
-    /// Keeps the first `capacity` states the monitor sees, for a run's trace.
-    pub fn keep_states(&mut self, capacity: usize) {
-        self.monitor.keep_states(capacity);
-    }
 
-    /// The sink, the statistics and the states kept, once the flight is over.
-    pub fn into_parts(self) -> (S, FlightStats, Failsafe, BoundedLog<StateSeen>) {
-        let (sink, states) = self.monitor.into_parts();
-        (sink, self.shared.stats, self.shared.failsafe, states)
+    /// The sink, the statistics and the failsafe, once the flight is over.
+    pub fn into_parts(self) -> (S, FlightStats, Failsafe) {
+        (self.monitor.into_sink(), self.shared.stats, self.shared.failsafe)
     }
 }
 

@@ -51,9 +51,11 @@ impl RecordHeader {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Recorded {
     pub logs: Logs,
-    /// The last checkpoint of the trajectory digest.
-    pub checkpoint: Option<Checkpoint>,
+    /// Every checkpoint of the trajectory digest, in order.
+    pub checkpoints: Vec<Checkpoint>,
     pub batches_lost: u64,
+    /// The last frame whose end came before the first batch lost.
+    pub lost_after_frame: Option<u64>,
     pub epoch_ns: Option<u64>,
     /// The flight's end is in the record.
     pub ended: bool,
@@ -61,10 +63,17 @@ pub struct Recorded {
 }
 
 impl Recorded {
-    /// The logs of the frames up to the last checkpoint, every entry of which the record holds
-    /// (what a replay of a run that never ended flies), and that checkpoint.
+    /// The last checkpoint before any batch was lost: the end of the span the record holds
+    /// whole.
+    pub fn whole_through(&self) -> Option<Checkpoint> {
+        self.checkpoints.iter().rev().find(|c| self.lost_after_frame.is_none_or(|f| c.frame < f)).copied()
+    }
+
+    /// The logs of the frames up to [`Recorded::whole_through`], every entry of which the record
+    /// holds (what a replay of a run that never ended, or lost batches, flies), and that
+    /// checkpoint.
     pub fn through_checkpoint(&self) -> Option<(Logs, Checkpoint)> {
-        let c = self.checkpoint?;
+        let c = self.whole_through()?;
         let l = &self.logs;
         let frame_ends: Vec<(u64, u64)> = l.frame_ends.iter().copied().take_while(|&(f, _)| f <= c.frame).collect();
         let logs = Logs {
@@ -88,11 +97,27 @@ pub fn read(record_dir: &Path) -> Result<Recorded, String> {
         let Ok(bytes) = std::fs::read(&path) else { break };
         let s = Segment::from_bytes(&bytes).map_err(|why| format!("{}: not a segment of a flight record ({why})", path.display()))?;
         out.logs.append(s.logs);
-        out.checkpoint = s.checkpoint.or(out.checkpoint);
+        out.checkpoints.extend(s.checkpoint);
         out.batches_lost = s.batches_lost;
+        out.lost_after_frame = s.lost_after_frame;
         out.epoch_ns = out.epoch_ns.or(s.epoch_ns);
         out.ended = s.end;
         out.segments += 1;
     }
     Ok(out)
+}
+
+/// Writes the record's rows of the trace, segment after segment, as one `trace.csv` at `out`:
+/// streamed, so a day's trace takes no more memory than a segment's.
+pub fn concat_trace(record_dir: &Path, out: &Path) -> std::io::Result<()> {
+    use std::io::{BufRead, Write};
+    let mut w = std::io::BufWriter::new(std::fs::File::create(out)?);
+    writeln!(w, "{}", flight::trace_line::HEADER)?;
+    for index in 0.. {
+        let Ok(file) = std::fs::File::open(segment::trace_path_of(record_dir, index)) else { break };
+        for line in std::io::BufReader::new(file).lines().skip(1) {
+            writeln!(w, "{}", line?)?;
+        }
+    }
+    w.flush()
 }

@@ -54,17 +54,33 @@ pub struct Segment {
     pub index: u64,
     /// The checkpoint that closed it (`None`: the flight's end, or the recorder stopped).
     pub checkpoint: Option<Checkpoint>,
-    /// Batches of the record lost before this segment closed (counted from their sequence numbers).
+    /// Batches of the record lost before this segment closed (counted from their sequence
+    /// numbers), and the last frame whose end came before the first of them.
     pub batches_lost: u64,
+    pub lost_after_frame: Option<u64>,
     pub epoch_ns: Option<u64>,
     /// The flight ended in this segment.
     pub end: bool,
     pub logs: Logs,
 }
 
-/// The path of segment `index` in `dir`.
+/// The path of segment `index` in `dir`, and of its rows of the trace.
 pub fn path_of(dir: &Path, index: u64) -> PathBuf {
     dir.join(format!("segment-{index:06}.bin"))
+}
+
+pub fn trace_path_of(dir: &Path, index: u64) -> PathBuf {
+    dir.join(format!("trace-{index:06}.csv"))
+}
+
+/// Writes `bytes` to `path` whole: beside it, synced, renamed, its folder synced.
+pub fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let beside = path.with_extension("tmp");
+    let mut f = std::fs::File::create(&beside)?;
+    f.write_all(bytes)?;
+    f.sync_all()?;
+    std::fs::rename(&beside, path)?;
+    std::fs::File::open(path.parent().unwrap_or(Path::new(".")))?.sync_all()
 }
 
 impl Segment {
@@ -82,6 +98,7 @@ impl Segment {
             None => put_varint(&mut out, 0),
         }
         put_varint(&mut out, self.batches_lost);
+        put_varint(&mut out, self.lost_after_frame.map_or(0, |f| f + 1));
         put_varint(&mut out, self.epoch_ns.map_or(0, |e| e + 1));
         put_varint(&mut out, u64::from(self.end));
         let l = &self.logs;
@@ -113,6 +130,7 @@ impl Segment {
             }
         };
         let batches_lost = r.varint()?;
+        let lost_after_frame = r.varint()?.checked_sub(1);
         let epoch_ns = r.varint()?.checked_sub(1);
         let end = r.varint()? != 0;
         let releases = r
@@ -131,18 +149,12 @@ impl Segment {
         if r.at != body.len() {
             return Err(format!("{} bytes follow its last table", body.len() - r.at));
         }
-        Ok(Self { index, checkpoint, batches_lost, epoch_ns, end, logs: Logs { releases, frame_ends, reads, drained, commands, states } })
+        Ok(Self { index, checkpoint, batches_lost, lost_after_frame, epoch_ns, end, logs: Logs { releases, frame_ends, reads, drained, commands, states } })
     }
 
-    /// Writes it into `dir` whole: beside its name, synced, renamed, the folder synced.
+    /// Writes it into `dir` whole.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
-        let path = path_of(dir, self.index);
-        let beside = path.with_extension("tmp");
-        let mut f = std::fs::File::create(&beside)?;
-        f.write_all(&self.to_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&beside, &path)?;
-        std::fs::File::open(dir)?.sync_all()
+        write_whole(&path_of(dir, self.index), &self.to_bytes())
     }
 }
 
@@ -156,6 +168,7 @@ mod tests {
             index: 3,
             checkpoint: Some(Checkpoint { frame: 4999, states: 5000, digest: [7; 32] }),
             batches_lost: 2,
+            lost_after_frame: Some(2),
             epoch_ns: Some(123),
             end: false,
             logs: Logs {
@@ -171,7 +184,7 @@ mod tests {
         assert_eq!(Segment::from_bytes(&bytes).unwrap(), segment);
         assert!(Segment::from_bytes(&bytes[..bytes.len() - 1]).is_err());
         assert!(Segment::from_bytes(b"garbage").unwrap_err().contains("first line"));
-        let none = Segment { checkpoint: None, epoch_ns: None, end: true, ..segment };
+        let none = Segment { checkpoint: None, lost_after_frame: None, epoch_ns: None, end: true, ..segment };
         assert_eq!(Segment::from_bytes(&none.to_bytes()).unwrap(), none);
     }
 }

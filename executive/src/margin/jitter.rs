@@ -298,7 +298,7 @@ mod tests {
         }
         let deadlines_us = table.tasks().iter().map(|t| u64::from(t.deadline_us)).collect();
         let flown_by = crate::flown_by::FlownBy::of(&plan, &BuiltIn).unwrap();
-        let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us, script };
+        let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us, span: None, script };
         Run { dir: "(in-process)".into(), plan, file, faults: DataFaults::default(), custom: std::sync::Arc::new(BuiltIn), recorded: None }
     }
 
@@ -307,7 +307,7 @@ mod tests {
     fn late_commands(run: &Run, script: &TimingScript) -> usize {
         let p = &run.plan;
         let replayed = flight::replay::replay(&p.flight, &BuiltIn, (), DataFaults::default(), script, Answers::Derived, p.realtime.overrun_policy).unwrap();
-        let (_, stats, _, _) = replayed.tasks.into_parts();
+        let (_, stats, _) = replayed.tasks.into_parts();
         // Every state after the first came by a step, which applied a command or held one.
         assert_eq!(stats.states, p.ticks() + 1);
         (p.ticks() - stats.sensor_to_actuator.count()) as usize

@@ -21,7 +21,7 @@ use flight::sinks::{Trace, TrajectoryDigest};
 use crate::flight_record::RECORD_DIR;
 use crate::flown_by::FlownBy;
 use flight::tasks::Customisation;
-use script_file::ScriptFile;
+use script_file::{ScriptFile, Span};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -55,8 +55,10 @@ pub struct RecordedSpan {
     /// Its last frame, and the flight time it covers (s).
     pub through_frame: u64,
     pub recorded_s: f64,
-    /// The flight the run was planned to be (s).
+    /// The flight the run was planned to be (s), and whether the run ended (its record lost
+    /// batches) or not (it was killed).
     pub planned_s: f64,
+    pub run_ended: bool,
 }
 
 impl std::fmt::Debug for Run {
@@ -81,8 +83,19 @@ impl Run {
         if !script_path.is_file() {
             return Err(bad(format!("{}: no {SCRIPT_FILE}: the run was made before runs wrote their timing script, or without --out", dir.display())));
         }
-        let file = ScriptFile::read(&script_path).map_err(|e| bad(e.to_string()))?;
-        Self::checked(dir, plan, file, custom, None)
+        let mut file = ScriptFile::read(&script_path).map_err(|e| bad(e.to_string()))?;
+        // A record that lost batches gave a script of the span before them: that span is flown,
+        // and its digest is the one to match.
+        let span = file.span.clone().map(|s| {
+            let recorded = RecordedSpan { through_frame: s.through_frame, recorded_s: (s.through_frame + 1) as f64 * plan.tick_s(), planned_s: plan.duration_s(), run_ended: true };
+            file.trajectory_digest = s.digest;
+            recorded
+        });
+        let mut plan = plan;
+        if let Some(s) = span {
+            plan.flight.ticks = s.through_frame + 1;
+        }
+        Self::checked(dir, plan, file, custom, span)
     }
 
     /// A run that never ended, from its flight record: the frames up to the record's last
@@ -95,7 +108,7 @@ impl Run {
         let Some((logs, checkpoint)) = recorded.through_checkpoint() else {
             return Err(bad(format!("{}: the run did not finish, and its flight record holds no span to replay yet ({} segments; the first closes {} s into the flight)", dir.display(), recorded.segments, crate::run::record::SEGMENT_S)));
         };
-        let span = RecordedSpan { through_frame: checkpoint.frame, recorded_s: (checkpoint.frame + 1) as f64 * plan.tick_s(), planned_s: plan.duration_s() };
+        let span = RecordedSpan { through_frame: checkpoint.frame, recorded_s: (checkpoint.frame + 1) as f64 * plan.tick_s(), planned_s: plan.duration_s(), run_ended: false };
         // The span is the flight: its ideal twin and its costs end where it ends.
         plan.flight.ticks = checkpoint.frame + 1;
         let (offset_ns, by_state) = match plan.realtime.release {
@@ -115,7 +128,9 @@ impl Run {
             not_kept: recorded.batches_lost,
             ..TimingScript::default()
         };
-        let file = ScriptFile { mode: header.mode, flown_by: header.flown_by, trajectory_digest: hex::encode(checkpoint.digest), faults: header.faults, deadlines_us: header.deadlines_us, script };
+        let digest = hex::encode(checkpoint.digest);
+        let span_of = Span { through_frame: checkpoint.frame, digest: digest.clone() };
+        let file = ScriptFile { mode: header.mode, flown_by: header.flown_by, trajectory_digest: digest, faults: header.faults, deadlines_us: header.deadlines_us, span: Some(span_of), script };
         Self::checked(dir, plan, file, custom, Some(span))
     }
 
@@ -259,8 +274,10 @@ pub struct ReplayReport {
     /// Whether the run ended with its outputs written; where not (killed, a power cut), the span
     /// its flight record holds was replayed, and `digest_matches` is over that span.
     pub complete: bool,
-    /// The flight time replayed (s): the whole run's, or the recorded span's.
+    /// The flight time replayed (s): the whole run's, or the recorded span's; and the run's
+    /// planned flight.
     pub recorded_s: f64,
+    pub planned_s: f64,
     pub script: ScriptCounts,
     pub failsafe: Option<Trip>,
     pub cost: CostOfTiming,
@@ -311,8 +328,9 @@ pub fn replay_run(dir: &Path, custom: Arc<dyn Customisation>, by_cause: bool, mu
         trajectory_digest: Digests { run: run.file.trajectory_digest.clone(), replayed: measured.digest.clone(), ideal: ideal.digest.clone() },
         first_difference,
         incomplete: run.script().incomplete(),
-        complete: run.recorded.is_none(),
+        complete: run.recorded.is_none_or(|r| r.run_ended),
         recorded_s: run.recorded.map_or(run.plan.duration_s(), |r| r.recorded_s),
+        planned_s: run.recorded.map_or(run.plan.duration_s(), |r| r.planned_s),
         script: ScriptCounts::of(run.script(), bytes),
         failsafe: measured.failsafe,
         cost: CostOfTiming { ideal: ideal.cost, measured: measured.cost, delta: measured.cost.minus(&ideal.cost) },
@@ -330,6 +348,8 @@ pub fn summary(r: &ReplayReport) -> String {
     let _ = writeln!(out, "replay of {} ({} run of `{}`: {})", r.run_dir, r.mode, f.program, f.describe());
     if !r.complete {
         let _ = writeln!(out, "  the run did not finish: its flight record holds its first {:.1} s, replayed here", r.recorded_s);
+    } else if r.recorded_s < r.planned_s {
+        let _ = writeln!(out, "  its flight record lost batches: the first {:.1} s, which it holds whole, replayed here", r.recorded_s);
     }
     let _ = writeln!(out, "  {} releases, {} deadline misses, {} skipped, {} late commands, {} stale reads, {} late disturbance draws", s.releases, s.deadline_misses, s.skipped, s.late_commands, s.stale_reads, s.late_disturbances);
     let verdict = if r.digest_matches { "the run's, bit for bit".to_owned() } else { format!("NOT the run's ({} vs {})", &r.trajectory_digest.replayed[..12], &r.trajectory_digest.run[..12.min(r.trajectory_digest.run.len())]) };

@@ -26,7 +26,18 @@ pub struct ScriptFile {
     pub faults: Vec<Fault>,
     /// Each task's relative deadline (µs), by task id.
     pub deadlines_us: Vec<u64>,
+    /// Where the run's record lost batches: the span it holds whole, which the script is.
+    pub span: Option<Span>,
     pub script: TimingScript,
+}
+
+/// The part of a run a script holds, where not all of it: through frame `through_frame`, the
+/// trajectory digest there `digest`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Span {
+    pub through_frame: u64,
+    pub digest: String,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -47,6 +58,8 @@ struct Header {
     causes: Vec<String>,
     /// Each task's relative deadline (µs), by task id.
     deadlines_us: Vec<u64>,
+    #[serde(default)]
+    span: Option<Span>,
 }
 
 /// Why a script file cannot be read.
@@ -140,6 +153,7 @@ impl ScriptFile {
             states_unrecorded: s.states_unrecorded,
             causes: s.causes.clone(),
             deadlines_us: self.deadlines_us.clone(),
+            span: self.span.clone(),
         };
         let json = serde_json::to_vec(&header).expect("the header serialises");
         let mut out = Vec::with_capacity(64 * s.releases.len() / 8 + json.len() + 64);
@@ -204,7 +218,7 @@ impl ScriptFile {
             not_kept: h.not_kept,
             states_unrecorded: h.states_unrecorded,
         };
-        Ok(Self { mode: h.mode, flown_by: h.flown_by, trajectory_digest: h.trajectory_digest, faults: h.faults, deadlines_us: h.deadlines_us, script })
+        Ok(Self { mode: h.mode, flown_by: h.flown_by, trajectory_digest: h.trajectory_digest, faults: h.faults, deadlines_us: h.deadlines_us, span: h.span, script })
     }
 
     pub fn write(&self, path: &Path) -> Result<(), ScriptFileError> {
@@ -241,7 +255,7 @@ mod tests {
             states_unrecorded: 0,
         };
         let flown_by = FlownBy { program: "user_controller".into(), tasks: vec!["position".into(), "attitude".into()], position_law: "pd-ff".into(), attitude_law: "cascade-pid".into(), mixer: "x-quad".into(), task_set: "0123456789abcdef".into() };
-        let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: "ab".into(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
+        let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: "ab".into(), faults: Vec::new(), deadlines_us: vec![500, 500], span: Some(Span { through_frame: 4999, digest: "cd".into() }), script };
         let bytes = file.to_bytes();
         assert_eq!(ScriptFile::from_bytes(&bytes).unwrap(), file);
         assert!(ScriptFile::from_bytes(&bytes[..bytes.len() - 1]).is_err(), "a file cut short is refused");

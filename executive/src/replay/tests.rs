@@ -42,7 +42,7 @@ fn run_with(late: &[u64], overrun: Option<u64>, faults: DataFaults) -> Run {
         }
     }
     let flown_by = crate::flown_by::FlownBy::of(&plan, &BuiltIn).unwrap();
-    let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: vec![500, 500], script };
+    let file = ScriptFile { mode: "realtime".into(), flown_by, trajectory_digest: String::new(), faults: Vec::new(), deadlines_us: vec![500, 500], span: None, script };
     Run { dir: PathBuf::new(), plan, file, faults, custom: std::sync::Arc::new(BuiltIn), recorded: None }
 }
 

@@ -205,7 +205,7 @@ pub fn worst(run: &Run, evaluations: u64, seed: u64, out: &Path, progress: &mut 
 fn write_out(run: &Run, out: &Path, script: &TimingScript, digest: &str, table: &scheduling::ScheduleTable) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
     std::fs::copy(run.dir.join("config.toml"), out.join("config.toml"))?;
-    let file = ScriptFile { mode: format!("{} (worst placement)", run.file.mode), flown_by: run.file.flown_by.clone(), trajectory_digest: digest.to_owned(), faults: run.file.faults.clone(), deadlines_us: run.file.deadlines_us.clone(), script: script.clone() };
+    let file = ScriptFile { mode: format!("{} (worst placement)", run.file.mode), flown_by: run.file.flown_by.clone(), trajectory_digest: digest.to_owned(), faults: run.file.faults.clone(), deadlines_us: run.file.deadlines_us.clone(), span: None, script: script.clone() };
     std::fs::write(out.join(SCRIPT_FILE), file.to_bytes())?;
     let states: Vec<StateSeen> = script.states.iter().map(StateSeen::from).collect();
     Timeline { releases: &script.releases, states: &states, tasks: table.tasks(), late: &[], pids: (1, 2) }.write(&out.join("trace.json"), (0, 0))?;

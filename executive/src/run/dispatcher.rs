@@ -7,23 +7,26 @@ use super::causes;
 use super::clocks::{LockstepClock, LockstepPorts, RealtimeClock, SensorClock};
 use super::faults::{self, Fault, FaultTargets, Faults};
 use super::flags::RunFlags;
-use super::io::{AnswerLogs, Ports, RunIo, Watch};
-use super::record::{FlightRecorder, Recording, segment_frames};
+use super::io::{Ports, RunIo, Watch};
+use super::record::{FlightRecorder, RecordedTrace, Recording, segment_frames};
+
+/// What the monitor's samples go to in a run: the digest, the metrics, and the trace row by row
+/// to the flight recorder.
+type RunSinks = (TrajectoryDigest, (FlightMetrics, RecordedTrace));
 use super::sampler;
 use super::sinks::TimingSinks;
 use super::tail::SeriesLog;
 use super::spec::{await_participants, run_spec, stop_participants};
 use super::stop::{LostReason, Stop};
-use super::{Mode, TIMELINE_RELEASES};
+use super::Mode;
 use crate::plan::{Plan, ReleasePlan};
-use crate::sim::{EstimationCounts, SimSinks, sinks_for};
+use crate::sim::EstimationCounts;
 use crate::telemetry_out::TimingPublisher;
 use bus::msg::{ControlMsg, JoinMsg, Role, RunEventMsg, event};
 use bus::port::{Pub, send};
 use bus::{Bus, RunId, Topic};
 use flight::failsafe::Failsafe;
-use flight::monitor::StateSeen;
-use flight::sinks::{FlightMetrics, Trace, TrajectoryDigest};
+use flight::sinks::{FlightMetrics, TrajectoryDigest};
 use flight::stats::FlightStats;
 use flight::tasks::{Customisation, FlightTasks};
 use realtime::setup::{self, Grant};
@@ -31,7 +34,7 @@ use realtime::time::now_ns;
 use scheduling::bounded_log::BoundedLog;
 use scheduling::cycle_alloc::{CycleAllocations, CycleGuard, cycle_allocations};
 use scheduling::timing::TimingStats;
-use scheduling::{DispatchSummary, Dispatcher, ReleaseRecord, ScheduleTable};
+use scheduling::{DispatchSummary, Dispatcher, ScheduleTable};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -40,7 +43,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub struct DispatchOutcome {
     pub digest: TrajectoryDigest,
     pub metrics: FlightMetrics,
-    pub trace: Trace,
     pub stats: FlightStats,
     pub estimation: Option<EstimationCounts>,
     /// The schedule flown: every task's name and timing, in task-id order.
@@ -83,17 +85,19 @@ pub struct DispatchOutcome {
     pub disturbance_lost: Option<(u64, LostReason)>,
     /// States dropped from the inbox before the monitor recorded them.
     pub states_unrecorded: u64,
-    /// Every release and every state the monitor saw, when the run keeps its timeline.
-    pub releases_log: BoundedLog<ReleaseRecord>,
-    pub states_log: BoundedLog<StateSeen>,
     /// Real time, pinned: the late releases' likeliest causes.
     pub causes: Option<causes::Causes>,
     /// Real time: each task's releases in order, for the tail fit.
     pub series: SeriesLog,
-    /// The run's timing script, when the run keeps its timeline.
+    /// The run's timing script, when the run has a flight recorder: its header here, its logs
+    /// from the record, once the recorder has ended.
     pub script: Option<flight::script::TimingScript>,
     /// Batches of the flight record that could not be sent to the recorder.
     pub record_send_failures: u64,
+    /// Where the record lost batches: the checkpoint its whole span ends on (set once the
+    /// record is read).
+    pub record_span: Option<crate::flight_record::segment::Checkpoint>,
+    pub record_batches_lost: Option<u64>,
 }
 
 /// What the sensor-triggered release cost: time spent spinning for the states (ns), and frames
@@ -113,8 +117,7 @@ pub struct DispatchJob {
     pub flags: Arc<RunFlags>,
     pub faults: Vec<Fault>,
     pub bridge_pid: u32,
-    pub timeline: bool,
-    /// The run has a flight recorder: the timing script's logs go to it, not to memory.
+    /// The run has a flight recorder (`--out`): the timing script's logs go to it.
     pub record: bool,
 }
 
@@ -144,7 +147,15 @@ pub fn dispatcher_main(job: DispatchJob) -> Result<DispatchOutcome, String> {
     let control = bus.publisher::<ControlMsg>(Topic::Control).map_err(err)?;
     let ports = Ports::open(&bus).map_err(err)?;
     let mut events = Events { publisher: bus.publisher(Topic::RunEvent).map_err(err)?, sent: 0 };
-    let tasks = FlightTasks::new(&job.plan.flight, job.custom.as_ref(), sinks_for(&job.plan, true), faults::data_faults(&job.faults), job.mode == Mode::Realtime);
+    let recording = match job.record {
+        true => {
+            let (publisher, acks) = (bus.publisher(Topic::FlightRecord).map_err(err)?, bus.subscriber(Topic::FlightRecordAck).map_err(err)?);
+            Some(FlightRecorder::new(publisher, acks, segment_frames(job.plan.tick_s()), job.mode == Mode::Lockstep))
+        }
+        false => None,
+    };
+    let sinks = (TrajectoryDigest::default(), (FlightMetrics::new(&job.plan.flight), RecordedTrace { recording: recording.clone() }));
+    let tasks = FlightTasks::new(&job.plan.flight, job.custom.as_ref(), sinks, faults::data_faults(&job.faults), job.mode == Mode::Realtime);
     let table = tasks.table().map_err(|e| e.to_string())?;
     let publisher = TimingPublisher::new(bus.publisher(Topic::TaskTiming).map_err(err)?, bus.publisher(Topic::TimingSummary).map_err(err)?, &table.tasks().iter().map(|t| t.name).collect::<Vec<_>>());
     let joined = await_participants(&bus, run_spec(&job.plan, job.mode), &job.flags, job.plan.lockstep.join_timeout).inspect_err(|_| stop_participants(&control, [0; 2]))?;
@@ -159,14 +170,14 @@ pub fn dispatcher_main(job: DispatchJob) -> Result<DispatchOutcome, String> {
     // The offset to system time, for tools that line this run up with other machines' data.
     let system_minus_monotonic_ns = realtime::time::system_minus_monotonic_ns();
     events.send(event::STARTED, None, &format!("{} run `{}` of {} s started; system time - CLOCK_MONOTONIC = {system_minus_monotonic_ns} ns", job.mode.name(), job.run, job.plan.duration_s()));
-    let mut flying = Flying::new(&job, &bus, tasks, table, ports, publisher, admitted, control)?;
+    let mut flying = Flying::new(&job, &bus, tasks, table, ports, publisher, admitted, control, recording)?;
     let flown = flying.fly(&job)?;
     Ok(flying.outcome(job, flown, joined, events, system_minus_monotonic_ns))
 }
 
 /// A run from its first release to its last: the task set, the world, the sinks.
 struct Flying {
-    tasks: FlightTasks<SimSinks>,
+    tasks: FlightTasks<RunSinks>,
     table: ScheduleTable,
     io: RunIo,
     sinks: TimingSinks,
@@ -192,7 +203,7 @@ struct Flown {
 
 impl Flying {
     #[allow(clippy::too_many_arguments)]
-    fn new(job: &DispatchJob, bus: &Bus, mut tasks: FlightTasks<SimSinks>, table: ScheduleTable, ports: Ports, publisher: TimingPublisher, admitted: [u32; 2], control: Pub<ControlMsg>) -> Result<Self, String> {
+    fn new(job: &DispatchJob, bus: &Bus, tasks: FlightTasks<RunSinks>, table: ScheduleTable, ports: Ports, publisher: TimingPublisher, admitted: [u32; 2], control: Pub<ControlMsg>, recording: Option<Recording>) -> Result<Self, String> {
         let err = |e: bus::BusError| e.to_string();
         let plan = &job.plan;
         // The first notify connects the notifier to the generator's listener (which allocates):
@@ -220,29 +231,16 @@ impl Flying {
         };
         let targets = FaultTargets { plant: admitted[0], disturbance: admitted[1], bridge: job.bridge_pid };
         let ticks = plan.ticks();
-        let expected_releases: usize = (0..ticks).map(|f| table.frame(f).len()).sum();
-        let kept = if job.timeline { expected_releases.min(TIMELINE_RELEASES) } else { 0 };
-        // The states the final release finds may run a few past the last tick: room for a queue's worth.
-        let frames_kept = if job.timeline { (ticks as usize + 1).min(TIMELINE_RELEASES) + bus::Topic::PlantState.queue_depth() } else { 0 };
-        tasks.keep_states(frames_kept);
-        let script_frames = if job.record { 0 } else { frames_kept };
-        let mut io = RunIo::new(ports, job.flags.clone(), watch, Faults::new(job.faults.clone(), targets), AnswerLogs::with_capacity(script_frames, if job.record { 0 } else { kept }));
-        let recording = match job.record {
-            true => {
-                let publisher = bus.publisher(Topic::FlightRecord).map_err(err)?;
-                bus::port::connect(&publisher);
-                Some(FlightRecorder::new(publisher, segment_frames(plan.tick_s())))
-            }
-            false => None,
-        };
+        let mut io = RunIo::new(ports, job.flags.clone(), watch, Faults::new(job.faults.clone(), targets));
+        if let Some(r) = &recording {
+            r.borrow().connect();
+        }
         io.recording = recording.clone();
         let sinks = TimingSinks {
             stats: TimingStats::new(table.tasks().len()),
             publisher,
-            releases: BoundedLog::with_capacity(kept),
             late: causes::LateLog { log: BoundedLog::with_capacity(if job.mode == Mode::Realtime { 20_000 } else { 0 }), threshold_ns: plan.realtime.late_threshold_ns },
             series: SeriesLog::new(&table, ticks, job.mode == Mode::Realtime),
-            frame_ends: BoundedLog::with_capacity(script_frames),
             recording: recording.clone(),
         };
         Ok(Self { tasks, table, io, sinks, control, admitted, rt, policy, lockstep, recording })
@@ -343,17 +341,14 @@ impl Flying {
         let task_figures = self.tasks.task_figures();
         let estimation = self.tasks.estimation().map(EstimationCounts::of);
         let states_unrecorded = self.io.ports.states.overflowed();
-        let ((digest, (metrics, trace)), mut stats, failsafe, states_log) = self.tasks.into_parts();
-        let script = job.timeline.then(|| {
-            let logged = super::script::Logged { releases: &self.sinks.releases, frame_ends: &self.sinks.frame_ends, answers: &self.io.answers, states: &states_log, causes: flown.causes.as_ref() };
+        let ((digest, (metrics, _)), mut stats, failsafe) = self.tasks.into_parts();
+        let script = job.record.then(|| {
             let epoch = flown.epoch_ns.filter(|_| job.mode == Mode::Realtime);
             let plant_lost = match flown.stop {
                 Some(Stop::ParticipantLost { participant: Role::Plant, cycle, .. }) => Some(cycle),
                 _ => None,
             };
-            // The final release ran where the monitor ended one frame more than the dispatcher ran.
-            let finished = self.io.answers.drained.entries().len() == self.sinks.frame_ends.entries().len() + 1;
-            super::script::script_of(&job.plan, &self.table, epoch, &logged, finished, (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
+            super::script::script_header(&job.plan, &self.table, epoch, flown.causes.as_ref(), (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
         });
         stats.send_failures += self.io.copy_send_failures;
         let record_send_failures = self.recording.as_ref().map_or(0, |r| r.borrow().send_failures);
@@ -361,7 +356,6 @@ impl Flying {
         DispatchOutcome {
             digest,
             metrics,
-            trace,
             stats,
             table: self.table,
             timing: self.sinks.stats,
@@ -391,12 +385,12 @@ impl Flying {
             faults: job.faults,
             disturbance_lost,
             states_unrecorded,
-            releases_log: self.sinks.releases,
             series: self.sinks.series,
-            states_log,
             causes: flown.causes,
             script,
             record_send_failures,
+            record_span: None,
+            record_batches_lost: None,
         }
     }
 }

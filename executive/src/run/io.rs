@@ -24,7 +24,6 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use plant::sensors::{ImuSample, PositionSample, SensorReadings};
 use plant::{PlantState, Vec3, Vec4};
 use realtime::time::now_ns;
-use scheduling::bounded_log::BoundedLog;
 use std::sync::Arc;
 
 /// The sensors' readings a sample carries (`None`: a plant without sensors).
@@ -190,32 +189,6 @@ impl Ports {
     }
 }
 
-/// What the world answered the flight, for the run's timing script
-/// ([`flight::script::TimingScript`]): allocated before the cycle, when the run keeps its
-/// timeline; empty logs that keep nothing otherwise.
-#[derive(Debug)]
-pub struct AnswerLogs {
-    /// Each read of the newest state: the cycle it returned ([`NO_CYCLE`]: nothing new).
-    pub reads: BoundedLog<u64>,
-    /// At each frame's end, the newest state the monitor had taken.
-    pub drained: BoundedLog<u64>,
-    /// Each command sent: its state's cycle and when.
-    pub commands: BoundedLog<(u64, u64)>,
-    last_taken: u64,
-}
-
-impl AnswerLogs {
-    /// Logs for a run of `frames` frames and `releases` releases (0: keep nothing).
-    pub fn with_capacity(frames: usize, releases: usize) -> Self {
-        Self { reads: BoundedLog::with_capacity(releases), drained: BoundedLog::with_capacity(frames), commands: BoundedLog::with_capacity(frames), last_taken: NO_CYCLE }
-    }
-
-    /// Entries the logs could not keep.
-    pub fn not_kept(&self) -> u64 {
-        self.reads.dropped + self.drained.dropped + self.commands.dropped
-    }
-}
-
 /// What the run watches besides the plant's states, and how.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Watch {
@@ -254,13 +227,14 @@ pub struct RunIo {
     disturbance_loss: Option<(u64, LostReason)>,
     last_new_state_ns: u64,
     last_disturbance_ns: u64,
-    pub answers: AnswerLogs,
+    /// The newest state the monitor took: what a frame's end records as drained.
+    last_taken: u64,
     /// The flight recorder, where the run keeps its timing script (`--out`).
     pub recording: Option<Recording>,
 }
 
 impl RunIo {
-    pub fn new(ports: Ports, flags: Arc<RunFlags>, watch: Watch, faults: Faults, answers: AnswerLogs) -> Self {
+    pub fn new(ports: Ports, flags: Arc<RunFlags>, watch: Watch, faults: Faults) -> Self {
         let now = now_ns();
         Self {
             ports,
@@ -275,7 +249,7 @@ impl RunIo {
             disturbance_loss: None,
             last_new_state_ns: now,
             last_disturbance_ns: now,
-            answers,
+            last_taken: NO_CYCLE,
             recording: None,
         }
     }
@@ -314,10 +288,8 @@ impl StateSource for RunIo {
     #[inline]
     fn newest_state(&mut self, seen: &mut Seen) -> Option<StateSample> {
         let newest = self.ports.states.newest_since(seen);
-        let cycle = newest.map_or(NO_CYCLE, |m| m.cycle);
-        self.answers.reads.push(cycle);
         if let Some(r) = &self.recording {
-            r.borrow_mut().read(cycle);
+            r.borrow_mut().read(newest.map_or(NO_CYCLE, |m| m.cycle));
         }
         newest.map(|m| state_sample(&m))
     }
@@ -330,7 +302,7 @@ impl FlightIo for RunIo {
     fn take_unrecorded_state(&mut self, up_to: u64) -> Option<StateSample> {
         let m = self.ports.states.take_unread(up_to)?;
         self.last_new_state_ns = now_ns();
-        self.answers.last_taken = m.cycle;
+        self.last_taken = m.cycle;
         let s = state_sample(&m);
         if let Some(r) = &self.recording {
             r.borrow_mut().state(s.cycle, s.published_ns, s.applied_command_cycle, s.late_disturbances);
@@ -402,7 +374,6 @@ impl FlightIo for RunIo {
             _pad: 0,
         };
         let sent = send(&self.ports.command_out, msg);
-        self.answers.commands.push((c.cycle, c.published_ns));
         if let Some(r) = &self.recording {
             r.borrow_mut().command(c.cycle, c.published_ns);
         }
@@ -437,9 +408,8 @@ impl FlightIo for RunIo {
     /// disturbance generator the supervisor found dead, or silent past its bound, is declared
     /// lost at this frame; then the run's flags (a signal, a lost plant).
     fn end_frame(&mut self, frame: u64) -> Result<(), Stop> {
-        self.answers.drained.push(self.answers.last_taken);
         if let Some(r) = &self.recording {
-            r.borrow_mut().drained(self.answers.last_taken);
+            r.borrow_mut().drained(self.last_taken);
         }
         if let Some((setpoint, flown)) = self.setpoint_outbox.take()
             && !(send(&self.ports.setpoint_out, setpoint) & send(&self.ports.reference_out, flown))

@@ -71,15 +71,13 @@ pub struct RunOptions {
     pub telemetry: Option<telemetry_children::TelemetryOptions>,
     /// Faults to inject (`--fault`), on the plan's cycles.
     pub faults: Vec<faults::Fault>,
-    /// Keep every release and every state (up to [`TIMELINE_RELEASES`]) for `trace.json`.
-    pub timeline: bool,
     /// Where the flight recorder writes the cycle's record (`--out`'s `record/`; `None`: none).
     pub record_dir: Option<std::path::PathBuf>,
 }
 
-/// The most releases a run keeps for its trace (about 8 minutes of the default schedule, 38 MB);
-/// states the same in proportion. Later ones are counted, not kept.
-pub const TIMELINE_RELEASES: usize = 600_000;
+/// The most releases of its timing script a run's `trace.json` shows (100 s of the default
+/// schedule, a file of about 45 MB that Perfetto's UI opens); later ones are counted, not shown.
+pub const TIMELINE_RELEASES: usize = 120_000;
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
 #[derive(Debug, thiserror::Error)]
@@ -251,7 +249,6 @@ pub fn run(plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions) -> Re
         flags: flags.clone(),
         faults: opts.faults.clone(),
         bridge_pid: telemetry.as_ref().map_or(0, telemetry_children::Telemetry::bridge_pid),
-        timeline: opts.timeline,
         record: opts.record_dir.is_some(),
     };
     let dispatcher = std::thread::Builder::new()
@@ -264,7 +261,9 @@ pub fn run(plan: &Plan, custom: Arc<dyn Customisation>, opts: &RunOptions) -> Re
     let recorded = recorder.map(recorder::finish);
     let mut dispatch = dispatched.map_err(RunError)?;
     if let (Some(script), Some(recorded)) = (&mut dispatch.script, recorded) {
-        recorder::into_script(script, recorded.map_err(RunError)?);
+        let recorded = recorded.map_err(RunError)?;
+        dispatch.record_batches_lost = Some(recorded.batches_lost);
+        dispatch.record_span = recorder::into_script(script, recorded);
     }
     let round_trip = (opts.mode == Mode::Lockstep).then(crate::round_trip::measure);
     if let Some(Err(e)) = &round_trip {

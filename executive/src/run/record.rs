@@ -4,13 +4,17 @@
 //! before the cycle, and each full batch (and one a tenth of a second at the latest) out over
 //! iceoryx2 to the recorder process ([`crate::recorder`]), which writes it to disk. No file is
 //! touched in this process while it flies; a batch that cannot be sent is counted, never waited
-//! for.
+//! for in real time. A lockstep run (virtual time) waits instead for a recorder more than half
+//! its queue behind, so its record is whole at any speed.
 //!
 //! The timing sinks and the run's world both write into it, on the dispatcher's thread alone:
 //! they share it as an `Rc<RefCell<…>>` (a borrow flag, not a lock).
 
-use bus::msg::{FlightRecordMsg, RECORD_BATCH, RecordEntry, record};
-use bus::port::{Pub, send};
+use bus::msg::{FlightRecordMsg, RECORD_BATCH, RecordAckMsg, RecordEntry, record};
+use flight::sample::{FlightSink, Sample};
+use flight::sinks::TraceRow;
+use flight::trace_line::{TraceLine, WORDS};
+use bus::port::{Pub, Sub, send};
 use scheduling::ReleaseRecord;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -30,19 +34,38 @@ pub fn segment_frames(tick_s: f64) -> u64 {
 #[derive(Debug)]
 pub struct FlightRecorder {
     publisher: Pub<FlightRecordMsg>,
+    /// The recorder's progress, and whether to wait for it (lockstep: virtual time, where
+    /// waiting costs the flight nothing; never in real time, where a batch lost is counted).
+    acks: Sub<RecordAckMsg>,
+    taken: u64,
+    wait: bool,
     batch: Box<FlightRecordMsg>,
     /// Frames between two checkpoints of the trajectory digest.
     checkpoint_frames: u64,
-    /// Batches that could not be sent.
+    /// Batches that could not be sent, and whether the recorder stopped answering.
     pub send_failures: u64,
+    pub recorder_silent: bool,
 }
+
+/// Batches a lockstep run may be ahead of its recorder: half its queue.
+const AHEAD: u64 = 512;
+/// How long a lockstep run waits for a recorder that takes nothing before it flies on without
+/// waiting.
+const SILENT_NS: u64 = 5_000_000_000;
 
 /// The recorder as the timing sinks and the world share it.
 pub type Recording = Rc<RefCell<FlightRecorder>>;
 
 impl FlightRecorder {
-    pub fn new(publisher: Pub<FlightRecordMsg>, checkpoint_frames: u64) -> Recording {
-        Rc::new(RefCell::new(Self { publisher, batch: Box::default(), checkpoint_frames: checkpoint_frames.max(1), send_failures: 0 }))
+    /// `wait`: a lockstep run, which keeps within [`AHEAD`] batches of the recorder.
+    pub fn new(publisher: Pub<FlightRecordMsg>, acks: Sub<RecordAckMsg>, checkpoint_frames: u64, wait: bool) -> Recording {
+        Rc::new(RefCell::new(Self { publisher, acks, taken: 0, wait, batch: Box::default(), checkpoint_frames: checkpoint_frames.max(1), send_failures: 0, recorder_silent: false }))
+    }
+
+    /// Connects to the recorder before the cycle (a first send or receive would, in it).
+    pub fn connect(&self) {
+        bus::port::connect(&self.publisher);
+        bus::port::connect(&self.acks);
     }
 
     #[inline]
@@ -68,6 +91,26 @@ impl FlightRecorder {
         self.batch.len = 0;
     }
 
+    /// Lockstep: waits until the recorder is less than [`AHEAD`] batches behind. Called at a
+    /// frame's end, outside every task's measured time.
+    fn keep_within_reach(&mut self) {
+        let mut since = None;
+        loop {
+            while let Ok(Some(ack)) = self.acks.receive() {
+                self.taken = self.taken.max(ack.taken);
+            }
+            if self.batch.seq.saturating_sub(self.taken) < AHEAD {
+                return;
+            }
+            let since = *since.get_or_insert_with(realtime::time::now_ns);
+            if realtime::time::now_ns() - since > SILENT_NS {
+                (self.recorder_silent, self.wait) = (true, false);
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_micros(100));
+        }
+    }
+
     #[inline]
     pub fn release(&mut self, r: &ReleaseRecord) {
         self.push(record::RELEASE, r.task as u32, [r.frame, r.release, r.release_ns, r.start_ns, r.end_ns, r.deadline_ns, u64::from(r.flags)]);
@@ -78,6 +121,9 @@ impl FlightRecorder {
         self.push(record::FRAME_END, 0, [frame, now_ns, 0, 0, 0, 0, 0]);
         if frame % FLUSH_FRAMES == 0 {
             self.flush();
+        }
+        if self.wait {
+            self.keep_within_reach();
         }
     }
 
@@ -120,9 +166,39 @@ impl FlightRecorder {
         self.flush();
     }
 
+    /// A row of the trace, in [`TRACE_ENTRIES`] entries (`task`: its part).
+    #[inline]
+    pub fn trace_line(&mut self, line: &TraceLine) {
+        let words = line.to_words();
+        for (part, chunk) in words.chunks_exact(7).enumerate() {
+            self.push(record::TRACE, part as u32, chunk.try_into().expect("7 words"));
+        }
+    }
+
     /// The flight is over: the last batch goes, and the recorder closes its record.
     pub fn end(&mut self) {
         self.push(record::END, 0, [0; 7]);
         self.flush();
+    }
+}
+
+/// Entries a row of the trace takes.
+pub const TRACE_ENTRIES: usize = WORDS / 7;
+
+/// The run's trace, sent row by row to the recorder (which writes `trace.csv`'s segments)
+/// instead of kept in memory: a flight sink of the monitor's.
+#[derive(Debug, Default)]
+pub struct RecordedTrace {
+    pub recording: Option<Recording>,
+}
+
+impl FlightSink for RecordedTrace {
+    #[inline]
+    fn record(&mut self, sample: &Sample<'_>) {
+        if let Some(r) = &self.recording
+            && let Some(row) = TraceRow::of(sample)
+        {
+            r.borrow_mut().trace_line(&TraceLine::of(&row));
+        }
     }
 }

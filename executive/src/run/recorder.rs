@@ -3,6 +3,7 @@
 //! read back into the run's timing script.
 
 use crate::flight_record::writer::READY;
+use crate::flight_record::segment::{Checkpoint, Logs};
 use crate::flight_record::{self, Recorded};
 use bus::RunId;
 use flight::script::TimingScript;
@@ -78,10 +79,21 @@ pub fn finish(mut r: RecorderChild) -> Result<Recorded, String> {
 }
 
 /// `script` (put together from the run's own state) with its logs from the record, any length.
-pub fn into_script(script: &mut TimingScript, recorded: Recorded) {
-    let l = recorded.logs;
-    // The final release ran where the monitor ended one frame more than the dispatcher ran.
-    script.finished = l.drained.len() == l.frame_ends.len() + 1;
-    (script.releases, script.frame_ends, script.reads, script.drained, script.commands, script.states) = (l.releases, l.frame_ends, l.reads, l.drained, l.commands, l.states);
+/// Where the record lost batches, or does not reach the flight's end (its recorder was stopped
+/// first), the script is the span that it holds whole (up to the checkpoint returned), so a
+/// replay never flies on a gap.
+pub fn into_script(script: &mut TimingScript, recorded: Recorded) -> Option<Checkpoint> {
     script.not_kept = recorded.batches_lost;
+    let whole = recorded.lost_after_frame.is_none() && recorded.ended;
+    let (l, span) = match whole {
+        true => (recorded.logs, None),
+        false => match recorded.through_checkpoint() {
+            Some((logs, c)) => (logs, Some(c)),
+            None => (Logs::default(), Some(Checkpoint { frame: 0, states: 0, digest: [0; 32] })),
+        },
+    };
+    // The final release ran where the monitor ended one frame more than the dispatcher ran.
+    script.finished = span.is_none() && l.drained.len() == l.frame_ends.len() + 1;
+    (script.releases, script.frame_ends, script.reads, script.drained, script.commands, script.states) = (l.releases, l.frame_ends, l.reads, l.drained, l.commands, l.states);
+    span
 }

@@ -146,6 +146,9 @@ pub struct Timing {
     pub causes: Option<super::causes::Causes>,
     /// Samples the executive could not send.
     pub send_failures: u64,
+    /// With `--out`: batches of the flight record lost on their way to the recorder (it fell
+    /// more than its queue behind); the timing script then holds the span before the first.
+    pub record_batches_lost: Option<u64>,
     /// Frames skipped by the overrun policy (no deadline could be met), and frames it ran late
     /// (released after their time, within their deadline).
     pub frames_skipped: u64,
@@ -413,6 +416,7 @@ impl RunReport {
                 states_unrecorded: d.states_unrecorded,
                 causes: d.causes.clone(),
                 send_failures: d.stats.send_failures,
+                record_batches_lost: d.record_batches_lost,
                 frames_skipped: d.summary.frames_skipped,
                 frames_run_late: d.summary.frames_run_late,
                 release: (o.mode == Mode::Realtime).then(|| plan.realtime.release.kind().name()),
@@ -604,6 +608,9 @@ fn actuation_lines(out: &mut String, r: &RunReport) {
             "  stale inputs {} | states unrecorded {} | send failures {} | frames run late within their deadline {}",
             t.stale_inputs, t.states_unrecorded, t.send_failures, t.frames_run_late
         );
+    }
+    if let Some(lost) = t.record_batches_lost.filter(|&n| n > 0) {
+        let _ = writeln!(out, "  flight record: {lost} batches lost on the way to the recorder (it fell behind): the timing script holds the span before the first");
     }
 }
 

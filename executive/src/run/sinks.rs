@@ -1,13 +1,12 @@
 //! Where a multi-process run's release records go, all of them allocated before the cycle: the
-//! statistics, the telemetry publisher, the trace's log of every release, the log of late
-//! releases the cause attribution explains, each task's series for the tail fit, and the
-//! instants each frame ended on (for the timing script), and the flight recorder.
+//! statistics, the telemetry publisher, the log of late releases the cause attribution
+//! explains, each task's series for the tail fit, and the flight recorder (every release and
+//! the instant each frame ended on, for the timing script).
 
 use super::causes::LateLog;
 use super::record::Recording;
 use super::tail::SeriesLog;
 use crate::telemetry_out::TimingPublisher;
-use scheduling::bounded_log::BoundedLog;
 use scheduling::timing::TimingStats;
 use scheduling::{ReleaseRecord, TimingSink};
 
@@ -15,14 +14,10 @@ use scheduling::{ReleaseRecord, TimingSink};
 pub struct TimingSinks {
     pub stats: TimingStats,
     pub publisher: TimingPublisher,
-    /// Every release, when the run keeps its timeline (`--out`).
-    pub releases: BoundedLog<ReleaseRecord>,
     /// Real time: the releases later than the threshold.
     pub late: LateLog,
     /// Real time: each task's latency and response time, release by release.
     pub series: SeriesLog,
-    /// Each frame run, and the instant the dispatcher found after it (for the timing script).
-    pub frame_ends: BoundedLog<(u64, u64)>,
     /// The flight recorder, where the run keeps its timing script (`--out`).
     pub recording: Option<Recording>,
 }
@@ -32,7 +27,6 @@ impl TimingSink for TimingSinks {
     fn record(&mut self, r: &ReleaseRecord) {
         self.stats.record(r);
         self.publisher.record(r);
-        self.releases.record(r);
         self.late.record(r);
         self.series.record(r);
         if let Some(rec) = &self.recording {
@@ -42,7 +36,6 @@ impl TimingSink for TimingSinks {
 
     #[inline]
     fn frame_ended(&mut self, frame: u64, now_ns: u64) {
-        self.frame_ends.push((frame, now_ns));
         if let Some(r) = &self.recording {
             r.borrow_mut().frame_end(frame, now_ns);
         }

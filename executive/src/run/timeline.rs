@@ -7,8 +7,9 @@
 //! to the attitude task of frame k, and rotor command k to the plant state whose step applied
 //! it. Each late release's likeliest cause is an instant at its release, its evidence in the
 //! args ([`super::causes`]). Times are CLOCK_MONOTONIC, in µs from the first event. Written
-//! after the run, from the logs the cycle filled ([`super::DispatchOutcome::releases_log`],
-//! `states_log`).
+//! after the run from its timing script, the first [`super::TIMELINE_RELEASES`] releases of it
+//! (100 s of the default schedule) and their states: a file Perfetto's UI opens at any run
+//! length.
 
 use super::dispatcher::DispatchOutcome;
 use flight::monitor::StateSeen;
@@ -121,10 +122,14 @@ impl TraceWriter {
     }
 }
 
-pub fn write_trace_json(path: &Path, d: &DispatchOutcome) -> std::io::Result<TimelineCounts> {
+pub fn write_trace_json(path: &Path, d: &DispatchOutcome, script: &flight::script::TimingScript) -> std::io::Result<TimelineCounts> {
     let plant_pid = d.joined.iter().find(|j| j.role == Role::Plant as u32).map_or(0, |j| j.pid);
-    let timeline = Timeline { releases: d.releases_log.entries(), states: d.states_log.entries(), tasks: d.table.tasks(), late: d.causes.as_ref().map_or(&[], |c| &c.each), pids: (std::process::id(), plant_pid) };
-    timeline.write(path, (d.releases_log.dropped, d.states_log.dropped))
+    let releases = &script.releases[..script.releases.len().min(super::TIMELINE_RELEASES)];
+    let last_frame = releases.last().map_or(0, |r| r.frame);
+    let states: Vec<StateSeen> = script.states.iter().take_while(|s| s.cycle <= last_frame + 1).map(StateSeen::from).collect();
+    let not_kept = ((script.releases.len() - releases.len()) as u64, (script.states.len() - states.len()) as u64);
+    let timeline = Timeline { releases, states: &states, tasks: d.table.tasks(), late: d.causes.as_ref().map_or(&[], |c| &c.each), pids: (std::process::id(), plant_pid) };
+    timeline.write(path, not_kept)
 }
 
 /// What a trace shows: the releases, the states, the late releases' causes, and the pids of the
