@@ -75,9 +75,9 @@ pub struct RunOptions {
     pub record_dir: Option<std::path::PathBuf>,
 }
 
-/// The most releases of its timing script a run's `trace.json` shows (100 s of the default
-/// schedule, a file of about 45 MB that Perfetto's UI opens); later ones are counted, not shown.
-pub const TIMELINE_RELEASES: usize = 120_000;
+/// The most releases of its timing script a run's `trace.json` shows (50 s of the default
+/// schedule, a file of about 43 MB that Perfetto's UI opens); later ones are counted, not shown.
+pub const TIMELINE_RELEASES: usize = 60_000;
 
 /// A run that could not start or finish cleanly for reasons other than a lost participant.
 #[derive(Debug, thiserror::Error)]

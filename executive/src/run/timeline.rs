@@ -8,7 +8,7 @@
 //! it. Each late release's likeliest cause is an instant at its release, its evidence in the
 //! args ([`super::causes`]). Times are CLOCK_MONOTONIC, in µs from the first event. Written
 //! after the run from its timing script, the first [`super::TIMELINE_RELEASES`] releases of it
-//! (100 s of the default schedule) and their states: a file Perfetto's UI opens at any run
+//! (50 s of the default schedule) and their states: a file Perfetto's UI opens at any run
 //! length.
 
 use super::dispatcher::DispatchOutcome;
