@@ -34,10 +34,6 @@ pub struct Logs {
 }
 
 impl Logs {
-    pub fn is_empty(&self) -> bool {
-        self.releases.is_empty() && self.frame_ends.is_empty() && self.reads.is_empty() && self.drained.is_empty() && self.commands.is_empty() && self.states.is_empty()
-    }
-
     /// `other` after these.
     pub fn append(&mut self, other: Logs) {
         self.releases.extend(other.releases);

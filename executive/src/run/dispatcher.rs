@@ -92,8 +92,6 @@ pub struct DispatchOutcome {
     /// The run's timing script, when the run has a flight recorder: its header here, its logs
     /// from the record, once the recorder has ended.
     pub script: Option<flight::script::TimingScript>,
-    /// Batches of the flight record that could not be sent to the recorder.
-    pub record_send_failures: u64,
     /// Where the record lost batches: the checkpoint its whole span ends on (set once the
     /// record is read).
     pub record_span: Option<crate::flight_record::segment::Checkpoint>,
@@ -351,7 +349,9 @@ impl Flying {
             super::script::script_header(&job.plan, &self.table, epoch, flown.causes.as_ref(), (disturbance_lost.map(|(c, _)| c), plant_lost), states_unrecorded)
         });
         stats.send_failures += self.io.copy_send_failures;
-        let record_send_failures = self.recording.as_ref().map_or(0, |r| r.borrow().send_failures);
+        if self.recording.as_ref().is_some_and(|r| r.borrow().recorder_silent) {
+            realtime::diag!("executive: warning: the flight recorder took nothing for {} s: the lockstep run flew on without waiting for it", crate::run::record::SILENT_S);
+        }
         let (cpu, mlocked) = (self.rt.pinned_cpu(), self.rt.memory_locked());
         DispatchOutcome {
             digest,
@@ -388,7 +388,6 @@ impl Flying {
             series: self.sinks.series,
             causes: flown.causes,
             script,
-            record_send_failures,
             record_span: None,
             record_batches_lost: None,
         }

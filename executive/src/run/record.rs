@@ -42,16 +42,16 @@ pub struct FlightRecorder {
     batch: Box<FlightRecordMsg>,
     /// Frames between two checkpoints of the trajectory digest.
     checkpoint_frames: u64,
-    /// Batches that could not be sent, and whether the recorder stopped answering.
-    pub send_failures: u64,
+    /// A lockstep run's recorder stopped taking batches: the run flew on without waiting.
     pub recorder_silent: bool,
 }
 
 /// Batches a lockstep run may be ahead of its recorder: half its queue.
 const AHEAD: u64 = 512;
 /// How long a lockstep run waits for a recorder that takes nothing before it flies on without
-/// waiting.
-const SILENT_NS: u64 = 5_000_000_000;
+/// waiting (s).
+pub const SILENT_S: u64 = 5;
+const SILENT_NS: u64 = SILENT_S * 1_000_000_000;
 
 /// The recorder as the timing sinks and the world share it.
 pub type Recording = Rc<RefCell<FlightRecorder>>;
@@ -59,7 +59,7 @@ pub type Recording = Rc<RefCell<FlightRecorder>>;
 impl FlightRecorder {
     /// `wait`: a lockstep run, which keeps within [`AHEAD`] batches of the recorder.
     pub fn new(publisher: Pub<FlightRecordMsg>, acks: Sub<RecordAckMsg>, checkpoint_frames: u64, wait: bool) -> Recording {
-        Rc::new(RefCell::new(Self { publisher, acks, taken: 0, wait, batch: Box::default(), checkpoint_frames: checkpoint_frames.max(1), send_failures: 0, recorder_silent: false }))
+        Rc::new(RefCell::new(Self { publisher, acks, taken: 0, wait, batch: Box::default(), checkpoint_frames: checkpoint_frames.max(1), recorder_silent: false }))
     }
 
     /// Connects to the recorder before the cycle (a first send or receive would, in it).
@@ -84,9 +84,8 @@ impl FlightRecorder {
         if self.batch.len == 0 {
             return;
         }
-        if !send(&self.publisher, *self.batch) {
-            self.send_failures += 1;
-        }
+        // One that cannot go leaves a gap in the sequence: the recorder counts it.
+        let _ = send(&self.publisher, *self.batch);
         self.batch.seq += 1;
         self.batch.len = 0;
     }
