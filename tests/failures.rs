@@ -589,9 +589,11 @@ fn a_run_killed_part_way_leaves_a_folder_whose_record_replays_bit_for_bit() {
     assert!((10.0..30.0).contains(&recorded_s), "the record holds {recorded_s} s");
     let summary = executive(&["replay", out]);
     assert!(String::from_utf8_lossy(&summary.stdout).contains(&format!("the run did not finish: its flight record holds its first {recorded_s:.1} s")), "{}", failure(&summary));
-    let compared = executive(&["compare", out, out]);
-    assert_eq!(compared.status.code(), Some(2), "{}", failure(&compared));
-    assert!(stderr(&compared).contains("the run did not finish"), "{}", stderr(&compared));
+    for args in [&["compare", out, out][..], &["tail", out]] {
+        let read = executive(args);
+        assert_eq!(read.status.code(), Some(2), "{args:?}: {}", failure(&read));
+        assert!(stderr(&read).contains("the run did not finish"), "{args:?}: {}", stderr(&read));
+    }
     std::fs::remove_dir_all(&dir).unwrap();
     // The next run of the name clears what the killed executive left in shared memory.
     let (code, _, err) = run(&name, &["--mode", "lockstep", "--duration", "0.2"]);

@@ -680,6 +680,7 @@ fn run_baseline(args: BaselineArgs) -> Result<i32, CliError> {
 
 fn run_tail(args: TailArgs) -> Result<i32, CliError> {
     use crate::run::tail;
+    crate::run_folder::check_complete(&args.run_dir).map_err(CliError::Input)?;
     let report_path = args.run_dir.join("report.json");
     let text = std::fs::read_to_string(&report_path).map_err(|e| CliError::Input(format!("cannot read {}: {e} (a run folder of `executive run --out`?)", report_path.display())))?;
     let report: serde_json::Value = serde_json::from_str(&text).map_err(|e| CliError::Input(format!("{} is not JSON: {e}", report_path.display())))?;

@@ -1,7 +1,8 @@
 //! A run folder's `manifest.json`: written with `config.toml` before the flight's first tick and
 //! completed once every output is written, so a folder whose run was killed (`kill -9`, a power
-//! cut) says so instead of not existing, and the readers (`replay`, `margin --from`, `compare`)
-//! tell a user that, not that a file is missing.
+//! cut) says so instead of not existing, and the readers that need the run's outputs
+//! (`compare`, `tail`) tell a user that, not that a file is missing; `replay` flies the flight
+//! record such a folder holds.
 //!
 //! The manifest is replaced whole (written beside, synced, renamed), so a reader never sees half
 //! of one. A folder without a manifest is one an earlier version wrote, read as before.
@@ -132,7 +133,7 @@ pub fn check_complete(dir: &Path) -> Result<(), String> {
         Status::Failed => Err(format!("{}: the run failed before writing its outputs: {}; {started}", dir.display(), m.failure.as_deref().unwrap_or("no reason recorded"))),
         Status::Flying if process_alive(m.pid) => Err(format!("{}: the run is still flying: {started}, and that process is alive; its outputs are written when it ends", dir.display())),
         Status::Flying => Err(format!(
-            "{}: the run did not finish: {started}, and it ended without completing its folder (killed, or the machine went down); a run writes its outputs at its end, so the folder holds only its config.toml",
+            "{}: the run did not finish: {started}, and it ended without completing its folder (killed, or the machine went down), so its report and outputs were never written; `replay` flies what its flight record holds",
             dir.display()
         )),
     }
@@ -168,7 +169,7 @@ mod tests {
         (dead.status, dead.pid) = (Status::Flying, u32::MAX);
         std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&dead).unwrap()).unwrap();
         let why = check_complete(&dir).unwrap_err();
-        assert!(why.contains("the run did not finish") && why.contains("holds only its config.toml"), "{why}");
+        assert!(why.contains("the run did not finish") && why.contains("`replay` flies what its flight record holds"), "{why}");
         let failed = RunFolder::begin(&dir, "executive", "run", "lockstep", 1.0, "").unwrap();
         failed.fail("the plant did not start").unwrap();
         assert!(check_complete(&dir).unwrap_err().contains("the run failed before writing its outputs: the plant did not start"));
