@@ -7,10 +7,8 @@ use crate::flight_record::segment::{Checkpoint, Logs};
 use crate::flight_record::{self, Recorded};
 use bus::RunId;
 use flight::script::TimingScript;
-use std::io::{BufRead, BufReader};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 /// How long the recorder may take to subscribe, and to write its last segment once the flight
@@ -27,30 +25,9 @@ pub struct RecorderChild {
 /// Starts the recorder of `run` writing into `dir`, once it is subscribed.
 pub fn start(run: &RunId, dir: &Path) -> Result<RecorderChild, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate this program to start its flight recorder: {e}"))?;
-    let mut cmd = Command::new(&exe);
-    cmd.args(["flight-recorder", "--run", run.as_str(), "--dir"]).arg(dir).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit()).process_group(0);
-    let mut child = realtime::signals::die_with_parent(&mut cmd).spawn().map_err(|e| format!("cannot start the flight recorder ({}): {e}", exe.display()))?;
-    let stdout = child.stdout.take().expect("stdout is piped");
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                return;
-            }
-        }
-    });
-    let deadline = Instant::now() + READY_WITHIN;
-    loop {
-        match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-            Ok(line) if line.trim() == READY => return Ok(RecorderChild { child, dir: dir.to_owned() }),
-            Ok(_) => {}
-            Err(e) => {
-                let _ = child.kill();
-                let status = child.wait().map_or_else(|e| e.to_string(), |s| super::participants::describe(&s));
-                return Err(format!("the flight recorder did not get ready ({e:?}; {status}); its error is above"));
-            }
-        }
-    }
+    let args = ["flight-recorder".to_owned(), "--run".into(), run.as_str().into(), "--dir".into(), dir.display().to_string()];
+    let (child, _) = super::telemetry_children::start_ready(&exe, "flight-recorder", &args, READY, READY_WITHIN)?;
+    Ok(RecorderChild { child, dir: dir.to_owned() })
 }
 
 /// Waits for the recorder to write its last segment and end (told to, where the flight ended

@@ -160,7 +160,14 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
     if !path.is_file() {
         return Err(format!("the `{name}` binary is not beside the executive ({}): build the workspace", path.display()));
     }
-    let mut command = Command::new(&path);
+    let (child, lines) = start_ready(&path, name, args, ready, timeout)?;
+    Ok(Reporting { name, child, lines })
+}
+
+/// Starts `path` with `args` (its own process group, tied to this process's life) and waits up
+/// to `timeout` for it to print `ready`: the child and the rest of its standard output.
+pub(super) fn start_ready(path: &Path, name: &str, args: &[String], ready: &str, timeout: Duration) -> Result<(Child, Receiver<String>), String> {
+    let mut command = Command::new(path);
     command.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::inherit()).process_group(0);
     realtime::signals::die_with_parent(&mut command);
     let mut child = command
@@ -178,7 +185,7 @@ fn start(dir: &Path, name: &'static str, args: &[String], ready: &str, timeout: 
     let deadline = Instant::now() + timeout;
     loop {
         match lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-            Ok(line) if line.trim() == ready => return Ok(Reporting { name, child, lines }),
+            Ok(line) if line.trim() == ready => return Ok((child, lines)),
             Ok(_) => {}
             // Its stdout closed: it ended, with its error on stderr above.
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
